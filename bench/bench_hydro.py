@@ -21,7 +21,10 @@ after a warm-up call (the first call per level builds the spline tables).
 Floor: the median time of scipy.linalg.lu_factor of a random well-conditioned dense
 matrix of size 11N (whatever the level).
 
-Errors (against FTS with lubrication on, same configuration and path):
+Errors (against the reference: FTS with lubrication on, same configuration and path, computed
+by the reference path of ``mobility_solve`` (``solve.FT_SYSTEM_METHOD = "full"``: R_FU, R_FE,
+R_SE, R_SU sliced from the full ``grand_resistance``), so the FTS + lubrication rows measure
+the fast path (``resistance.ft_system``, no full inverse of M_inf) against it, ~1e-15):
   err_vel    = max_i |U_i - U_i^ref| / max_i |U_i^ref|          (vector 2-norm per sphere)
   err_angvel = max_i |Om_i - Om_i^ref| / max_i |Om_i^ref|
 for two cases: "force": the timed forces (and torques), fluid at rest; "shear": no
@@ -41,7 +44,6 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as _dt
-import json
 import os
 import platform
 import subprocess
@@ -60,7 +62,8 @@ from scipy.linalg import lapack  # noqa: E402
 
 from engines.flows import Quiescent, SimpleShear  # noqa: E402
 from engines.hydrodynamics import HydroModel, mobility_solve  # noqa: E402
-from engines.hydrodynamics import farfield, resistance, solve  # noqa: E402
+from engines.hydrodynamics import farfield, lubrication, resistance, solve  # noqa: E402
+from engines.outputs import write_sidecar  # noqa: E402
 
 A = 5e-7          # m
 MU = 1e-3         # Pa s
@@ -184,6 +187,16 @@ def loads(n, rng):
     return F, T
 
 
+def reference_solve(*args):
+    """mobility_solve(*args) through the reference path: slices of the full grand resistance."""
+    saved = solve.FT_SYSTEM_METHOD
+    solve.FT_SYSTEM_METHOD = "full"
+    try:
+        return mobility_solve(*args)
+    finally:
+        solve.FT_SYSTEM_METHOD = saved
+
+
 def rel_err(v, ref, scale=None):
     s = np.linalg.norm(ref, axis=1).max() if scale is None else scale
     return float(np.linalg.norm(v - ref, axis=1).max() / s) if s > 0 else 0.0
@@ -209,11 +222,11 @@ def bench_n(n, seed, budget_s, with_errors, log):
 
         refs = {}
         if with_errors:
-            for lv in LEVELS:   # reference: FTS + lubrication, with the loads of this level
+            for lv in LEVELS:   # reference: FTS + lubrication (reference path), loads of this level
                 key = torques(lv) is None
                 if key not in refs:
-                    rf = mobility_solve(X, A, MU, Quiescent(), F, torques(lv), bod, "FTS", True)
-                    rs = mobility_solve(X, A, MU, shear, None, None, bod, "FTS", True)
+                    rf = reference_solve(X, A, MU, Quiescent(), F, torques(lv), bod, "FTS", True)
+                    rs = reference_solve(X, A, MU, shear, None, None, bod, "FTS", True)
                     refs[key] = (rf, rs)
         for level in LEVELS:
             for lub in (True, False):
@@ -279,7 +292,7 @@ def breakdown(n, seed, reps=3):
         rvec = x[pairs[:, 1]] - x[pairs[:, 0]]
         r = np.linalg.norm(rvec, axis=1)
         t6 = time.perf_counter(); rec("pair_search", t6 - t5)
-        blocks = resistance.pair_correction_blocks(np.maximum(r, 2 + model.min_gap), rvec / r[:, None], "FTS")
+        blocks = lubrication.pair_correction_blocks(np.maximum(r, 2 + model.min_gap), rvec / r[:, None], "FTS")
         t7 = time.perf_counter(); rec("lub_blocks", t7 - t6)
         resistance._scatter_pairs(R, blocks, pairs, n, "FTS")
         t8 = time.perf_counter(); rec("lub_scatter", t8 - t7)
@@ -443,7 +456,8 @@ def main(argv=None):
                        "lu_floor": "median (and best) scipy.linalg.lu_factor of random well-conditioned 11N x 11N",
                        "aggregate": "compact growth, gaps U(0.005, 0.02) a to the parent, all gaps >= 0.005 a",
                        "rigid": "two aggregates of N/2, smallest gap 0.01 a between them",
-                       "errors": "max_i |dU_i| / max_i |U_ref_i| (same for Omega) vs FTS + lubrication; "
+                       "errors": "max_i |dU_i| / max_i |U_ref_i| (same for Omega) vs FTS + lubrication "
+                                 "through the reference path (slices of grand_resistance); "
                                  "cases force (quiescent, timed loads) and shear (load-free); "
                                  "err_vel_shear_dist relative to max |U_ref - u_inf|"},
         "machine": {"nproc": os.cpu_count(), "platform": platform.platform(),
@@ -460,13 +474,12 @@ def main(argv=None):
                   "resistance at level F (singular 6B system); mobility_solve returns NaN"],
         "wall_s": time.perf_counter() - t_start,
     }
-    with open(args.out + ".json", "w") as fh:
-        json.dump(side, fh, indent=1)
+    write_sidecar(args.out, side)
 
     if not args.quiet:
         print(f"# bench_hydro  {side['date_utc']}  nproc={os.cpu_count()}  OPENBLAS_NUM_THREADS={thr}"
               f"  loadavg={load}  numpy {np.__version__} scipy {scipy.__version__}")
-        print("# time_s: median of repeats after warm-up; lu_s: lu_factor(11N); errors vs FTS+lub "
+        print("# time_s: median of repeats after warm-up; lu_s: lu_factor(11N); errors vs FTS+lub reference "
               "(max over force/shear cases; errU_F force case, errU_S shear case)")
         print_table(rows)
         if bd:

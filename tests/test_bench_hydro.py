@@ -24,8 +24,16 @@ def test_bench_hydro_quick(tmp_path):
     # one row per N x level x lubrication x path
     keys = {(r["n"], r["level"], r["lubrication"], r["path"]) for r in rows}
     assert len(keys) == len(rows) == 2 * 3 * 2 * 2
+    # errors are against an independent reference (slices of the full grand resistance):
+    # the FTS + lubrication rows measure the fast path against it, to round-off ...
     ref = [r for r in rows if r["level"] == "FTS" and r["lubrication"] == "1"]
-    assert all(float(r["err_vel"]) == 0.0 for r in ref)  # the reference against itself
+    assert len(ref) == 2 * 2
+    errs = [c for c in rows[0] if c.startswith("err_")]
+    assert all(float(r[c]) < 1e-10 for r in ref for c in errs), [(r["n"], r["path"], r["err_vel"]) for r in ref]
+    # ... and the lower levels / no lubrication measure something
+    other = [r for r in rows if r not in ref]
+    assert max(float(r["err_vel"]) for r in other) > 1e-3
+    assert all(float(r["err_vel"]) > 1e-3 for r in other if r["level"] == "FTS")  # FTS without lubrication
     side = json.loads((tmp_path / "bench" / "hydro.csv.json").read_text())
     for k in ("parameters", "machine", "date_utc"):
         assert k in side

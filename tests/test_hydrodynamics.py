@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from engines.flows import LinearFlow, PureExtension, SimpleShear
 from engines.hydrodynamics import HydroModel, OverlapError, grand_resistance, mobility_solve
 from engines.hydrodynamics import two_sphere
-from engines.hydrodynamics.resistance import global_indices
+from engines.hydrodynamics.levels import global_indices
 
 MU = 1e-3
 A = 5e-7
@@ -149,12 +149,51 @@ def test_nan_positions_refused():
         mobility_solve(np.array([[0, 0, np.nan]]), A, MU)
 
 
+def test_level_table():
+    """levels.py, the one table of F, FT, FTS: unknown names refused with the valid ones named;
+    3/6/11 unknowns per sphere; pair_local consistent with global_indices for n = 2."""
+    from engines.hydrodynamics import farfield, levels
+    from engines.hydrodynamics.lubrication import pair_correction_blocks
+
+    for bad in ("X", "fts", "", None, 3):
+        with pytest.raises(ValueError, match=r"level must be one of \('F', 'FT', 'FTS'\)"):
+            levels.level(bad)
+    with pytest.raises(ValueError, match=r"level must be one of \('F', 'FT', 'FTS'\), got 'FTSx'"):
+        HydroModel(level="FTSx")
+    assert {n: (lv.unknowns, lv.ft_unknowns) for n, lv in levels.LEVELS.items()} == {
+        "F": (3, 3), "FT": (6, 6), "FTS": (11, 6)}
+    fts = levels.LEVELS["FTS"]
+    for a in (0, 1):  # at FTS the N = 2 global layout is the 22 x 22 two-sphere layout itself
+        np.testing.assert_array_equal(fts.pair_local[a], global_indices(2, "FTS")[a])
+    families = {}
+    for name, lv in levels.LEVELS.items():
+        assert levels.level(name) is lv and lv.name == name
+        assert lv.has_rotation == (lv.ft_unknowns == 6) and lv.has_stresslet == (lv.unknowns == 11)
+        gi = global_indices(2, name)
+        assert gi.shape == (2, lv.unknowns) and sorted(gi.ravel()) == list(range(2 * lv.unknowns))
+        assert farfield.pair_mobility(3.0, name).shape == (1, 2 * lv.unknowns, 2 * lv.unknowns)
+        for a in (0, 1):
+            # a lower level keeps each sphere's leading unknowns (U, then Omega) ...
+            np.testing.assert_array_equal(lv.pair_local[a], fts.pair_local[a][:lv.unknowns])
+            # ... and pair_sel maps its N = 2 global layout into the 22 x 22 layout
+            np.testing.assert_array_equal(lv.pair_sel[gi[a]], lv.pair_local[a])
+        # the pair corrections of a level live on its unknowns only
+        bl = pair_correction_blocks(np.array([2.1]), np.array([[0.3, -0.4, 0.866]]), name)[0]
+        out = np.setdiff1d(np.arange(22), np.concatenate(lv.pair_local))
+        assert np.all(bl[out] == 0.0) and np.all(bl[:, out] == 0.0)
+        families[name] = {n[:2] for n, m in zip(two_sphere.SCALAR_NAMES, lv.scalar_mask) if m}
+    assert families["F"] == {"XA", "YA"}
+    assert families["FT"] == {"XA", "YA", "YB", "XC", "YC"}
+    assert families["FTS"] == {n[:2] for n in two_sphere.SCALAR_NAMES}
+
+
 @pytest.mark.parametrize("level", ["F", "FT", "FTS"])
 @pytest.mark.parametrize("s", [2.0 + 1e-7, 2.001, 2.3, 3.9, 4.1, 7.0, 20.0])
 def test_two_sphere_fast_path_equals_general_assembly(level, s):
     """grand_resistance's N = 2 path (no inversion) equals M_inf^-1 + direct pair corrections."""
     from engines.hydrodynamics import farfield
-    from engines.hydrodynamics.resistance import _scatter_pairs, pair_correction_blocks
+    from engines.hydrodynamics.lubrication import pair_correction_blocks
+    from engines.hydrodynamics.resistance import _scatter_pairs
 
     rng = np.random.default_rng(int(s * 1000))
     d = rng.normal(size=3)
@@ -172,7 +211,7 @@ def test_two_sphere_fast_path_equals_general_assembly(level, s):
 @pytest.mark.parametrize("level", ["F", "FT", "FTS"])
 def test_correction_table_matches_direct_evaluation(level):
     """The log-gap spline of the pair corrections agrees with the direct evaluation."""
-    from engines.hydrodynamics.resistance import pair_correction_blocks
+    from engines.hydrodynamics.lubrication import pair_correction_blocks
 
     rng = np.random.default_rng(7)
     xi = np.exp(rng.uniform(np.log(1e-9), np.log(12.0), 400))
@@ -207,6 +246,7 @@ def _rel(a, b):
 def test_ft_system_equals_grand_resistance_blocks(n, lub, rigid):
     """ft_system (no full inverse of M_inf) gives R_FF and the R_FE, R_SE, R_SU products of
     grand_resistance (DBB eq 2.17) to round-off, lubrication and body-dependent gaps included."""
+    from engines.hydrodynamics.ftsystem import FactoredFTSystem
     from engines.hydrodynamics.resistance import ft_system
 
     rng = np.random.default_rng(100 + n)
@@ -214,7 +254,7 @@ def test_ft_system_equals_grand_resistance_blocks(n, lub, rigid):
     bodies = (np.arange(n) * 3 // n) if rigid else None
     m = HydroModel(level="FTS", lubrication=lub)
     sysf = ft_system(x, m, bodies=bodies)
-    assert sysf.full is None and sysf.factor is not None  # the fast path is the one tested
+    assert isinstance(sysf, FactoredFTSystem)  # the fast path is the one tested
     gr = grand_resistance(x, m, bodies=bodies)
     R = gr.matrix
     n6 = 6 * n

@@ -15,6 +15,7 @@ import pytest
 
 from engines.hydrodynamics import two_sphere as ts
 from engines.hydrodynamics.basis import BASIS, to_5
+from engines.hydrodynamics.near_contact import fit_basis
 
 PI = np.pi
 EZ = np.array([[0.0, 0.0, 1.0]])
@@ -231,7 +232,7 @@ def test_near_field_model_vs_series_overlap(table):
     the converging series (T23 near-field forms + fitted regular part)."""
     xi = np.linspace(0.04, 0.25, 30)
     s = 2 + xi
-    model = ts._singular(s) + ts._fit_basis(xi, ts._table()["fit"].shape[1]) @ ts._table()["fit"].T
+    model = ts._singular(s) + fit_basis(xi, ts._table()["fit"].shape[1]) @ ts._table()["fit"].T
     ref = series_reference(s, table)
     err = np.abs(model.T - ref)
     assert np.all(err <= 1e-6 * np.abs(ref) + 1e-8)

@@ -2,6 +2,13 @@
 
 Public entry point: :func:`mobility_solve` (SI in and out).  See ARCHITECTURE.md
 for the unit convention and matrix layout.
+
+Modules (dimensionless inside, a = mu = 1): ``levels`` (what F, FT, FTS resolve;
+matrix indices), ``basis`` (5-vectors), ``farfield`` (RPY grand mobility M_inf),
+``near_contact`` (basis of the near-contact model), ``two_sphere`` (exact two-sphere
+resistance), ``lubrication`` (pair corrections R2B_exact - R2B_inf), ``resistance``
+(grand resistance R, ``ft_system``), ``ftsystem`` (the products of R that the solve
+needs), ``solve`` (:func:`mobility_solve`).
 """
 from .resistance import HydroModel, OverlapError, grand_resistance
 from .solve import MobilityResult, mobility_solve

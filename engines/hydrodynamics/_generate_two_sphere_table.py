@@ -34,6 +34,7 @@ Method (provenance; also stored in the .npz ``provenance`` string)
    are written with the basis functions
      even series: 1/(1-u),         -log(1-u),            -(1-u) log(1-u)
      odd  series: 2t/(1-u),    2 atanh(2t),          -2t (1-u) log(1-u)
+   (``near_contact.singular_terms``, the definition the run time evaluates too)
    which have the same singular behaviour and known Taylor series in t.  Their
    coefficients are SUBTRACTED from the far-field coefficients; the regular
    remainder R(t) = sum r_k t^k converges at contact t = 1/2 like sum k^-3
@@ -54,7 +55,7 @@ Method (provenance; also stored in the .npz ``provenance`` string)
 5. Near contact, xi < XI_C: the series converges too slowly at t -> 1/2
    (remainder coefficients ~ k^-3 cos(c sqrt k)), so the regular part is a
    least-squares fit of the asymptotic form  c0 + c1 xi + sum_p (a_p xi^p log xi
-   + b_p xi^p)  (N_FIT terms) to the series on [XI_C, XI_FIT_MAX]; checked against
+   + b_p xi^p)  (N_FIT terms, ``near_contact.fit_basis``) to the series on [XI_C, XI_FIT_MAX]; checked against
    the exact X^C and the exact Stimson-Jeffery X^A_11 + X^A_12 (tests).
 
 Date: 2026-12-14.
@@ -66,6 +67,11 @@ import time
 from math import comb
 
 import numpy as np
+
+try:
+    from .near_contact import N_FIT, fit_basis, singular_terms
+except ImportError:  # run as a script (no parent package): near_contact.py sits next to this file
+    from near_contact import N_FIT, fit_basis, singular_terms
 
 LD = np.longdouble
 M_TERMS = 320          # number of series coefficients (powers t^0 .. t^M_TERMS)
@@ -243,7 +249,7 @@ for _n in ("YB11", "YB12", "XG11", "XG12", "YG11", "YG12"):
 
 XI_C = 0.08            # below xi_c the regular part is the fitted asymptotic model
 XI_FIT_MAX = 0.25      # fit window [XI_C, XI_FIT_MAX]
-N_FIT = 14             # model terms: 1, xi, xi^2 L, xi^2, xi^3 L, xi^3, ...  (L = log xi)
+# N_FIT (model terms 1, xi, xi^2 L, xi^2, xi^3 L, xi^3, ..., L = log xi) and fit_basis: near_contact
 
 
 def singular_basis_coefficients(M, parity):
@@ -273,15 +279,14 @@ def singular_basis_coefficients(M, parity):
 
 
 def singular_basis(s):
-    """Singular basis functions at s (real or complex array), shape (2, 3, P)."""
+    """Singular basis functions (``near_contact.singular_terms``) at s (real or complex
+    array), shape (2, 3, P): [even, odd] x [phi1, phi2, phi3]."""
     s = np.asarray(s)
     t = 1 / s
     xi = s - 2
     omu = xi * (s + 2) * t * t               # 1 - 4/s^2 without cancellation
-    L = -np.log(omu)
-    e = np.stack([1 / omu, L, omu * L])
-    o = np.stack([2 * t / omu, np.log1p(4 / xi), 2 * t * omu * L])
-    return np.stack([e, o])
+    ev, od = singular_terms(xi, t, omu)
+    return np.moveaxis(np.stack([ev, od]), -1, 1)
 
 
 def horner(c, t):
@@ -306,22 +311,6 @@ def xc_exact(s, K=3000):
     return x11, x12
 
 
-def fit_basis(xi, n=None):
-    """Asymptotic model basis 1, xi, xi^2 log xi, xi^2, xi^3 log xi, xi^3, ..."""
-    n = N_FIT if n is None else n
-    xi = np.asarray(xi, dtype=float)
-    cols = [np.ones_like(xi), xi]
-    p = 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        L = np.where(xi > 0, np.log(np.where(xi > 0, xi, 1.0)), 0.0)
-    while len(cols) < n:
-        cols.append(xi ** p * L)
-        if len(cols) < n:
-            cols.append(xi ** p)
-        p += 1
-    return np.stack(cols, axis=-1)
-
-
 def build(M=M_TERMS, verbose=True, coeffs=None):
     t0 = time.time()
     c = far_field_coefficients(M) if coeffs is None else coeffs
@@ -343,7 +332,6 @@ def build(M=M_TERMS, verbose=True, coeffs=None):
         tt = (1 / svals.astype(LD))
         R = np.zeros((22, svals.size))
         dR = np.zeros((22, svals.size))
-        sb = singular_basis(svals + 1e-30j * 0)  # real
         for i, n in enumerate(NAMES):
             if n.startswith("XC"):
                 h = 1e-20

@@ -86,12 +86,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import levels
 from .basis import BASIS
 
-__all__ = ["grand_mobility", "pair_mobility", "LEVELS", "self_mobility"]
-
-#: size of the per-sphere block for each level
-LEVELS = {"F": 3, "FT": 6, "FTS": 11}
+__all__ = ["grand_mobility", "pair_mobility", "self_mobility"]
 
 _PI = np.pi
 _I3 = np.eye(3)
@@ -100,16 +98,10 @@ _B = np.asarray(BASIS)  # (5, 3, 3)
 
 def self_mobility(level: str = "FTS") -> np.ndarray:
     """Single-sphere mobility (a = mu = 1): diag(I3/(6 pi), I3/(8 pi), 3/(20 pi) I5)."""
-    n = _check_level(level)
+    n = levels.level(level).unknowns
     diag = np.concatenate([np.full(3, 1.0 / (6 * _PI)), np.full(3, 1.0 / (8 * _PI)),
                            np.full(5, 3.0 / (20 * _PI))])[:n]
     return np.diag(diag)
-
-
-def _check_level(level) -> int:
-    if not isinstance(level, str) or level not in LEVELS:
-        raise ValueError(f"level must be one of {sorted(LEVELS)}, got {level!r}")
-    return LEVELS[level]
 
 
 def _split(a: np.ndarray, shape) -> np.ndarray:
@@ -124,8 +116,9 @@ def _split(a: np.ndarray, shape) -> np.ndarray:
 _CHUNK_BYTES = 4 << 20
 
 
-def _assemble(x: np.ndarray, level: str) -> np.ndarray:
-    """Core builder.  x: (B, N, 3) validated.  Returns (B, kN, kN) in the ARCHITECTURE layout.
+def _assemble(x: np.ndarray, lv: levels.Level) -> np.ndarray:
+    """Core builder.  x: (B, N, 3) validated.  Returns (B, kN, kN) in the ARCHITECTURE layout
+    (k = ``lv.unknowns``).
 
     Structure-of-arrays: every scalar entry of the (receiver i, source j) block is an
     array over (b, i, j) written once into a strided view of M (no fancy-index scatter,
@@ -134,11 +127,11 @@ def _assemble(x: np.ndarray, level: str) -> np.ndarray:
     expression vanishes there; the self blocks are written afterwards.
     """
     nb, n, _ = x.shape
-    k = LEVELS[level]
+    k = lv.unknowns
     M = np.empty((nb, k * n, k * n))
-    kt = 3 if k == 3 else 6
+    kt = lv.ft_unknowns
     views = [_split(M[:, :kt * n, :kt * n], (nb, n, kt, n, kt))]   # [b, i, a, j, c]
-    if k == 11:
+    if lv.has_stresslet:
         s0 = 6 * n
         views += [_split(M[:, s0:, s0:], (nb, n, 5, n, 5)),       # e_i <- S_j
                   _split(M[:, s0:, :s0], (nb, n, 5, n, 6)),       # e_i <- (F, L)_j
@@ -146,18 +139,18 @@ def _assemble(x: np.ndarray, level: str) -> np.ndarray:
     step = max(1, int(_CHUNK_BYTES // (nb * k * k * n * 8)))
     for i0 in range(0, n, step):
         i1 = min(n, i0 + step)
-        _fill_rows(x, i0, i1, k, [v[:, i0:i1] for v in views])
+        _fill_rows(x, i0, i1, lv, [v[:, i0:i1] for v in views])
     ii = np.arange(n)
     ft = views[0]
     ft[:, ii, 0:3, ii, 0:3] = _I3 / (6.0 * _PI)
-    if k >= 6:
+    if lv.has_rotation:
         ft[:, ii, 3:6, ii, 3:6] = _I3 / (8.0 * _PI)
-    if k == 11:
+    if lv.has_stresslet:
         views[1][:, ii, :, ii, :] = np.eye(5) * (3.0 / (20.0 * _PI))
     return M
 
 
-def _fill_rows(x, i0, i1, k, views):
+def _fill_rows(x, i0, i1, lv, views):
     """Pair entries for receivers i0..i1-1 and all sources (self blocks left zero)."""
     r = x[:, None, :, :] - x[:, i0:i1, None, :]      # r[b, i, j] = x_j - x_i
     rho2 = np.einsum("bija,bija->bij", r, r)
@@ -178,7 +171,7 @@ def _fill_rows(x, i0, i1, k, views):
     a_dd = c8 * (inv - 2.0 * inv3)
     _write_dyad(ft, 0, 0, e, a_dd, a_iso)
 
-    if k >= 6:
+    if lv.has_rotation:
         # Om_i <- F_j and U_i <- L_j:  e x (.) / (8 pi rho^2);  [e x]_ac = eps_abc e_b
         w = c8 * inv2
         we = [w * ea for ea in e]
@@ -192,7 +185,7 @@ def _fill_rows(x, i0, i1, k, views):
         cdd = (3.0 / (16.0 * _PI)) * inv3
         _write_dyad(ft, 3, 3, e, cdd, -(1.0 / (16.0 * _PI)) * inv3)
 
-    if k == 11:
+    if lv.has_stresslet:
         inv4 = inv2 * inv2
         inv5 = inv4 * inv
         # V^(n)_a = B^(n)_ab e_b and D_n = e.B^(n).e   (lists of (B,N,N) arrays)
@@ -279,9 +272,9 @@ def grand_mobility(x: np.ndarray, level: str = "FTS") -> np.ndarray:
     the module docstring.  Positive definite for non-overlapping spheres (|x_i - x_j| >= 2).
     Raises ValueError for a wrong shape, NaN/inf, coincident centres or an unknown level.
     """
-    _check_level(level)
+    lv = levels.level(level)
     x = _as_positions(x)
-    return _assemble(x[None], level)[0]
+    return _assemble(x[None], lv)[0]
 
 
 def pair_mobility(s, level: str = "FTS") -> np.ndarray:
@@ -292,7 +285,7 @@ def pair_mobility(s, level: str = "FTS") -> np.ndarray:
     Returns (P, 2k, 2k) with k = 3, 6, 11 for "F", "FT", "FTS"; layout as
     :func:`grand_mobility` for N = 2, i.e. for FTS [U1, Om1, U2, Om2 | e1, e2] (22 x 22).
     """
-    _check_level(level)
+    lv = levels.level(level)
     s = np.atleast_1d(np.asarray(s, dtype=float))
     if s.ndim != 1:
         raise ValueError(f"s must be a scalar or 1-d array, got shape {s.shape}")
@@ -300,4 +293,4 @@ def pair_mobility(s, level: str = "FTS") -> np.ndarray:
         raise ValueError("separations must be finite and > 0")
     x = np.zeros((s.size, 2, 3))
     x[:, 1, 2] = s
-    return _assemble(x, level)
+    return _assemble(x, lv)

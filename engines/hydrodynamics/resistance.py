@@ -10,13 +10,15 @@ Durlofsky, Brady & Bossis 1987 (the paper's ref [3]; the paper's eq 2):
   (what ``mobility_solve`` uses) never forms the full inverse: one dpotrf of
   the [S; FT]-permuted M_inf, dpotri on the trailing 6N x 6N block of the
   factor (the far-field Schur complement) for R_FF, and triangular solves for
-  the products with R_FE, R_SE, R_SU.
-* ``R2B_exact`` is the exact two-sphere resistance (``two_sphere``, Jeffrey &
-  Onishi 1984, Jeffrey 1992) and ``R2B_inf`` the inverse of the same pair's
-  far-field mobility, so the pair correction removes the double counting of
-  the far field.  For N = 2 the result equals ``R2B_exact`` exactly.
+  the products with R_FE, R_SE, R_SU (``ftsystem.FactoredFTSystem``).
+* ``R2B_exact - R2B_inf`` are the pair (lubrication) corrections of ``lubrication``:
+  the exact two-sphere resistance (``two_sphere``, Jeffrey & Onishi 1984, Jeffrey
+  1992) minus the inverse of the same pair's far-field mobility, which removes the
+  double counting of the far field.  For N = 2 the result equals ``R2B_exact``
+  exactly.  This module decides which pairs get them and adds them into R.
 * Pairs get the correction when their gap h = r - 2 is below
   ``HydroModel.lubrication_cutoff`` (units of a).
+* What each level (F, FT, FTS) resolves, and the matrix layout: ``levels``.
 
 Near contact (documented regularisation, not a silent clamp): the exact
 functions are singular as 1/h.  A pair with gap h < ``min_gap`` is evaluated
@@ -30,32 +32,26 @@ matrices":  R . [V - V_inf ; -e_inf] = [-F_H ; -S_H].
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Optional
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
-from . import farfield, two_sphere
-from .basis import BASIS
+from . import farfield, levels
+from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
+from .levels import LEVELS, global_indices
+from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table,
+                          farfield_scalars_direct, pair_blocks_from_scalars, pair_correction_blocks)
 
 __all__ = [
     "HydroModel",
     "OverlapError",
     "GrandResistance",
-    "FTSystem",
     "ft_system",
-    "LEVELS",
-    "dofs_per_sphere",
-    "global_indices",
     "grand_resistance",
-    "pair_correction_blocks",
-    "rotation_taking_z_to",
-    "rotation_5",
+    "check_overlap",
 ]
-
-LEVELS = ("F", "FT", "FTS")
 
 
 class OverlapError(ValueError):
@@ -83,7 +79,7 @@ class HydroModel:
                         instead of 1e8, i.e. ~10 digits instead of ~8.
     """
 
-    level: str = "FTS"
+    level: str = field(default="FTS", metadata={"choices": tuple(LEVELS)})
     lubrication: bool = True
     lubrication_cutoff: float = 2.0
     min_gap: float = 1e-8
@@ -91,8 +87,7 @@ class HydroModel:
     rigid_min_gap: float = 1e-6
 
     def __post_init__(self) -> None:
-        if self.level not in LEVELS:
-            raise ValueError(f"level must be one of {LEVELS}, got {self.level!r}")
+        levels.level(self.level)  # ValueError naming the valid levels
         if not isinstance(self.lubrication, (bool, np.bool_)):
             raise ValueError(f"lubrication must be a bool, got {self.lubrication!r}")
         if not (np.isfinite(self.lubrication_cutoff) and self.lubrication_cutoff > 0):
@@ -106,195 +101,6 @@ class HydroModel:
             raise ValueError(f"overlap_tol must be in [0, 1) (units of a), got {self.overlap_tol}")
         if not (np.isfinite(self.rigid_min_gap) and self.min_gap <= self.rigid_min_gap < 0.1):
             raise ValueError(f"rigid_min_gap must be in [min_gap, 0.1) (units of a), got {self.rigid_min_gap}")
-
-
-def dofs_per_sphere(level: str) -> int:
-    """Unknowns per sphere: F -> 3 (U), FT -> 6 (U, Omega), FTS -> 11 (U, Omega, e)."""
-    return {"F": 3, "FT": 6, "FTS": 11}[level]
-
-
-def global_indices(n: int, level: str) -> np.ndarray:
-    """(n, k) array: the global matrix indices of sphere i's k unknowns, in local order.
-
-    F: 3i..3i+2.  FT: 6i..6i+5.  FTS: 6i..6i+5 then 6n+5i..6n+5i+4.
-    """
-    i = np.arange(n)[:, None]
-    if level == "F":
-        return 3 * i + np.arange(3)
-    if level == "FT":
-        return 6 * i + np.arange(6)
-    return np.hstack([6 * i + np.arange(6), 6 * n + 5 * i + np.arange(5)])
-
-
-# local indices of sphere 1 and sphere 2 inside a 22x22 two-sphere block, per level
-_PAIR_LOCAL = {
-    "F": (np.arange(0, 3), np.arange(6, 9)),
-    "FT": (np.arange(0, 6), np.arange(6, 12)),
-    "FTS": (np.r_[0:6, 12:17], np.r_[6:12, 17:22]),
-}
-
-
-def rotation_taking_z_to(d: np.ndarray) -> np.ndarray:
-    """(P,3,3) proper rotations Q with Q e_z = d (d: (P,3) unit vectors).
-
-    Rodrigues form Q = I + [k]x + [k]x^2 /(1 + c), k = e_z x d, c = d_z; the
-    antiparallel case d = -e_z uses a rotation by pi about e_x.
-    """
-    d = np.asarray(d, dtype=float)
-    c = d[:, 2]
-    k = np.stack([-d[:, 1], d[:, 0], np.zeros_like(c)], axis=1)  # e_z x d
-    K = np.zeros((d.shape[0], 3, 3))
-    K[:, 0, 2], K[:, 1, 2] = k[:, 1], -k[:, 0]
-    K[:, 2, 0], K[:, 2, 1] = -k[:, 1], k[:, 0]
-    K[:, 0, 1], K[:, 1, 0] = -k[:, 2], k[:, 2]
-    anti = c < -1 + 1e-12
-    denom = np.where(anti, 1.0, 1.0 + c)
-    Q = np.eye(3) + K + (K @ K) / denom[:, None, None]
-    if np.any(anti):
-        Q[anti] = np.diag([1.0, -1.0, -1.0])
-    return Q
-
-
-def rotation_5(Q: np.ndarray) -> np.ndarray:
-    """Induced rotation of 5-vectors: Q5[m, n] = B^m : (Q B^n Q^T), shape (P,5,5)."""
-    QBQ = Q[:, None] @ BASIS[None] @ np.swapaxes(Q, 1, 2)[:, None]  # (P,5,3,3): Q B^n Q^T
-    return np.swapaxes(QBQ.reshape(-1, 5, 9) @ BASIS.reshape(5, 9).T, 1, 2)
-
-
-def _rotate_pair_blocks(blocks_z: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Rotate (P,22,22) two-sphere blocks computed along e_z to lie along d."""
-    Q = rotation_taking_z_to(d)
-    Q5 = rotation_5(Q)
-    P = d.shape[0]
-    T = np.zeros((P, 22, 22))
-    for k in range(4):
-        T[:, 3 * k:3 * k + 3, 3 * k:3 * k + 3] = Q
-    T[:, 12:17, 12:17] = Q5
-    T[:, 17:22, 17:22] = Q5
-    return T @ blocks_z @ np.swapaxes(T, 1, 2)
-
-
-def pair_correction_blocks(s: np.ndarray, d: np.ndarray, level: str, *, direct: bool = False) -> np.ndarray:
-    """Lubrication corrections R2B_exact - R2B_inf for pairs at separations s along d.
-
-    Returns (P, 22, 22) in the two-sphere layout; entries outside ``level``'s
-    unknowns are zero.  R2B_inf is the inverse of the pair's far-field
-    mobility *at the same level* (DBB eq 2.17), so that for two spheres
-    M_inf^-1 + correction = R2B_exact restricted to the level.
-
-    The correction is axisymmetric about d, so it is fixed by 22 scalar
-    functions of s (the Jeffrey-Onishi forms).  By default they come from
-    :class:`CorrectionTable` (a cubic spline of xi * Delta X in log xi, which
-    follows the 1/xi and log(1/xi) singularities; its error against the direct
-    evaluation is tested); ``direct=True`` evaluates two_sphere.resistance_scalars
-    and inverts the pair mobility for every pair instead.
-    """
-    s = np.asarray(s, dtype=float)
-    if direct or np.any(s - 2.0 > _XI_HI) or np.any(s - 2.0 < _XI_LO):
-        dx = _correction_scalars_direct(s, level)
-    else:
-        dx = correction_table(level)(s)
-    blocks_z = (dx @ _templates()).reshape(-1, 22, 22)
-    return _rotate_pair_blocks(blocks_z, d)
-
-
-def _templates() -> np.ndarray:
-    """(22, 484): the aligned (d = e_z) two-sphere blocks of each unit J&O scalar."""
-    global _TEMPLATES
-    if _TEMPLATES is None:
-        ez = np.tile([0.0, 0.0, 1.0], (22, 1))
-        _TEMPLATES = two_sphere.assemble_pair_blocks(ez, two_sphere.TwoSphereScalars.from_array(np.eye(22)))
-        _TEMPLATES = _TEMPLATES.reshape(22, 484)
-    return _TEMPLATES
-
-
-_TEMPLATES = None
-# scalars (in SCALAR_NAMES order) that exist at each level
-_LEVEL_SCALARS = {
-    "F": [n.startswith(("XA", "YA")) for n in two_sphere.SCALAR_NAMES],
-    "FT": [n[:2] in ("XA", "YA", "YB", "XC", "YC") for n in two_sphere.SCALAR_NAMES],
-    "FTS": [True] * 22,
-}
-
-
-def _pair_scalars_direct(s: np.ndarray, level: str):
-    """J&O-normalised scalars (P, 22) of (R2B_exact - R2B_inf, R2B_inf) at ``level`` (direct evaluation)."""
-    exact = two_sphere.resistance_scalars(s).as_array().T  # (P, 22)
-    exact = exact * np.asarray(_LEVEL_SCALARS[level], dtype=float)
-    inf = _farfield_scalars_direct(s, level)
-    return exact - inf, inf
-
-
-def _farfield_scalars_direct(s: np.ndarray, level: str) -> np.ndarray:
-    """(P, 22) J&O-normalised scalars of R2B_inf = inverse RPY pair mobility (any s > 0)."""
-    sel = _PAIR_SEL[level]
-    r_inf = np.zeros((s.size, 22, 22))
-    r_inf[:, sel[:, None], sel[None, :]] = np.linalg.inv(farfield.pair_mobility(s, level))
-    return two_sphere.scalars_from_pair_blocks(r_inf).as_array().T
-
-
-def _correction_scalars_direct(s: np.ndarray, level: str) -> np.ndarray:
-    """(P, 22) J&O-normalised scalars of R2B_exact - R2B_inf at ``level`` (direct evaluation)."""
-    return _pair_scalars_direct(s, level)[0]
-
-
-_XI_LO, _XI_HI, _NT = 1e-9, 12.0, 6000
-
-
-class CorrectionTable:
-    """Splines of the pair scalars: f_k(t) = xi * X_k(xi), t = ln xi, for the correction
-    R2B_exact - R2B_inf (columns 0..21) and for R2B_inf itself (columns 22..43).
-
-    xi * (g1/xi + g2 log(1/xi) + g3 xi log(1/xi) + regular) is smooth in
-    t = ln xi, so a cubic spline on a uniform t grid (6000 nodes over
-    1e-9 <= xi <= 12) interpolates it to ~1e-7 relative (tested against the
-    direct evaluation); X = f / xi.  Generated at first use from
-    two_sphere.resistance_scalars (the exact functions) and
-    farfield.pair_mobility (the RPY pair), per level.
-    """
-
-    def __init__(self, level: str):
-        from scipy.interpolate import CubicSpline
-
-        self.level = level
-        self.t = np.linspace(np.log(_XI_LO), np.log(_XI_HI), _NT)
-        xi = np.exp(self.t)
-        delta, inf = _pair_scalars_direct(2.0 + xi, level)
-        f = xi[:, None] * np.hstack([delta, inf])
-        c = CubicSpline(self.t, f, axis=0, bc_type="not-a-knot").c  # (4, NT-1, 44)
-        self.c = np.ascontiguousarray(c)
-        self.h = self.t[1] - self.t[0]
-
-    def evaluate(self, s: np.ndarray, cols: slice) -> np.ndarray:
-        xi = np.asarray(s, dtype=float) - 2.0
-        t = np.log(xi)
-        k = np.clip(((t - self.t[0]) / self.h).astype(np.intp), 0, _NT - 2)
-        u = (t - self.t[k])[:, None]
-        c = self.c[:, :, cols]
-        f = ((c[0, k] * u + c[1, k]) * u + c[2, k]) * u + c[3, k]
-        return f / xi[:, None]
-
-    def __call__(self, s: np.ndarray) -> np.ndarray:
-        """(P, 22) correction scalars R2B_exact - R2B_inf."""
-        return self.evaluate(s, slice(0, 22))
-
-    def farfield(self, s: np.ndarray) -> np.ndarray:
-        """(P, 22) scalars of R2B_inf (the inverse RPY pair mobility)."""
-        return self.evaluate(s, slice(22, 44))
-
-
-_TABLES: dict = {}
-
-
-def correction_table(level: str) -> CorrectionTable:
-    """The (cached) :class:`CorrectionTable` of a level."""
-    tab = _TABLES.get(level)
-    if tab is None:
-        tab = _TABLES[level] = CorrectionTable(level)
-    return tab
-
-
-_PAIR_SEL = {"F": np.r_[0:3, 6:9], "FT": np.arange(12), "FTS": np.arange(22)}
 
 
 @dataclass(frozen=True)
@@ -388,17 +194,17 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
 
     Identical to the general path (same model, same regularisation):
     R = R2B_inf(s) [+ R2B_exact(s_eff) - R2B_inf(s_eff) when lubricated], both
-    from :class:`CorrectionTable` (direct evaluation beyond its range).
+    from ``lubrication.CorrectionTable`` (direct evaluation beyond its range).
     """
     lvl = model.level
     rvec = x[1] - x[0]
     r = float(np.linalg.norm(rvec))
     d = (rvec / r)[None, :]
     s = np.array([r])
-    if 2.0 + _XI_LO <= r <= 2.0 + _XI_HI:
+    if 2.0 + XI_LO <= r <= 2.0 + XI_HI:
         sc = correction_table(lvl).farfield(s)
     else:
-        sc = _farfield_scalars_direct(s, lvl)
+        sc = farfield_scalars_direct(s, lvl)
     pairs = np.zeros((0, 2), dtype=np.intp)
     gaps = np.zeros(0)
     n_reg = 0
@@ -408,14 +214,15 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
         if bodies is not None and np.asarray(bodies)[0] == np.asarray(bodies)[1]:
             floor = model.rigid_min_gap
         s_eff = np.array([max(r, 2.0 + floor)])
-        sc = sc + (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= _XI_HI
-                   else _correction_scalars_direct(s_eff, lvl))
+        sc = sc + (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
+                   else correction_scalars_direct(s_eff, lvl))
         pairs = np.array([[0, 1]], dtype=np.intp)
         gaps = np.array([gap])
         n_reg = int(gap < floor)
-    blocks = _rotate_pair_blocks((sc @ _templates()).reshape(1, 22, 22), d)[0]
-    sel = np.concatenate(_PAIR_LOCAL[lvl])  # sphere 1's then sphere 2's unknowns, 22-layout
-    gi = global_indices(2, lvl).ravel()
+    blocks = pair_blocks_from_scalars(sc, d)[0]
+    lv = levels.level(lvl)
+    sel = np.concatenate(lv.pair_local)  # sphere 1's then sphere 2's unknowns, 22-layout
+    gi = global_indices(2, lv).ravel()
     R = np.empty((sel.size, sel.size))
     R[np.ix_(gi, gi)] = blocks[np.ix_(sel, sel)]
     return GrandResistance(R, lvl, pairs, gaps, n_reg)
@@ -447,15 +254,18 @@ def _tril_cache(b: int):
 
 
 def _scatter_pairs(R: np.ndarray, blocks: np.ndarray, pairs: np.ndarray, n: int, level: str) -> None:
-    """Add two-sphere blocks into the global matrix (no Python loop over pairs).
+    """Add two-sphere blocks (P, 22, 22) into the global matrix (no Python loop over pairs).
 
-    Off-diagonal sphere blocks (i, j) are unique per pair (i < j, pairs unique) and are
-    added by flat fancy indexing into R's memory; the self blocks (i, i) accumulate over
-    pairs and are summed per sphere by a sorted segment sum (np.add.reduceat; same sums
-    as np.add.at, which is much slower), then added once per sphere.
+    ``level``'s unknowns (``levels.Level.pair_local``) are taken from each block and
+    added at ``global_indices(n, level)``.  Off-diagonal sphere blocks (i, j) are unique
+    per pair (i < j, pairs unique) and are added by flat fancy indexing into R's memory;
+    the self blocks (i, i) accumulate over pairs and are summed per sphere by a sorted
+    segment sum (np.add.reduceat; same sums as np.add.at, which is much slower), then
+    added once per sphere.
     """
-    l1, l2 = _PAIR_LOCAL[level]
-    gi = global_indices(n, level)
+    lv = levels.level(level)
+    l1, l2 = lv.pair_local
+    gi = global_indices(n, lv)
     I, J = gi[pairs[:, 0]], gi[pairs[:, 1]]  # (P, k)
     b11 = blocks[:, l1[:, None], l1[None, :]]
     b12 = blocks[:, l1[:, None], l2[None, :]]
@@ -484,101 +294,17 @@ def _scatter_pairs(R: np.ndarray, blocks: np.ndarray, pairs: np.ndarray, n: int,
 
 
 # ----------------------------------------------------------------------------- FT system
-@dataclass(frozen=True)
-class FTSystem:
-    """What :func:`mobility_solve` needs of the grand resistance R, without forming R.
-
-    With R = M_inf^-1 + C (DBB eq 2.17; C = sum over pairs of R2B_exact - R2B_inf):
-
-    * ``rff``: the dense (kN x kN) block R_FU = [M_inf^-1]_FF + C_FF, lubrication included
-      (k = 3, 6, 6 for F, FT, FTS).  This is the matrix that is factorised to solve eq 3.
-    * :meth:`apply_fe`, :meth:`apply_se`, :meth:`apply_su`, :meth:`stresslet`: the products
-      R_FE e, R_SE e, R_SU v (FTS only; e, v flat 5N / 6N vectors, ARCHITECTURE layout).
-      On the fast path they apply M_inf^-1 through its Cholesky factor (two triangular
-      solves, O(N^2)) and the pair blocks of C directly (O(P)).
-
-    ``factor`` (fast path): the lower Cholesky factor L of the permuted far-field
-    mobility P M_inf P^T = L L^T, P = [S; FT] (Fortran order, only the lower triangle is
-    meaningful).  ``full`` (reference path, N = 2, levels F and FT): the full R of
-    :func:`grand_resistance`; then every product is a slice of it.
-    """
-
-    rff: np.ndarray
-    level: str
-    n: int
-    pairs: np.ndarray
-    gaps: np.ndarray
-    n_regularised: int
-    factor: Optional[np.ndarray] = None
-    pair_blocks: Optional[np.ndarray] = None  # (P, 22, 22) pair corrections, two-sphere layout
-    pair_index: Optional[np.ndarray] = None  # (P, 22) global index of each of their 22 unknowns
-    full: Optional[np.ndarray] = None
-
-    def apply(self, w: np.ndarray) -> np.ndarray:
-        """R w for a full (11N,) vector w (FTS): M_inf^-1 w by dpotrs + C w pair by pair."""
-        self._need_s()
-        w = np.asarray(w, dtype=float)
-        if self.full is not None:
-            return self.full @ w
-        n6 = 6 * self.n
-        wp = np.concatenate([w[n6:], w[:n6]])  # permuted order [S; FT]
-        z, info = lapack.dpotrs(self.factor, wp, lower=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
-        n5 = 5 * self.n
-        out = np.concatenate([z[n5:], z[:n5]])
-        if self.pair_blocks is not None:
-            loc = np.matmul(self.pair_blocks, w[self.pair_index][:, :, None])
-            out += np.bincount(self.pair_index.ravel(), weights=loc.ravel(), minlength=out.size)
-        return out
-
-    def apply_fe(self, e: np.ndarray) -> np.ndarray:
-        """R_FE e (6N,) for a flat strain vector e (5N,)."""
-        n6 = 6 * self.n
-        if self.full is not None:
-            self._need_s()
-            return self.full[:n6, n6:] @ e
-        return self.apply(np.concatenate([np.zeros(n6), e]))[:n6]
-
-    def apply_se(self, e: np.ndarray) -> np.ndarray:
-        """R_SE e (5N,)."""
-        n6 = 6 * self.n
-        if self.full is not None:
-            self._need_s()
-            return self.full[n6:, n6:] @ e
-        return self.apply(np.concatenate([np.zeros(n6), e]))[n6:]
-
-    def apply_su(self, v: np.ndarray) -> np.ndarray:
-        """R_SU v (5N,) for a flat (U, Omega) vector v (6N,)."""
-        n6 = 6 * self.n
-        if self.full is not None:
-            self._need_s()
-            return self.full[n6:, :n6] @ v
-        return self.apply(np.concatenate([v, np.zeros(5 * self.n)]))[n6:]
-
-    def stresslet(self, e: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """R_SE e - R_SU v (5N,), one product R [-v; e]; with e = e_inf, v = V - V_inf it is S_H (eq 2)."""
-        n6 = 6 * self.n
-        if self.full is not None:
-            self._need_s()
-            return self.full[n6:, n6:] @ e - self.full[n6:, :n6] @ v
-        return self.apply(np.concatenate([-np.asarray(v, dtype=float), e]))[n6:]
-
-    def _need_s(self) -> None:
-        if self.level != "FTS":
-            raise ValueError(f"level {self.level!r} has no stresslet (S) block")
-
-
 FT_METHODS = ("auto", "full")
 
 
 def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "auto") -> FTSystem:
-    """The FT part of the grand resistance for dimensionless centres x (N,3), see :class:`FTSystem`.
+    """The FT part of the grand resistance for dimensionless centres x (N,3): an ``ftsystem.FTSystem``.
 
     DBB eq 2.17, R = M_inf^-1 + C, partitioned by [FT; S] unknowns.  Only R_FF is needed
     as a matrix (it is factorised in :func:`mobility_solve` together with the lubrication,
     the paper's eq 3); R_FE, R_SE, R_SU only act on vectors (eqs 2-3).  So at level FTS
-    (method "auto", N != 2) the full inverse of M_inf is never formed:
+    (method "auto", N != 2) the full inverse of M_inf is never formed
+    (``ftsystem.FactoredFTSystem``):
 
     1. one Cholesky factorisation (dpotrf) of the permuted mobility
            P M_inf P^T = [[M_SS, M_SF], [M_FS, M_FF]] = L L^T,  L = [[L11, 0], [L21, L22]];
@@ -591,18 +317,19 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
 
     Identical to slicing :func:`grand_resistance` up to round-off (tested).  Levels F
     and FT have no S block, N = 2 has its own closed form, and method="full" forces it:
-    these slice :func:`grand_resistance` (the reference path).
+    these slice :func:`grand_resistance` (the reference path, ``ftsystem.DenseFTSystem``).
     """
     if method not in FT_METHODS:
         raise ValueError(f"method must be one of {FT_METHODS}, got {method!r}")
     x = np.ascontiguousarray(x, dtype=float)
     n = x.shape[0]
     lvl = model.level
-    if method == "full" or lvl != "FTS" or n == 2:
+    lv = levels.level(lvl)
+    if method == "full" or not lv.has_stresslet or n == 2:
         gr = grand_resistance(x, model, bodies=bodies)
-        k = 3 if lvl == "F" else 6
-        return FTSystem(rff=gr.matrix[: k * n, : k * n], level=lvl, n=n, pairs=gr.pairs, gaps=gr.gaps,
-                        n_regularised=gr.n_regularised, full=gr.matrix)
+        k = lv.ft_unknowns
+        return DenseFTSystem(rff=gr.matrix[: k * n, : k * n], level=lvl, n=n, pairs=gr.pairs, gaps=gr.gaps,
+                             n_regularised=gr.n_regularised, full=gr.matrix)
     check_overlap(x, model)
     n5, n6 = 5 * n, 6 * n
     M = farfield.grand_mobility(x, "FTS")
@@ -628,10 +355,10 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
     pidx = None
     if blocks is not None:
         _scatter_pairs(Rff, blocks, pairs, n, "FT")  # FT-FT sub-blocks of the FTS blocks
-        l1, l2 = _PAIR_LOCAL["FTS"]
-        gi = global_indices(n, "FTS")
+        l1, l2 = lv.pair_local
+        gi = global_indices(n, lv)
         pidx = np.empty((pairs.shape[0], 22), dtype=np.intp)
         pidx[:, l1] = gi[pairs[:, 0]]
         pidx[:, l2] = gi[pairs[:, 1]]
-    return FTSystem(rff=Rff, level=lvl, n=n, pairs=pairs, gaps=gaps, n_regularised=n_reg,
-                    factor=c, pair_blocks=blocks, pair_index=pidx)
+    return FactoredFTSystem(rff=Rff, level=lvl, n=n, pairs=pairs, gaps=gaps, n_regularised=n_reg,
+                            factor=c, pair_blocks=blocks, pair_index=pidx)

@@ -37,17 +37,19 @@ down to ``HydroModel.min_gap`` (units of a).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 import scipy.linalg as sla
 
 from ..flows import LinearFlow, Quiescent
+from . import levels
 from .basis import from_5, to_5
-from .resistance import FTSystem, HydroModel, dofs_per_sphere, ft_system
+from .ftsystem import FTSystem
+from .resistance import HydroModel, ft_system
 
-__all__ = ["MobilityResult", "mobility_solve", "HydroModel", "rigid_body_map"]
+__all__ = ["MobilityResult", "mobility_solve", "HydroModel", "BodyMap", "rigid_body_map"]
 
 #: how :func:`mobility_solve` obtains R_FU, R_FE, R_SE, R_SU (``resistance.ft_system``):
 #: "auto" = the fast path (no full inverse of M_inf at level FTS), "full" = slices of
@@ -79,7 +81,6 @@ class MobilityResult:
     min_gap: float = float("inf")
     residual: float = 0.0
     factorisation: str = "cholesky"
-    extra: dict = field(default_factory=dict)
 
 
 def _as_vectors(name: str, v, n: int) -> np.ndarray:
@@ -93,14 +94,25 @@ def _as_vectors(name: str, v, n: int) -> np.ndarray:
     return a
 
 
-def rigid_body_map(x: np.ndarray, bodies: np.ndarray):
-    """Sphere-to-body kinematics.
+@dataclass(frozen=True)
+class BodyMap:
+    """Sphere-to-body kinematics (:func:`rigid_body_map`); B bodies, N spheres.
 
-    Returns (order, starts, centres, r): spheres sorted by body (``order``),
-    the start index of each body in that order, body centres (B,3) = mean of
-    their sphere centres, and r = x - centre of own body (N,3).
-    Body ids may be any integers; bodies are numbered by sorted unique id.
+    inv (N,): the body number (0..B-1) of each sphere; bodies are numbered by sorted
+    unique id.  order (N,): the spheres sorted by body (stable).  starts (B,): the
+    index in ``order`` where each body's spheres start.  centres (B,3): body centres,
+    the mean of their sphere centres (equal spheres).  r (N,3): x - centre of own body.
     """
+
+    inv: np.ndarray
+    order: np.ndarray
+    starts: np.ndarray
+    centres: np.ndarray
+    r: np.ndarray
+
+
+def rigid_body_map(x: np.ndarray, bodies: np.ndarray) -> BodyMap:
+    """Sphere-to-body kinematics of centres x (N,3) grouped by ``bodies`` (N,), any integer ids."""
     ids, inv = np.unique(bodies, return_inverse=True)
     order = np.argsort(inv, kind="stable")
     counts = np.bincount(inv)
@@ -108,7 +120,7 @@ def rigid_body_map(x: np.ndarray, bodies: np.ndarray):
     centres = np.zeros((ids.size, 3))
     np.add.at(centres, inv, x)
     centres /= counts[:, None]
-    return inv, order, starts, centres, x - centres[inv]
+    return BodyMap(inv=inv, order=order, starts=starts, centres=centres, r=x - centres[inv])
 
 
 def _cross_matrix(r: np.ndarray) -> np.ndarray:
@@ -190,7 +202,8 @@ def mobility_solve(
     T = _as_vectors("torques", torques, n)
     a, mu = float(radius), float(viscosity)
     lvl = model.level
-    k = 3 if lvl == "F" else 6
+    lv = levels.level(lvl)
+    k = lv.ft_unknowns  # velocity unknowns per sphere: U, or (U, Omega)
 
     # --- dimensionless (a = mu = 1, time unit 1 s) ---
     x = X / a
@@ -200,17 +213,17 @@ def mobility_solve(
     e5 = to_5(E)
     gr: FTSystem = ft_system(x, model, bodies=bodies, method=FT_SYSTEM_METHOD)
     Rff = gr.rff
-    if lvl == "FTS":
+    if lv.has_stresslet:
         ev = np.tile(e5, n)
         rfe_e = gr.apply_fe(ev)
     else:
         rfe_e = None
 
     def sphere_load(Fs, Ts):
-        return (np.hstack([Fs, Ts]) if k == 6 else Fs).ravel()
+        return (np.hstack([Fs, Ts]) if lv.has_rotation else Fs).ravel()
 
     if bodies is None:
-        if lvl == "F" and np.any(T != 0):
+        if not lv.has_rotation and np.any(T != 0):
             raise ValueError("level 'F' does not resolve rotation: free spheres must be torque-free "
                              "(use level 'FT' or 'FTS', or group spheres into bodies)")
         if body_forces is not None or body_torques is not None:
@@ -224,7 +237,7 @@ def mobility_solve(
         y, how, res = _spd_solve(Rff, b)
         dv = y.reshape(n, k)
         U = dv[:, :3] + flow.velocity(x)  # flow.velocity is linear: u(x/a) = u(X)/a
-        Om = dv[:, 3:6] + Om_inf if k == 6 else np.tile(Om_inf, (n, 1))
+        Om = dv[:, 3:6] + Om_inf if lv.has_rotation else np.tile(Om_inf, (n, 1))
         dV = y
         body_out = (None, None, None)
     else:
@@ -233,13 +246,14 @@ def mobility_solve(
         bodies = np.asarray(bodies)
         if bodies.shape != (n,):
             raise ValueError(f"bodies must have shape ({n},), got {bodies.shape}")
-        inv, order, starts, Xb, r = rigid_body_map(x, bodies)
+        bm = rigid_body_map(x, bodies)
+        inv, order, starts, Xb, r = bm.inv, bm.order, bm.starts, bm.centres, bm.r
         B = Xb.shape[0]
         # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion.
         J = np.zeros((n, k, 6))
         J[:, :3, :3] = np.eye(3)
         J[:, :3, 3:] = -_cross_matrix(r)
-        if k == 6:
+        if lv.has_rotation:
             J[:, 3:, 3:] = np.eye(3)
         # Sigma^T R Sigma without forming Sigma: reduce spheres of each body (contiguous after sorting).
         Rs = Rff.reshape(n, k, n, k)[order][:, :, order]
@@ -249,7 +263,7 @@ def mobility_solve(
         JRS = np.einsum("iad,iaBc->idBc", Js, RS)  # (n,6,B,6)
         K = np.add.reduceat(JRS, starts, axis=0).reshape(6 * B, 6 * B)
         K = 0.5 * (K + K.T)
-        if lvl == "F":
+        if not lv.has_rotation:
             # level F resolves no sphere rotation: give each sphere its own Stokes rotational
             # resistance 8 pi (a = mu = 1), so a one-sphere body is defined (it turns at
             # Omega_inf + T/(8 pi mu a^3)) and larger bodies feel their spheres' rotational drag.
@@ -269,7 +283,7 @@ def mobility_solve(
         bt = _as_vectors("body_torques", body_torques, B) / (mu * a ** 3)
         bb[:, :3] += bf
         bb[:, 3:] += bt
-        if lvl == "F" and np.any(T != 0):
+        if not lv.has_rotation and np.any(T != 0):
             # sphere torques at level F act on the body directly (no sphere rotation unknowns)
             np.add.at(bb[:, 3:], inv, Tt)
         y, how, res = _spd_solve(K, bb.ravel())
@@ -282,7 +296,7 @@ def mobility_solve(
         body_out = (Ub * a, Omb, Xb * a)
 
     S = None
-    if lvl == "FTS":
+    if lv.has_stresslet:
         s5 = gr.stresslet(ev, dV).reshape(n, 5)  # R_SE e_inf - R_SU (V - V_inf)
         S = from_5(s5) * mu * a ** 3
     min_gap = float(gr.gaps.min() * a) if gr.gaps.size else float("inf")

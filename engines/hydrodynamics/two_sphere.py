@@ -34,18 +34,20 @@ Z^M_11 = 1 and all other scalars 0 (s -> infinity).  Validity: s >= 2; accuracy
 for s from 2 + 1e-8 to infinity.  s == 2 exactly returns +-inf for the
 scalars with 1/xi or log(1/xi) terms.
 
-How the values are computed (see _generate_two_sphere_table.py for details)
---------------------------------------------------------------------------
+How the values are computed (the table's generator, _generate_two_sphere_table.py, has the details)
+-----------------------------------------------------------------------------------------------
 scalar(s) = singular(s) + regular(s), xi = s - 2, t = 1/s, u = 4 t^2:
   * singular part: g1 phi1 + g2 phi2 + g3 phi3 with the near-contact
     coefficients g of [T23] eqs 16-46 and closed-form basis functions
     (even series: 1/(1-u), -log(1-u), -(1-u) log(1-u); odd series: 2t/(1-u),
-    2 atanh(2t), -2t (1-u) log(1-u)), i.e. g1/xi + g2 log(1/xi) + g3 xi log(1/xi) + regular;
+    2 atanh(2t), -2t (1-u) log(1-u); ``near_contact.singular_terms``),
+    i.e. g1/xi + g2 log(1/xi) + g3 xi log(1/xi) + regular;
   * regular part: the Jeffrey-Onishi far-field series (320 terms, recurrences of
     [JO84]/[J92] as corrected by [T23]) with those basis functions' own Taylor
     series subtracted, tabulated for 2.08 <= s <= 8 (cubic Hermite in t, values
     and exact derivatives), a fitted asymptotic model c0 + c1 xi + c2 xi^2 log xi
-    + ... for xi < 0.08, and the raw series (31 terms) for s > 8.
+    + ... for xi < 0.08 (``near_contact.fit_basis``), and the raw series (31 terms)
+    for s > 8.
   * X^C: exact bispherical solution [KK91 sec 11.3],
     X^C_11 = sinh^3(al) sum_{n>=0} csch^3((2n+1) al), X^C_12 = -sinh^3(al) sum_{n>=1} csch^3(2n al),
     s = 2 cosh(al); contact values 7 zeta(3)/8 and -zeta(3)/8 ([T23] eqs 26-27);
@@ -83,8 +85,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .basis import BASIS
-
-from ._generate_two_sphere_table import fit_basis as _generator_fit_basis  # noqa: E402
+from .near_contact import fit_basis, singular_terms
 
 __all__ = ["TwoSphereScalars", "SCALAR_NAMES", "resistance_scalars", "assemble_pair_blocks",
            "scalars_from_pair_blocks", "pair_resistance", "TABLE_PATH"]
@@ -202,18 +203,19 @@ def _table():
 
 def _singular(s):
     """(P, 22) singular parts g1 phi1 + g2 phi2 + g3 phi3 (module docstring), for s <= 8."""
-    T = _table()
     t = 1.0 / s
     xi = s - 2.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        omu = xi * (s + 2.0) * t * t
-        L = -np.log(omu)
-        phi3 = np.where(xi > 0, omu * L, 0.0)
-        ev = np.stack([1.0 / omu, L, phi3], axis=-1)                   # (P, 3)
-        od = np.stack([2.0 * t / omu, np.log1p(4.0 / xi), 2.0 * t * phi3], axis=-1)
+    omu = xi * (s + 2.0) * t * t
+    ev, od = singular_terms(xi, t, omu)                                # (P, 3) each
     if np.all(xi > 0):
+        T = _table()
         return ev @ T["g_even"] + od @ T["g_odd"]
-    # s == 2 exactly: avoid 0 * inf for the vanishing coefficients
+    return _singular_masked(ev, od)   # s == 2 exactly
+
+
+def _singular_masked(ev, od):
+    """(P, 22) sum_k g_k phi_k with the terms of vanishing g_k left out (no 0 * inf at xi = 0)."""
+    T = _table()
     g = T["g"]
     basis = np.where(T["odd"][None, :, None], od[:, None, :], ev[:, None, :])   # (P, 22, 3)
     with np.errstate(invalid="ignore"):
@@ -221,16 +223,11 @@ def _singular(s):
     return terms.sum(axis=-1)
 
 
-def _fit_basis(xi, n):
-    """The near-contact model basis of the table's fit: the generator's own definition."""
-    return _generator_fit_basis(np.asarray(xi, dtype=float), n)
-
-
 def _scalars_from_gap(xi):
     """(P, 22) scalars as a function of the gap xi = s - 2 >= 0 directly.
 
     For xi < 0.08 this evaluates the near-contact form ([T23] eqs 16-46 with the
-    fitted regular part) without forming s = 2 + xi, so gaps below double
+    fitted regular part, ``near_contact``) without forming s = 2 + xi, so gaps below double
     precision of s (xi < 1e-16) are representable; used e.g. to take the
     xi -> 0 limits of Batchelor's H and B, which converge like 1/log(1/xi).
     """
@@ -245,17 +242,9 @@ def _scalars_from_gap(xi):
     if near.any():
         x = xi[near]
         t = 1.0 / (2.0 + x)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            omu = x * (4.0 + x) * t * t
-            L = -np.log(omu)
-            phi3 = np.where(x > 0, omu * L, 0.0)
-            ev = np.stack([1.0 / omu, L, phi3], axis=-1)
-            od = np.stack([2.0 * t / omu, np.log1p(4.0 / x), 2.0 * t * phi3], axis=-1)
-        g = T["g"]
-        basis = np.where(T["odd"][None, :, None], od[:, None, :], ev[:, None, :])
-        with np.errstate(invalid="ignore"):
-            sing = np.where(g[None] != 0.0, basis * g[None], 0.0).sum(axis=-1)
-        out[near] = sing + _fit_basis(x, T["fit"].shape[1]) @ T["fit"].T
+        omu = x * (4.0 + x) * t * t                # 1 - 4 t^2 from the gap, no cancellation
+        ev, od = singular_terms(x, t, omu)
+        out[near] = _singular_masked(ev, od) + fit_basis(x, T["fit"].shape[1]) @ T["fit"].T
     return out
 
 
@@ -269,7 +258,7 @@ def _scalar_array(s):
     mid = ~(near | far)
     if near.any():
         sn = s[near]
-        out[near] = _singular(sn) + _fit_basis(xi[near], T["fit"].shape[1]) @ T["fit"].T
+        out[near] = _singular(sn) + fit_basis(xi[near], T["fit"].shape[1]) @ T["fit"].T
     if mid.any():
         allmid = bool(mid.all())
         sm = s if allmid else s[mid]

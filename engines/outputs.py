@@ -1,0 +1,116 @@
+"""Files a user keeps: CSV tables and their JSON sidecars, written atomically.
+
+One definition of how the project writes what it produces (pure module, no
+``yade``):
+
+* :func:`json_ready` / :func:`json_default`: numpy arrays and scalars as plain
+  JSON values (the same conversion is used for campaign fingerprints, so a
+  parameter record hashes the same wherever it is written);
+* :func:`plain`: a flat dict with numpy scalars unwrapped and NaN/inf as None
+  (JSON has no NaN);
+* :func:`write_sidecar`: ``FILE + '.json'`` beside an output, atomically;
+* :func:`write_csv_rows`: rows of dicts as CSV, floats as ``repr`` (exact round
+  trip), atomically;
+* :func:`write_frame`: a pandas DataFrame as CSV with 17 significant digits,
+  atomically.
+
+Atomic = written to a temporary file in the same folder, fsync'ed, then
+``os.replace``'d: a reader never sees half a file, and a killed writer leaves
+the previous file (or none) in place.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+from typing import Iterable, Sequence
+
+import numpy as np
+
+__all__ = ["json_default", "plain", "write_sidecar", "write_csv_rows", "write_frame", "atomic_write_text",
+           "sidecar_path"]
+
+
+def json_default(o):
+    """``json.dump(default=...)``: arrays as lists, numpy scalars as Python values, tuples as lists,
+    dataclass instances as dicts, anything else as ``str(o)``."""
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    if isinstance(o, tuple):
+        return list(o)
+    if dataclasses.is_dataclass(o) and not isinstance(o, type):
+        return dataclasses.asdict(o)
+    return str(o)
+
+
+def plain(d: dict) -> dict:
+    """A copy of a flat dict with numpy scalars unwrapped and non-finite floats as None."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
+
+
+def sidecar_path(path: str) -> str:
+    """The JSON sidecar of an output file: ``path + '.json'``."""
+    return os.fspath(path) + ".json"
+
+
+def atomic_write_text(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (tmp file in the same folder + fsync + os.replace)."""
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    tmp = os.path.join(d, f".{os.path.basename(path)}.tmp.{os.getpid()}")
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_sidecar(path: str, payload: dict) -> str:
+    """Write the parameters and model choices of output ``path`` to ``path + '.json'``; returns its name."""
+    side = sidecar_path(path)
+    atomic_write_text(side, json.dumps(payload, indent=2, sort_keys=True, default=json_default))
+    return side
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return str(v)
+
+
+def write_csv_rows(path: str, columns: Sequence[str], rows: Iterable[dict]) -> None:
+    """Write rows (dicts; missing cells empty, floats as repr) to the CSV ``path`` atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(columns))
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in columns])
+    atomic_write_text(path, buf.getvalue())
+
+
+def write_frame(path: str, frame) -> None:
+    """Write a pandas DataFrame to the CSV ``path`` (no index, 17 significant digits) atomically."""
+    atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g"))
