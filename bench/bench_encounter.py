@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
 import sys
@@ -32,10 +31,11 @@ import numpy as np  # noqa: E402
 
 from engines import __version__  # noqa: E402
 from engines.aggregates import builtin_aggregate  # noqa: E402
+from engines.aggregates.montecarlo import instant_sticking  # noqa: E402
 from engines.config import RunConfig  # noqa: E402
 from engines.dynamics import StepControl  # noqa: E402
-from engines.encounter import EncounterSetup  # noqa: E402
-from engines.montecarlo import instant_sticking  # noqa: E402
+from engines.encounter import EncounterSetup, StartPlacement  # noqa: E402
+from engines.outputs import write_sidecar  # noqa: E402
 
 
 def ballistic(n: int, a: float, seed: int):
@@ -48,7 +48,7 @@ def ballistic(n: int, a: float, seed: int):
 
 
 def run_case(name, agg_i, agg_j, setup, base: RunConfig, settings, fixed_short_steps):
-    from engines.yade_runs import run_encounter  # adapter: imports yade
+    from engines.yade.runs import run_encounter  # adapter: imports yade
     from yade import O
 
     rows = []
@@ -56,11 +56,11 @@ def run_case(name, agg_i, agg_j, setup, base: RunConfig, settings, fixed_short_s
                                                             max_strain_step=0.05))
     ref = run_encounter(agg_i, agg_j, setup, ref_cfg, trajectory=True)
     r_sum = ref.r_out_i + ref.r_out_j
-    end_ref = np.array([ref.trajectory[k][-1] for k in ("x_m", "y_m", "z_m")])
+    end_ref = ref.trajectory[["x_m", "y_m", "z_m"]].to_numpy()[-1]
 
     def record(label, ctl, run, steps=None, wall=None, extrapolated=False):
         o = run.outcome
-        end = np.array([run.trajectory[k][-1] for k in ("x_m", "y_m", "z_m")])
+        end = run.trajectory[["x_m", "y_m", "z_m"]].to_numpy()[-1]
         rows.append(dict(
             case=name, setting=label, scheme=ctl.scheme, dt_s=ctl.dt if ctl.scheme == "euler" else None,
             tol=ctl.tol if ctl.scheme == "heun" else None, max_strain_step=ctl.max_strain_step,
@@ -83,7 +83,8 @@ def run_case(name, agg_i, agg_j, setup, base: RunConfig, settings, fixed_short_s
     # the paper's fixed 1e-7 s: a shortened run, extrapolated to the reference duration
     ctl = StepControl(scheme="euler", dt=1e-7, dt_min=1e-12)
     cfg = dataclasses.replace(base, control=ctl)
-    short = dataclasses.replace(setup, max_strain=fixed_short_steps * 1e-7 * base.shear_rate)
+    short = dataclasses.replace(setup, stop=dataclasses.replace(
+        setup.stop, max_strain=fixed_short_steps * 1e-7 * base.shear_rate))
     t0 = time.perf_counter()
     run = run_encounter(agg_i, agg_j, short, cfg, trajectory=True)
     per_step = (time.perf_counter() - t0) / max(run.outcome.steps, 1)
@@ -102,7 +103,7 @@ def main(argv=None):
 
     base = RunConfig()
     a = base.radius
-    setup = EncounterSetup(x0=0.25, y0=0.5)
+    setup = EncounterSetup(StartPlacement(x0=0.25, y0=0.5))
     heun = [(f"heun tol={t:g}", StepControl(scheme="heun", dt=1e-3, tol=t, max_strain_step=m))
             for t, m in ([(1e-3, 1.0), (1e-4, 1.0)] if args.quick else
                          [(3e-3, 1.0), (1e-3, 1.0), (3e-4, 1.0), (1e-4, 1.0), (1e-5, 1.0), (1e-6, 0.2)])]
@@ -112,7 +113,8 @@ def main(argv=None):
                        base, heun + euler, 200 if args.quick else 2000)
     if not args.quick:
         ai, aj = ballistic(10, a, 1), ballistic(10, a, 2)
-        setup10 = dataclasses.replace(setup, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806))
+        setup10 = dataclasses.replace(setup, start=dataclasses.replace(
+            setup.start, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806)))
         r2, _ = run_case("10-10", ai, aj, setup10, base, heun[1:5], 200)
         rows += r2
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
@@ -124,8 +126,7 @@ def main(argv=None):
                              numpy=np.__version__, load=os.getloadavg()),
                 reference="heun tol=1e-7 a, max 0.05 strain per step",
                 errors="err_end_pos: |r_end - r_end_ref| / (R_i + R_j); err_min_gap_m: |min gap - ref| (m)")
-    with open(args.out + ".json", "w") as fh:
-        json.dump(meta, fh, indent=2, default=str)
+    write_sidecar(args.out, meta)
     cols = ["case", "setting", "outcome", "steps", "wall_s", "err_end_pos", "err_min_gap_m", "strain_end"]
     print(df[cols].to_string(index=False))
     return 0

@@ -4,17 +4,32 @@ Every field of a parameter dataclass becomes an option ``--prefix-field-name``
 (underscores -> dashes) with the dataclass default (the paper's Table 1) and
 a help text taken from the field's ``metadata['help']`` or from the class
 docstring line that starts with the field name.  Scripts never read
-``sys.argv`` at import time: they call :func:`add_dataclass_options` and
-:func:`dataclass_from_args` inside ``main(argv)``.
+``sys.argv`` at import time: they call the ``add_*`` functions and the
+``*_from_args`` builders inside ``main(argv)``.
+
+The run options every script shares (:func:`add_run_options`,
+:func:`config_from_args`): ``--shear-rate``, ``--density``, ``--flow``
+(RunConfig), ``--colloid-*`` (ColloidParams: Hamaker constant, radius, z0, E,
+nu, springs, van der Waals cutoff and retardation, viscosity), ``--hydro-*``
+(HydroModel: SD level, lubrication, cutoffs, minimum gap), ``--step-*``
+(StepControl: scheme, dt, tolerance).  The encounter's start plane and stop
+criteria: :func:`add_stop_options` (StopCriteria) and ``only=("upstream",)`` of
+StartPlacement.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import re
-from typing import Any, Type
+import sys
+from typing import Optional, Sequence, Type
 
-__all__ = ["add_dataclass_options", "dataclass_from_args", "str2bool"]
+__all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
+           "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv"]
+
+
+class InputError(ValueError):
+    """Bad command-line, table or file input, detected before any work has run."""
 
 
 def str2bool(v: str) -> bool:
@@ -42,33 +57,54 @@ def _field_help(cls, name: str) -> str:
     return ""
 
 
+def _option_type(tp: str):
+    if "bool" in tp:
+        return str2bool
+    if "Optional[float]" in tp or "float | None" in tp or ("None" in tp and "float" in tp):
+        return _float_or_none
+    if "float" in tp:
+        return float
+    if "int" in tp:
+        return int
+    if "tuple" in tp:
+        return _float_tuple
+    return str
+
+
+def _float_tuple(v: str) -> tuple:
+    try:
+        return tuple(float(t) for t in str(v).split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a comma list of numbers, got {v!r}") from None
+
+
 def add_dataclass_options(parser: argparse.ArgumentParser, cls: Type, prefix: str = "",
-                          skip: tuple = ()) -> None:
-    """Add one option per field of dataclass ``cls`` (defaults from the dataclass)."""
-    group = parser.add_argument_group(f"{cls.__name__} ({cls.__module__})")
+                          skip: Sequence[str] = (), only: Optional[Sequence[str]] = None,
+                          group=None, defaults: Optional[dict] = None) -> None:
+    """Add one option per field of dataclass ``cls`` (defaults from the dataclass).
+
+    skip: fields left out; only: the fields to add (None: all); group: an argument group to add
+    them to (default: a new group named after the class); defaults: command-line defaults that
+    differ from the dataclass's (field name -> value).  A field's ``metadata["choices"]`` becomes
+    the option's choices.
+    """
+    if group is None:
+        group = parser.add_argument_group(f"{cls.__name__} ({cls.__module__})")
     for f in dataclasses.fields(cls):
-        if f.name in skip or not f.init:
+        if f.name in skip or not f.init or (only is not None and f.name not in only):
             continue
         default = f.default if f.default is not dataclasses.MISSING else (
             f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
+        if defaults and f.name in defaults:
+            default = defaults[f.name]
         opt = "--" + (prefix + "-" if prefix else "") + f.name.replace("_", "-")
         helptext = f.metadata.get("help") or _field_help(cls, f.name)
         tp = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-        kwargs: dict[str, Any] = dict(default=default, dest=f"{prefix}__{f.name}", metavar=f.name.upper(),
-                                      help=f"{helptext} (default: {default!r})".replace("%", "%%"))
-        if "bool" in tp:
-            kwargs["type"] = str2bool
-        elif "Optional[float]" in tp or "float | None" in tp or "None" in tp and "float" in tp:
-            kwargs["type"] = _float_or_none
-        elif "float" in tp:
-            kwargs["type"] = float
-        elif "int" in tp:
-            kwargs["type"] = int
-        elif "tuple" in tp:
-            kwargs["type"] = lambda s: tuple(float(v) for v in s.split(","))
-        else:
-            kwargs["type"] = str
-        group.add_argument(opt, **kwargs)
+        choices = f.metadata.get("choices")
+        group.add_argument(opt, default=default, dest=f"{prefix}__{f.name}", type=_option_type(tp),
+                           metavar="{" + ",".join(choices) + "}" if choices else f.name.upper(),
+                           choices=tuple(choices) if choices else None,
+                           help=f"{helptext} (default: {default!r})".replace("%", "%%"))
 
 
 def dataclass_from_args(cls: Type, args: argparse.Namespace, prefix: str = "", **overrides):
@@ -80,3 +116,66 @@ def dataclass_from_args(cls: Type, args: argparse.Namespace, prefix: str = "", *
             values[f.name] = getattr(args, key)
     values.update(overrides)
     return cls(**values)
+
+
+_NESTED = (("colloids", "colloid"), ("hydro", "hydro"), ("control", "step"))
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """Every physical parameter and model choice of a run (engines.config.RunConfig), Table 1 defaults."""
+    from .colloids import ColloidParams
+    from .config import RunConfig
+    from .dynamics import StepControl
+    from .hydrodynamics import HydroModel
+
+    add_dataclass_options(p, RunConfig, skip=tuple(n for n, _ in _NESTED))
+    for cls, prefix in ((ColloidParams, "colloid"), (HydroModel, "hydro"), (StepControl, "step")):
+        add_dataclass_options(p, cls, prefix=prefix)
+
+
+def config_from_args(args: argparse.Namespace):
+    """The RunConfig of the options added by :func:`add_run_options` (validation runs)."""
+    from .colloids import ColloidParams
+    from .config import RunConfig
+    from .dynamics import StepControl
+    from .hydrodynamics import HydroModel
+
+    return dataclass_from_args(RunConfig, args,
+                               colloids=dataclass_from_args(ColloidParams, args, prefix="colloid"),
+                               hydro=dataclass_from_args(HydroModel, args, prefix="hydro"),
+                               control=dataclass_from_args(StepControl, args, prefix="step"))
+
+
+def add_stop_options(p, group=None) -> None:
+    """The encounter's stop criteria (engines.encounter.StopCriteria) and its start plane (``--upstream``)."""
+    from .encounter import StartPlacement, StopCriteria
+
+    if group is None:
+        group = p.add_argument_group("encounter start plane and stop criteria (engines.encounter)")
+    add_dataclass_options(p, StartPlacement, only=("upstream",), group=group)
+    add_dataclass_options(p, StopCriteria, group=group)
+
+
+def stop_from_args(args: argparse.Namespace):
+    """(upstream, StopCriteria) of the options added by :func:`add_stop_options`."""
+    from .encounter import StopCriteria
+
+    return getattr(args, "__upstream"), dataclass_from_args(StopCriteria, args)
+
+
+def parse_quat(text: str, name: str = "quaternion") -> tuple:
+    """A quaternion 'x,y,z,w' from the command line (InputError if it is not 4 numbers)."""
+    try:
+        q = tuple(float(v) for v in str(text).split(","))
+    except ValueError:
+        q = ()
+    if len(q) != 4:
+        raise InputError(f"{name} needs 4 numbers x,y,z,w, got {text!r}")
+    return q
+
+
+def yade_argv(argv=None) -> list:
+    """Arguments meant for the script, under ``yade -n -x script.py args`` or plain python."""
+    if argv is not None:
+        return list(argv)
+    return list(sys.argv[1:])

@@ -1,7 +1,8 @@
 """One bundle of every physical parameter and model choice of a run.
 
 Defaults are the paper's Table 1 (through ``ColloidParams``) and its shear
-rate; ``to_dict`` is what every JSON sidecar records.  Pure module.
+rate; ``to_dict`` is what every JSON sidecar records (and what a campaign's
+journal fingerprint hashes).  Pure module.
 """
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ import numpy as np
 from . import __version__
 from .colloids import ColloidParams
 from .dynamics import StepControl
-from .flows import SimpleShear
+from .flows import FLOWS, LinearFlow, named_flow
 from .hydrodynamics import HydroModel
+from .outputs import plain
 
 __all__ = ["RunConfig"]
 
@@ -23,8 +25,9 @@ __all__ = ["RunConfig"]
 class RunConfig:
     """Physics and numerics of one simulation (SI).
 
-    shear_rate: gamma of u_inf = gamma y e_z, 1/s (Table 1: 10).
+    shear_rate: rate of the background flow, 1/s: gamma of u_inf = gamma y e_z (Table 1: 10).
     density: particle and medium density, kg/m^3 (Table 1: 1000; inertialess model, recorded only).
+    flow: the background flow by name (engines.flows.FLOWS): simple-shear (the paper's eq 1) or extension.
     colloids: ColloidParams (A_H, a, z0, E, nu, k_t, k_phi, xi_max, phi_max, vdW cutoff and retardation, mu).
     hydro: HydroModel (SD level, lubrication, cutoffs, minimum gap).
     control: StepControl (scheme, dt, tolerance).
@@ -32,6 +35,7 @@ class RunConfig:
 
     shear_rate: float = 10.0
     density: float = 1000.0
+    flow: str = field(default="simple-shear", metadata={"choices": tuple(FLOWS)})
     colloids: ColloidParams = field(default_factory=ColloidParams)
     hydro: HydroModel = field(default_factory=HydroModel)
     control: StepControl = field(default_factory=StepControl)
@@ -41,6 +45,8 @@ class RunConfig:
             raise ValueError(f"shear_rate must be > 0 (1/s), got {self.shear_rate}")
         if not (np.isfinite(self.density) and self.density > 0):
             raise ValueError(f"density must be > 0 (kg/m^3), got {self.density}")
+        if self.flow not in FLOWS:
+            raise ValueError(f"flow must be one of {sorted(FLOWS)}, got {self.flow!r}")
 
     @property
     def radius(self) -> float:
@@ -51,8 +57,9 @@ class RunConfig:
         return self.colloids.viscosity
 
     @property
-    def flow(self):
-        return SimpleShear(self.shear_rate)
+    def undisturbed_flow(self) -> LinearFlow:
+        """The background flow u_inf (eq 1 for simple shear) at this run's rate."""
+        return named_flow(self.flow, self.shear_rate)
 
     def to_dict(self) -> dict:
         """Every parameter and model choice, JSON-ready (vdW cutoff in m or None)."""
@@ -60,19 +67,8 @@ class RunConfig:
             "version": __version__,
             "shear_rate": self.shear_rate,
             "density": self.density,
-            "flow": "simple shear u = gamma y e_z",
-            "colloids": _plain(dataclasses.asdict(self.colloids)),
-            "hydro": _plain(dataclasses.asdict(self.hydro)),
-            "control": _plain(dataclasses.asdict(self.control)),
+            "flow": FLOWS[self.flow].description,
+            "colloids": plain(dataclasses.asdict(self.colloids)),
+            "hydro": plain(dataclasses.asdict(self.hydro)),
+            "control": plain(dataclasses.asdict(self.control)),
         }
-
-
-def _plain(d):
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, (np.floating, np.integer)):
-            v = v.item()
-        if isinstance(v, float) and not np.isfinite(v):
-            v = None
-        out[k] = v
-    return out

@@ -1,96 +1,152 @@
-"""Two-aggregate encounter set-up and outcome criteria (the paper's section 2.3).
+"""Two-aggregate encounter: where it starts and when it ends (the paper's section 2.3).
 
-Pure kernel (no ``yade``).  Geometry, in the paper's frame (u_inf = gamma y e_z):
-aggregate i has its centre of mass at the origin; aggregate j starts at
-(x0, y0, z0) with x0, y0 given in units of R_out,i + R_out,j and
-z0 = -5 (R_out,i + R_out,j) by default (``upstream`` = 5).
+Pure kernel (no ``yade``).  One definition of each concept, used by every run,
+campaign, DEM realisation and command line (options are generated from these
+dataclasses by :mod:`engines.cli`):
 
-Outcomes (section 2.3):
-* ``aggregated``: the surface gap between any primary particle of i and any
-  of j falls below ``contact_gap`` (m).  Once the gap is a few nm the van der
-  Waals well (~1e4 kT at contact for Table 1) captures the pair irreversibly,
-  so the outcome does not depend on the exact threshold; the default, 2 nm,
-  is checked against 1 nm and 5 nm in tests/test_encounter.py.
-* ``missed``: j has passed i (z_j - z_i > 0) and z_j - z_i exceeds
-  ``miss_factor`` (R_out,i + R_out,j), default 2.
-* ``undetermined``: neither before the strain gamma t reaches ``max_strain``.
+* :class:`StartPlacement`: where the bodies start.  In the paper's frame
+  (u_inf = gamma y e_z) aggregate i has its centre of mass at the origin,
+  aggregate j starts at (x0, y0, z0) with x0, y0 in units of
+  R_out,i + R_out,j and z0 = -upstream (R_out,i + R_out,j) (paper: 5).
+* :class:`StopCriteria`: when an encounter ends and how it is classified:
+  - ``aggregated``: the surface gap between any primary particle of i and any
+    of j falls below ``contact_gap`` (m).  Once the gap is a few nm the van der
+    Waals well (~1e4 kT at contact for Table 1) captures the pair
+    irreversibly, so the outcome does not depend on the exact threshold; the
+    default, 2 nm, is checked against 1 nm and 5 nm in tests/test_yade_engine.py;
+  - ``missed``: j has passed i (z_j - z_i > 0) and z_j - z_i exceeds
+    ``miss_factor`` (R_out,i + R_out,j), default 2;
+  - ``undetermined``: neither before the strain gamma t reaches the strain
+    limit, or before ``max_steps`` steps.
+* :class:`EncounterSetup`: one encounter = a start placement + stop criteria.
+* :class:`EncounterMonitor` applies the criteria along a run;
+  :class:`EncounterOutcome` is its result.
 
 Units: SI (m, s) unless stated.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["EncounterSetup", "EncounterOutcome", "EncounterMonitor", "place_pair", "OUTCOMES"]
+__all__ = ["OUTCOMES", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
+           "EncounterMonitor", "place_pair"]
 
+#: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
+
+#: columns of an encounter's trajectory: time, j's centre of mass relative to i's (m), smallest gap (m)
+TRAJECTORY_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "min_gap_m")
+
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def _finite(owner: str, name: str, v) -> float:
+    if not np.isfinite(v):
+        raise ValueError(f"{owner}.{name} must be finite, got {v}")
+    return v
 
 
 @dataclass(frozen=True)
-class EncounterSetup:
-    """Initial placement and stopping criteria of one encounter.
+class StartPlacement:
+    """Where an encounter starts (paper sec 2.3, Fig 2).
 
-    x0, y0: start of j's centre of mass, units of R_out,i + R_out,j (paper: a 20x20 grid in [0,1]^2).
+    x0: start x of j's centre of mass, units of R_out,i + R_out,j (paper: a 20x20 grid in [0,1]^2).
+    y0: start y of j's centre of mass, units of R_out,i + R_out,j.
     upstream: z0 = -upstream (R_out,i + R_out,j) (paper: 5).
-    quat_i, quat_j: orientations (x, y, z, w), applied about each centre of mass.
-    contact_gap: surface gap (m) that counts as contact.
-    miss_factor: missed when z_j - z_i > miss_factor (R_out,i + R_out,j) (paper: 2).
-    max_strain: gamma t beyond which the outcome is 'undetermined'.  None (default): three
-        times the strain the undisturbed flow needs to carry j from its start to the miss
-        plane, 3 (upstream + miss_factor) / y0, bounded to [50, 20000].
+    quat_i: orientation of i as a quaternion (x, y, z, w), applied about its centre of mass.
+    quat_j: orientation of j as a quaternion (x, y, z, w), applied about its centre of mass.
     """
 
     x0: float = 0.25
     y0: float = 0.5
     upstream: float = 5.0
-    quat_i: tuple = (0.0, 0.0, 0.0, 1.0)
-    quat_j: tuple = (0.0, 0.0, 0.0, 1.0)
-    contact_gap: float = 2e-9
-    miss_factor: float = 2.0
-    max_strain: Optional[float] = None
+    quat_i: tuple = _IDENTITY
+    quat_j: tuple = _IDENTITY
 
     def __post_init__(self) -> None:
-        for name in ("x0", "y0", "upstream", "contact_gap", "miss_factor", "max_strain"):
-            v = getattr(self, name)
-            if v is None and name == "max_strain":
-                continue
-            if not np.isfinite(v):
-                raise ValueError(f"EncounterSetup.{name} must be finite, got {v}")
-        for name in ("upstream", "contact_gap", "miss_factor", "max_strain"):
-            if getattr(self, name) is not None and getattr(self, name) <= 0:
-                raise ValueError(f"EncounterSetup.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("x0", "y0", "upstream"):
+            _finite("StartPlacement", name, getattr(self, name))
+        if self.upstream <= 0:
+            raise ValueError(f"StartPlacement.upstream must be > 0, got {self.upstream}")
         for name in ("quat_i", "quat_j"):
             q = np.asarray(getattr(self, name), dtype=float)
             if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-12:
-                raise ValueError(f"EncounterSetup.{name} must be a non-zero quaternion (x, y, z, w), got {q}")
+                raise ValueError(f"StartPlacement.{name} must be a non-zero quaternion (x, y, z, w), got {q}")
 
 
-    @property
-    def strain_limit(self) -> float:
-        """The strain at which an encounter is declared 'undetermined'."""
+@dataclass(frozen=True)
+class StopCriteria:
+    """When an encounter ends (paper sec 2.3).
+
+    contact_gap: surface gap (m) counted as contact: the encounter is 'aggregated'.
+    miss_factor: 'missed' when z_j - z_i > miss_factor (R_out,i + R_out,j) (paper: 2).
+    max_strain: 'undetermined' beyond this strain gamma t.  None (default): per start point, three
+        times the strain the undisturbed flow needs to carry j from its start to the miss plane,
+        3 (upstream + miss_factor) / y0, bounded to [50, 20000].
+    max_steps: 'undetermined' beyond this many time steps.
+    """
+
+    contact_gap: float = 2e-9
+    miss_factor: float = 2.0
+    max_strain: Optional[float] = None
+    max_steps: int = 2_000_000
+
+    def __post_init__(self) -> None:
+        for name in ("contact_gap", "miss_factor", "max_strain"):
+            v = getattr(self, name)
+            if v is None and name == "max_strain":
+                continue
+            _finite("StopCriteria", name, v)
+            if v <= 0:
+                raise ValueError(f"StopCriteria.{name} must be > 0, got {v}")
+        if not (isinstance(self.max_steps, (int, np.integer)) and not isinstance(self.max_steps, bool)
+                and self.max_steps >= 1):
+            raise ValueError(f"StopCriteria.max_steps must be an integer >= 1, got {self.max_steps!r}")
+
+    def strain_limit(self, start: StartPlacement) -> float:
+        """The strain gamma t at which an encounter from ``start`` is declared 'undetermined'."""
         if self.max_strain is not None:
             return float(self.max_strain)
-        need = (self.upstream + self.miss_factor) / max(abs(self.y0), 1e-12)
+        need = (start.upstream + self.miss_factor) / max(abs(start.y0), 1e-12)
         return float(min(max(3.0 * need, 50.0), 20000.0))
 
 
-def place_pair(ci: np.ndarray, cj: np.ndarray, r_sum: float, setup: EncounterSetup):
+@dataclass(frozen=True)
+class EncounterSetup:
+    """One encounter: its start placement and its stop criteria."""
+
+    start: StartPlacement = field(default_factory=StartPlacement)
+    stop: StopCriteria = field(default_factory=StopCriteria)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.start, StartPlacement):
+            raise TypeError(f"EncounterSetup.start must be a StartPlacement, got {type(self.start).__name__}")
+        if not isinstance(self.stop, StopCriteria):
+            raise TypeError(f"EncounterSetup.stop must be a StopCriteria, got {type(self.stop).__name__}")
+
+    @property
+    def strain_limit(self) -> float:
+        """The strain at which this encounter is declared 'undetermined'."""
+        return self.stop.strain_limit(self.start)
+
+
+def place_pair(ci: np.ndarray, cj: np.ndarray, r_sum: float, start: StartPlacement):
     """World positions of both aggregates (ci, cj relative to their centres of mass, m).
 
     Returns (xi, xj) with i's centre of mass at the origin and j's at
-    (x0, y0, -upstream) * r_sum.
+    (x0, y0, -upstream) * r_sum, each rotated by its quaternion about its centre of mass.
     """
-    Ri = Rotation.from_quat(np.asarray(setup.quat_i, dtype=float))
-    Rj = Rotation.from_quat(np.asarray(setup.quat_j, dtype=float))
+    Ri = Rotation.from_quat(np.asarray(start.quat_i, dtype=float))
+    Rj = Rotation.from_quat(np.asarray(start.quat_j, dtype=float))
     ci = np.asarray(ci, dtype=float)
     cj = np.asarray(cj, dtype=float)
     xi = Ri.apply(ci - ci.mean(axis=0))
-    start = np.array([setup.x0, setup.y0, -setup.upstream]) * r_sum
-    xj = Rj.apply(cj - cj.mean(axis=0)) + start
+    pos = np.array([start.x0, start.y0, -start.upstream]) * r_sum
+    xj = Rj.apply(cj - cj.mean(axis=0)) + pos
     return xi, xj
 
 
@@ -113,28 +169,30 @@ class EncounterOutcome:
 
 
 class EncounterMonitor:
-    """Applies the stopping criteria; call :meth:`update` after every step."""
+    """Applies the stop criteria; call :meth:`update` after every step."""
 
     def __init__(self, setup: EncounterSetup, r_sum: float, radius: float, shear_rate: float):
         self.setup = setup
         self.r_sum = float(r_sum)
         self.radius = float(radius)
         self.shear_rate = float(shear_rate)
-        self.y0 = setup.y0 * r_sum
+        self.y0 = setup.start.y0 * r_sum
+        self.strain_limit = setup.strain_limit
         self.min_gap = np.inf
         self.max_y = -np.inf
         self.outcome: Optional[str] = None
 
-    def update(self, t: float, ci: np.ndarray, cj: np.ndarray, gap: float) -> Optional[str]:
-        """ci, cj: centres of mass (m); gap: smallest surface gap between i and j (m)."""
+    def update(self, t: float, ci: np.ndarray, cj: np.ndarray, gap: float, steps: int = 0) -> Optional[str]:
+        """ci, cj: centres of mass (m); gap: smallest surface gap between i and j (m); steps taken."""
+        stop = self.setup.stop
         rel = np.asarray(cj) - np.asarray(ci)
         self.min_gap = min(self.min_gap, gap)
         self.max_y = max(self.max_y, rel[1])
-        if gap <= self.setup.contact_gap:
+        if gap <= stop.contact_gap:
             self.outcome = "aggregated"
-        elif rel[2] > self.setup.miss_factor * self.r_sum:
+        elif rel[2] > stop.miss_factor * self.r_sum:
             self.outcome = "missed"
-        elif self.shear_rate * t >= self.setup.strain_limit:
+        elif self.shear_rate * t >= self.strain_limit or steps >= stop.max_steps:
             self.outcome = "undetermined"
         return self.outcome
 

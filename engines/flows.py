@@ -6,16 +6,25 @@ E_yz = E_zy = gamma/2.  Any linear flow is described by its constant
 velocity-gradient tensor L_ij = d u_i / d x_j (SI, 1/s); E_inf is the
 symmetric part of L and Omega_inf is half the vorticity.
 
+Named flows.  A run selects its flow by name (``RunConfig.flow``, option
+``--flow``) and rate (``--shear-rate``): every subclass of :class:`LinearFlow`
+that sets ``name`` (and takes its rate as the one constructor argument) is
+registered in :data:`FLOWS`.  Adding a flow is one such class here.
+
 Units: SI (positions in m, velocities in m/s, rates in 1/s).  Valid for any
 traceless L (incompressible flow); a trace is refused.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar, Dict, Optional
 
 import numpy as np
 
-__all__ = ["LinearFlow", "SimpleShear", "PureExtension", "Quiescent"]
+__all__ = ["LinearFlow", "SimpleShear", "PureExtension", "Quiescent", "FLOWS", "named_flow"]
+
+#: the named flows a run can select: name -> class (constructor argument: the rate, 1/s)
+FLOWS: Dict[str, type] = {}
 
 
 @dataclass(frozen=True)
@@ -23,6 +32,16 @@ class LinearFlow:
     """A linear flow given by its velocity gradient ``L[i, j] = du_i/dx_j`` (1/s)."""
 
     gradient: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+    #: registry name of a named flow (None: not selectable by name)
+    name: ClassVar[Optional[str]] = None
+    #: one line for sidecars
+    description: ClassVar[str] = "linear flow u = L x"
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("name"):
+            FLOWS[cls.name] = cls
 
     def __post_init__(self) -> None:
         L = np.array(self.gradient, dtype=float)
@@ -57,22 +76,48 @@ class LinearFlow:
         return np.asarray(positions, dtype=float) @ self.gradient.T
 
 
-def SimpleShear(shear_rate: float) -> LinearFlow:
-    """The paper's flow u_inf = shear_rate * y * e_z (eq 1)."""
-    if not np.isfinite(shear_rate):
-        raise ValueError("shear_rate must be finite")
-    L = np.zeros((3, 3))
-    L[2, 1] = shear_rate
-    return LinearFlow(L)
+def _finite_rate(rate: float, what: str) -> float:
+    if not np.isfinite(rate):
+        raise ValueError(f"{what} must be finite")
+    return float(rate)
 
 
-def PureExtension(rate: float, axis: int = 2) -> LinearFlow:
-    """Axisymmetric extension: stretching rate along ``axis``, -rate/2 across."""
-    L = -0.5 * rate * np.eye(3)
-    L[axis, axis] = rate
-    return LinearFlow(L)
+class SimpleShear(LinearFlow):
+    """The paper's flow u_inf = shear_rate * y * e_z (eq 1): L_zy = shear_rate."""
+
+    name = "simple-shear"
+    description = "simple shear u = gamma y e_z"
+
+    def __init__(self, shear_rate: float):
+        L = np.zeros((3, 3))
+        L[2, 1] = _finite_rate(shear_rate, "shear_rate")
+        super().__init__(L)
 
 
-def Quiescent() -> LinearFlow:
+class PureExtension(LinearFlow):
+    """Axisymmetric extension: stretching rate ``rate`` along ``axis`` (default z), -rate/2 across."""
+
+    name = "extension"
+    description = "axisymmetric extension u = rate (-x/2, -y/2, z)"
+
+    def __init__(self, rate: float, axis: int = 2):
+        L = -0.5 * _finite_rate(rate, "rate") * np.eye(3)
+        L[axis, axis] = rate
+        super().__init__(L)
+
+
+class Quiescent(LinearFlow):
     """Fluid at rest."""
-    return LinearFlow(np.zeros((3, 3)))
+
+    description = "fluid at rest"
+
+    def __init__(self):
+        super().__init__(np.zeros((3, 3)))
+
+
+def named_flow(name: str, rate: float) -> LinearFlow:
+    """The registered flow ``name`` at ``rate`` (1/s); ValueError naming the known flows otherwise."""
+    cls = FLOWS.get(name)
+    if cls is None:
+        raise ValueError(f"unknown flow {name!r}; known flows: {', '.join(sorted(FLOWS))}")
+    return cls(rate)

@@ -24,8 +24,10 @@ Note: a map with every cell of the unit square hit gives alpha = 3/2 exactly
 hit exactly at the nodes inside the circle x^2 + y^2 < r^2 gives alpha -> r^3 as
 the grid is refined.
 
-Undetermined runs (neither contact nor a pass before the strain limit) are
-counted and reported; ``undetermined="exclude"`` (default) removes them from the
+Undetermined runs (neither contact nor a pass before the strain limit) and
+error runs (encounters that failed to run: outcome "error", e.g. a numerical
+failure recorded by the campaign) are undecided: they are counted and
+reported; ``undetermined="exclude"`` (default) removes them from the
 denominator of the node fraction, ``"miss"`` counts them as misses (lower end of
 the bracket), ``"hit"`` as aggregations (upper end).  Every result also carries
 alpha under "miss" and "hit", so the bracket is always visible.
@@ -63,13 +65,17 @@ from typing import Dict, Iterable, List, Optional, Sequence, Union
 import numpy as np
 import pandas as pd
 
+from engines.outputs import atomic_write_text, json_default
+from engines.studies.collision_map import OUTCOMES
+
 __all__ = [
     "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "EfficiencyResult",
     "load_campaign", "load_campaigns", "expand_paths", "node_weights", "alpha_from_weights",
-    "collision_efficiency", "format_result", "main",
+    "collision_efficiency", "format_result", "add_campaign_arguments", "parse_campaign_cli", "main",
 ]
 
-OUTCOMES = ("aggregated", "missed", "undetermined")
+#: outcomes that decide nothing: bracketed by the ``undetermined`` policy
+UNDECIDED = ("undetermined", "error")
 UNDETERMINED_POLICIES = ("exclude", "miss", "hit")
 
 #: Columns a campaign CSV must have (the rest of the documented columns are optional here).
@@ -220,9 +226,9 @@ def node_weights(data, undetermined: str = "exclude") -> pd.DataFrame:
     """Weights omega of eq 11 on the full grid, one row per node (ix, iy).
 
     Columns: ix, iy, x_c, y_c (cell centre = node, units of R_out,i + R_out,j),
-    n_runs, n_aggregated, n_missed, n_undetermined, omega (fraction aggregated under
-    the ``undetermined`` policy; NaN where the node has no runs, or only undetermined
-    ones under "exclude"), has_data (the node has at least one run).
+    n_runs, n_aggregated, n_missed, n_undetermined, n_error, omega (fraction aggregated under
+    the ``undetermined`` policy, undetermined and error runs alike; NaN where the node has no
+    runs, or only undecided ones under "exclude"), has_data (the node has at least one run).
     """
     _check_policy(undetermined)
     df = _as_df(data)
@@ -237,8 +243,10 @@ def node_weights(data, undetermined: str = "exclude") -> pd.DataFrame:
     out["n_aggregated"] = cnt["aggregated"]
     out["n_missed"] = cnt["missed"]
     out["n_undetermined"] = cnt["undetermined"]
-    out["n_runs"] = out["n_aggregated"] + out["n_missed"] + out["n_undetermined"]
-    out["omega"] = _omega(out["n_aggregated"], out["n_undetermined"], out["n_runs"], undetermined)
+    out["n_error"] = cnt["error"]
+    out["n_runs"] = out["n_aggregated"] + out["n_missed"] + out["n_undetermined"] + out["n_error"]
+    out["omega"] = _omega(out["n_aggregated"], out["n_undetermined"] + out["n_error"], out["n_runs"],
+                          undetermined)
     out["has_data"] = out["n_runs"] > 0
     return out
 
@@ -277,8 +285,9 @@ class EfficiencyResult:
     bootstrap_low, bootstrap_high: percentile interval over repetitions (collapses to
         alpha with 1 repetition per node).
     grid_low, grid_high: boundary-cell bound (grid discretisation), n_boundary_cells.
-    alpha_undetermined_miss, alpha_undetermined_hit: the bracket over undetermined runs.
-    n_runs, counts (per outcome), n_undetermined, grid_n, n_nodes, n_nodes_with_data,
+    alpha_undetermined_miss, alpha_undetermined_hit: the bracket over undecided (undetermined
+        and error) runs.
+    n_runs, counts (per outcome), n_undetermined, n_error, grid_n, n_nodes, n_nodes_with_data,
     n_nodes_no_weight (nodes whose omega is undefined, counted as 0), reps_min, reps_max,
     hit_on_grid_edge (a cell with omega > 0 touches x = 1 or y = 1: the grid may be too
     small), undetermined (policy), level, n_boot, seed, notes (method, in words).
@@ -298,6 +307,7 @@ class EfficiencyResult:
     n_runs: int
     counts: Dict[str, int]
     n_undetermined: int
+    n_error: int
     grid_n: int
     n_nodes: int
     n_nodes_with_data: int
@@ -322,7 +332,7 @@ def _bootstrap(df: pd.DataFrame, n: int, undetermined: str, n_boot: int, seed, l
     order = np.argsort(node, kind="stable")
     node = node[order]
     hit = (df["outcome"].to_numpy()[order] == "aggregated").astype(float)
-    und = (df["outcome"].to_numpy()[order] == "undetermined").astype(float)
+    und = np.isin(df["outcome"].to_numpy()[order], UNDECIDED).astype(float)
     uniq, start, k = np.unique(node, return_index=True, return_counts=True)
     row_node = np.repeat(np.arange(len(uniq)), k)          # node slot of each row
     y_c = ((uniq % n) + 0.5) / n
@@ -382,6 +392,9 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
         f"undetermined runs: {counts['undetermined']}, policy '{undetermined}'; "
         f"bracket miss..hit = [{a_miss:.4f}, {a_hit:.4f}]",
     ]
+    if counts["error"]:
+        notes.append(f"error runs (encounters that failed to run): {counts['error']}, bracketed like the "
+                     f"undetermined ones (policy '{undetermined}')")
     if reps_max > 1 and n_boot > 0:
         interval = "bootstrap"
         notes.append(f"interval: bootstrap over repetitions, {int(n_boot)} resamples, seed {seed}, "
@@ -405,7 +418,8 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
         alpha=alpha, ci_low=lo, ci_high=hi, interval=interval,
         bootstrap_low=b_lo, bootstrap_high=b_hi, grid_low=g_lo, grid_high=g_hi,
         n_boundary_cells=n_bd, alpha_undetermined_miss=a_miss, alpha_undetermined_hit=a_hit,
-        n_runs=int(len(df)), counts=counts, n_undetermined=counts["undetermined"], grid_n=n,
+        n_runs=int(len(df)), counts=counts, n_undetermined=counts["undetermined"], n_error=counts["error"],
+        grid_n=n,
         n_nodes=n * n, n_nodes_with_data=int(w["has_data"].sum()), n_nodes_no_weight=n_no_weight,
         reps_min=reps_min, reps_max=reps_max, hit_on_grid_edge=edge, undetermined=undetermined,
         level=level, n_boot=int(n_boot), seed=seed, notes=notes,
@@ -429,7 +443,9 @@ def format_result(r: EfficiencyResult) -> str:
                      f"(boundary-cell bound, {r.n_boundary_cells} boundary cells)")
     lines.append(f"  undetermined = {r.n_undetermined} (policy '{r.undetermined}'; "
                  f"as miss..hit: [{r.alpha_undetermined_miss:.4f}, {r.alpha_undetermined_hit:.4f}])")
-    lines.append("  outcomes: " + ", ".join(f"{k}={v}" for k, v in r.counts.items())
+    if r.n_error:
+        lines.append(f"  error = {r.n_error} (encounters that failed to run: bracketed like undetermined)")
+    lines.append("  outcomes: " + ", ".join(f"{k}={v}" for k, v in r.counts.items() if v or k != "error")
                  + f" (n_runs={r.n_runs}, grid {r.grid_n}x{r.grid_n}, reps/node {r.reps_min}"
                  + (f"..{r.reps_max}" if r.reps_max != r.reps_min else "") + ")")
     for note in r.notes:
@@ -439,25 +455,37 @@ def format_result(r: EfficiencyResult) -> str:
 
 
 # --------------------------------------------------------------------------- CLI
+def add_campaign_arguments(p: argparse.ArgumentParser, n_boot: int = 2000) -> None:
+    """The campaign files and the eq 11 options shared by the post-processing command lines."""
+    p.add_argument("files", nargs="+", help="campaign CSV(s) (globs allowed)")
+    p.add_argument("--undetermined", choices=UNDETERMINED_POLICIES, default="exclude",
+                   help="treatment of undetermined (and error) runs in omega (default: exclude)")
+    p.add_argument("--n-boot", type=int, default=n_boot, help=f"bootstrap resamples (default {n_boot}; 0: off)")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+
+
+def parse_campaign_cli(parser: argparse.ArgumentParser, argv: Optional[Sequence[str]]):
+    """(args, files) of a post-processing command line; files are ``args.files`` with globs
+    expanded.  No file: says so on stderr and exits with status 2."""
+    args = parser.parse_args(argv)
+    files = expand_paths(args.files)
+    if not files:
+        print("no campaign files", file=sys.stderr)
+        raise SystemExit(2)
+    return args, files
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python3 -m postproc.efficiency",
                                 description="Collision efficiency alpha (eq 11) of campaign CSVs.")
-    p.add_argument("files", nargs="+", help="campaign CSV(s) (globs allowed)")
-    p.add_argument("--undetermined", choices=UNDETERMINED_POLICIES, default="exclude",
-                   help="treatment of undetermined runs in omega (default: exclude)")
-    p.add_argument("--n-boot", type=int, default=2000, help="bootstrap resamples (default 2000; 0: off)")
-    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    add_campaign_arguments(p, n_boot=2000)
     p.add_argument("--level", type=float, default=0.95, help="interval level (default 0.95)")
     p.add_argument("--json", default=None, help="also write all results to this JSON file")
     return p
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    args = build_parser().parse_args(argv)
-    files = expand_paths(args.files)
-    if not files:
-        print("no campaign files", file=sys.stderr)
-        return 2
+    args, files = parse_campaign_cli(build_parser(), argv)
     results = []
     for k, f in enumerate(files):
         r = collision_efficiency(load_campaign(f), undetermined=args.undetermined,
@@ -468,8 +496,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(format_result(r))
         results.append(r.to_dict())
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(results, fh, indent=2)
+        atomic_write_text(args.json, json.dumps(results, indent=2, default=json_default))
     return 0
 
 

@@ -28,7 +28,7 @@ import json
 import os
 import re
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
 import matplotlib
@@ -39,8 +39,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from .efficiency import (Campaign, collision_efficiency, expand_paths, load_campaign,  # noqa: E402
-                         node_weights)
+from engines.outputs import write_sidecar  # noqa: E402
+
+from .efficiency import (Campaign, add_campaign_arguments, collision_efficiency, expand_paths,  # noqa: E402
+                         load_campaign, node_weights, parse_campaign_cli)
 
 __all__ = ["FigureOutput", "Trajectory", "PowerLawFit", "load_trajectories", "is_monomer_pair",
            "collision_map_figure", "trajectories_figure", "deflection_table", "fit_power_law",
@@ -59,28 +61,11 @@ class FigureOutput:
     params: dict
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    if dataclasses.is_dataclass(o):
-        return dataclasses.asdict(o)
-    return str(o)
-
-
-def _write_sidecar(path: str, payload: dict) -> str:
-    side = path + ".json"
-    with open(side, "w") as fh:
-        json.dump(payload, fh, indent=2, sort_keys=True, default=_json_default)
-    return side
-
-
 def _save(fig, png: str, params: dict, dpi: int) -> FigureOutput:
     os.makedirs(os.path.dirname(os.path.abspath(png)), exist_ok=True)
     fig.savefig(png, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
-    return FigureOutput(png=png, sidecar=_write_sidecar(png, params), params=params)
+    return FigureOutput(png=png, sidecar=write_sidecar(png, params), params=params)
 
 
 def _primary_radius(meta: dict, default: Optional[float] = None) -> Optional[float]:
@@ -408,8 +393,8 @@ def write_table(table: pd.DataFrame, path: str, params: Optional[dict] = None) -
     """Write ``table`` as CSV at ``path`` and a JSON sidecar ``path + '.json'`` (params + columns)."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     table.to_csv(path, index=False)
-    _write_sidecar(path, {"params": params or {}, "columns": list(table.columns),
-                          "n_rows": int(len(table))})
+    write_sidecar(path, {"params": params or {}, "columns": list(table.columns),
+                         "n_rows": int(len(table))})
     return path
 
 
@@ -417,23 +402,16 @@ def write_table(table: pd.DataFrame, path: str, params: Optional[dict] = None) -
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python3 -m postproc.figures",
                                 description="Figures (Figs 3, 4a, 4b) and tables of campaign CSVs.")
-    p.add_argument("files", nargs="+", help="campaign CSV(s) (globs allowed)")
+    add_campaign_arguments(p, n_boot=1000)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--traj", nargs="*", default=None,
                    help="trajectory CSVs, globs or folders (default: FILE.csv.traj/ or FILE.traj/ beside each CSV)")
-    p.add_argument("--undetermined", choices=("exclude", "miss", "hit"), default="exclude")
-    p.add_argument("--n-boot", type=int, default=1000)
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--y0-min", type=float, default=None, help="lower end of the power-law fit (Fig 4b)")
     return p
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    args = build_parser().parse_args(argv)
-    files = expand_paths(args.files)
-    if not files:
-        print("no campaign files", file=sys.stderr)
-        return 2
+    args, files = parse_campaign_cli(build_parser(), argv)
     os.makedirs(args.out, exist_ok=True)
     camps = [load_campaign(f) for f in files]
     for c in camps:

@@ -1,4 +1,4 @@
-"""Synthetic campaign files of exactly the shape ``yade_scripts/collision_map.py`` writes.
+"""Synthetic campaign files of exactly the shape ``engines.studies.collision_map`` writes.
 
 For tests, the notebook's demo fallback and trying the post-processing without a
 campaign.  Nothing here is physics: hits are drawn from a prescribed hit
@@ -8,21 +8,21 @@ here says ``"synthetic": true`` in its sidecar.
 """
 from __future__ import annotations
 
-import json
 import os
 from typing import Callable, Optional
 
 import numpy as np
 import pandas as pd
 
+from engines.outputs import write_sidecar
+from engines.studies.collision_map import COLUMNS, TRAJ_COLUMNS
+
 __all__ = ["CAMPAIGN_COLUMNS", "TRAJECTORY_COLUMNS", "synthetic_campaign", "write_campaign",
            "write_trajectories", "default_meta"]
 
-CAMPAIGN_COLUMNS = ["pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
-                    "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
-                    "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
-                    "r_out_i_m", "r_out_j_m"]
-TRAJECTORY_COLUMNS = ["t_s", "x_m", "y_m", "z_m", "min_gap_m"]
+#: the columns collision_map writes (engines.studies.collision_map), as lists
+CAMPAIGN_COLUMNS = list(COLUMNS)
+TRAJECTORY_COLUMNS = list(TRAJ_COLUMNS)
 
 
 def default_meta(grid_n: int, reps: int, upstream: float = 5.0, seed: int = 0,
@@ -96,8 +96,7 @@ def write_campaign(path: str, df: pd.DataFrame, meta: Optional[dict] = None) -> 
     if meta is None:
         meta = default_meta(int(df["grid_n"].iloc[0]), int(df["rep"].max()) + 1,
                             float(df["upstream"].iloc[0]))
-    with open(path + ".json", "w") as fh:
-        json.dump(meta, fh, indent=2, sort_keys=True)
+    write_sidecar(path, meta)
     return path
 
 
@@ -117,8 +116,7 @@ def write_trajectories(folder: str, y0s, radius: float = 500e-9, r_sum: float = 
                            "min_gap_m": np.hypot(y, z) - 2 * radius})
         p = os.path.join(folder, f"ix0_iy{k}_rep0.csv")
         df[TRAJECTORY_COLUMNS].to_csv(p, index=False)
-        with open(p + ".json", "w") as fh:
-            json.dump({"synthetic": True, "x0": 0.0, "y0": float(y0), "outcome": "missed",
-                       "config": default_meta(1, 1)["config"]}, fh)
+        write_sidecar(p, {"synthetic": True, "x0": 0.0, "y0": float(y0), "outcome": "missed",
+                          "config": default_meta(1, 1)["config"]})
         paths.append(p)
     return paths

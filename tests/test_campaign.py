@@ -1,4 +1,5 @@
-"""Tests of engines.campaign (resume, determinism, errors, executors) and yade_scripts/collision_map.py."""
+"""Tests of engines.campaign (resume, determinism, errors, executors), engines.studies.collision_map and
+yade_scripts/collision_map.py."""
 import csv
 import json
 import os
@@ -12,21 +13,24 @@ import time
 import numpy as np
 import pytest
 
-from engines.campaign import (
-    FAKE_COLUMNS, CampaignError, CampaignOptions, FakeJob, Journal, Progress, encounter_grid,
-    fake_error_row, fake_tasks, journal_path, read_journal, run_campaign, task_rng,
-)
+from engines.campaign import (CampaignError, CampaignOptions, Journal, Progress, journal_path, read_journal,
+                              run_campaign, task_rng)
+from engines.studies import collision_map as cm
+from engines.studies.collision_map import encounter_grid
+from fakes import FAKE_COLUMNS, FakeJob, fake_error_row, fake_tasks
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
 PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{YADEPY}", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+TESTS = os.path.join(ROOT, "tests")
+ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{TESTS}:{YADEPY}", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
 META = {"what": "fake", "seed": 1}
 
 # a fake campaign in a subprocess: argv = out n reps executor jobs [json FakeJob kwargs]
 FAKE_SCRIPT = textwrap.dedent("""
     import json, sys
     from engines.campaign import *
+    from fakes import *
     if __name__ == "__main__":
         out, n, reps, ex, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], int(sys.argv[5])
         kw = json.loads(sys.argv[6]) if len(sys.argv) > 6 else {}
@@ -266,7 +270,7 @@ SCRIPT = os.path.join(ROOT, "yade_scripts", "collision_map.py")
 COLUMNS = ["pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
            "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
            "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
-           "r_out_i_m", "r_out_j_m"]
+           "r_out_i_m", "r_out_j_m"]      # the documented CSV columns (README, postproc)
 
 
 def cli(*args, timeout=120):
@@ -290,14 +294,19 @@ def test_cli_refuses_bad_inputs_before_any_work(tmp_path):
     assert not out.exists() and not os.path.exists(journal_path(out)) and not (tmp_path / "camp").exists()
 
 
+def test_columns_and_outcomes_have_one_definition():
+    """The CSV contract: the library's columns are the documented ones; postproc reads the same lists."""
+    from postproc import efficiency, synthetic
+    assert list(cm.COLUMNS) == COLUMNS == synthetic.CAMPAIGN_COLUMNS
+    assert cm.OUTCOMES == ("aggregated", "missed", "undetermined", "error") == efficiency.OUTCOMES
+
+
 def test_cli_help_works():
     r = cli("--help")
     assert r.returncode == 0 and "--grid-n" in r.stdout and "--executor" in r.stdout, r.stderr
 
 
 def test_cli_table_parsing(tmp_path):
-    sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
-    import collision_map as cm
     t = tmp_path / "p.txt"
     t.write_text("# pairs\ni j options\nmonomer rod:3 --reps 2   # comment\n\nagg.csv doublet\n")
     assert cm.read_table(str(t)) == [(3, "monomer", "rod:3", ["--reps", "2"]), (5, "agg.csv", "doublet", [])]
@@ -308,14 +317,14 @@ def test_cli_table_parsing(tmp_path):
 
 
 def _yade_works():
-    r = subprocess.run([PY, "-c", "import engines.yade_runs"], env=ENV, capture_output=True, timeout=60, cwd=ROOT)
+    r = subprocess.run([PY, "-c", "import engines.yade.runs"], env=ENV, capture_output=True, timeout=60, cwd=ROOT)
     return r.returncode == 0
 
 
 @pytest.mark.yade
 def test_cli_tiny_real_campaign(tmp_path):
     if not _yade_works():
-        pytest.skip("engines.yade_runs cannot be imported here (yade missing)")
+        pytest.skip("engines.yade.runs cannot be imported here (yade missing)")
     out = tmp_path / "mm.csv"
     r = cli("--i", "monomer", "--j", "monomer", "--grid-n", "2", "--out", str(out), "--jobs", "2",
             "--trajectories", timeout=300)
@@ -354,7 +363,7 @@ def test_cli_tiny_real_campaign(tmp_path):
 @pytest.mark.yade
 def test_cli_table_mode_runs_every_pair(tmp_path):
     if not _yade_works():
-        pytest.skip("engines.yade_runs cannot be imported here (yade missing)")
+        pytest.skip("engines.yade.runs cannot be imported here (yade missing)")
     table = tmp_path / "pairs.txt"
     table.write_text("i j options\nmonomer monomer\nmonomer doublet --reps 1 --pair-id md\n")
     r = cli("--table", str(table), "--out-dir", str(tmp_path / "camp"), "--grid-n", "1", "--jobs", "2")
@@ -369,7 +378,7 @@ def test_cli_table_mode_runs_every_pair(tmp_path):
 def test_cli_real_encounter_under_mpiexec(tmp_path):
     """yade must import inside mpi4py.futures workers (their __main__.__builtins__ is a dict)."""
     if not _yade_works():
-        pytest.skip("engines.yade_runs cannot be imported here (yade missing)")
+        pytest.skip("engines.yade.runs cannot be imported here (yade missing)")
     out = tmp_path / "mpi.csv"
     cmd = ["mpiexec", "--allow-run-as-root", "--oversubscribe", "-n", "2", PY, "-m", "mpi4py.futures", SCRIPT,
            "--executor", "mpi", "--i", "monomer", "--j", "monomer", "--grid-n", "1", "--out", str(out)]

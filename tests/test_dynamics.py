@@ -3,7 +3,7 @@ step control and refusal of impossible steps."""
 import numpy as np
 import pytest
 
-from engines.dynamics import RigidStepper, StepControl, StepError, integrate_rigid, move_rigid, rotvec_matrix
+from engines.dynamics import RigidStepper, StepControl, StepError, advance, integrate, move_rigid, rotvec_matrix
 from engines.flows import SimpleShear
 from engines.hydrodynamics import HydroModel, two_sphere
 
@@ -45,7 +45,7 @@ def two_sphere_basis_to5(E):
 
 
 def stepper(body, tol=1e-6, hydro=None):
-    return RigidStepper(A, MU, SimpleShear(GAMMA), np.asarray(body), None, 0.0,
+    return RigidStepper(A, MU, SimpleShear(GAMMA), np.asarray(body), None,
                         hydro or HydroModel(), StepControl(dt=1e-3, tol=tol, max_strain_step=0.05))
 
 
@@ -53,9 +53,9 @@ def test_free_sphere_spins_at_half_shear_rate():
     st = stepper([0])
     v = st.velocities(np.array([[0.0, 0.0, 0.0]]))
     np.testing.assert_allclose(v.Om[0], [GAMMA / 2, 0, 0], rtol=0, atol=1e-9 * GAMMA / 2)
-    run = integrate_rigid(st, np.array([[0.0, 3e-7, 0.0]]), t_end=2.0)
+    run = integrate(st, np.array([[0.0, 3e-7, 0.0]]), t_end=2.0)
     # it is carried by the flow at u = gamma y e_z
-    np.testing.assert_allclose(run.x[0], [0, 3e-7, GAMMA * 3e-7 * run.t], rtol=1e-9)
+    np.testing.assert_allclose(run.state[0], [0, 3e-7, GAMMA * 3e-7 * run.t], rtol=1e-9)
 
 
 def test_doublet_jeffery_period():
@@ -75,7 +75,7 @@ def test_doublet_jeffery_period():
         times.append(t)
         return t > 1.2 * T_exact
 
-    integrate_rigid(st, x0, t_end=2 * T_exact, callback=cb)
+    integrate(st, x0, t_end=2 * T_exact, callback=cb)
     phi = np.unwrap(np.array(angles))
     times = np.array(times)
     # orientation angle decreases (rotation about +x takes z to -y... sign-agnostic): half period = pi turn
@@ -96,14 +96,56 @@ def test_move_rigid_matches_rotation_exactly():
 
 
 def test_step_below_dt_min_is_refused():
-    st = RigidStepper(A, MU, SimpleShear(GAMMA), np.array([0, 1]), None, 0.0, HydroModel(),
+    st = RigidStepper(A, MU, SimpleShear(GAMMA), np.array([0, 1]), None, HydroModel(),
                       StepControl(dt=1e-3, tol=1e-30, dt_min=1e-6))
     x = np.array([[0, 0, 0], [0, 2.5, 0.5]]) * A
     with pytest.raises(StepError, match="dt_min"):
-        st.advance(x)
+        advance(st, x, st.control.dt)
 
 
 @pytest.mark.parametrize("bad", [dict(tol=-1), dict(dt=0.0), dict(scheme="rk9"), dict(gap_fraction=1.5)])
 def test_step_control_validation(bad):
     with pytest.raises(ValueError):
         StepControl(**bad)
+
+
+def _bonded_doublet():
+    from engines.colloids import ColloidParams
+    p = ColloidParams()
+    s = 2.0 + p.equilibrium_gap / p.radius            # touching at the JKR equilibrium (a slight overlap)
+    return p, s, np.array([[0.0, 0.0, -0.5 * s], [0.0, 0.0, 0.5 * s]]) * p.radius
+
+
+def test_flexible_doublet_without_yade_keeps_its_bond_and_lags_the_rigid_one_elastically():
+    """The flexible system through the pure driver (no YADE): a JKR-bonded doublet in shear.
+
+    * The normal bond (k_n = 36 N/m) is stiff against the flow's forces, so the centre distance
+      stays at 2a + h_eq (within 2.5 % of the 0.37 nm equilibrium overlap h_eq, as documented
+      for the engine) and the bond holds.
+    * The tangential springs (k_t = 1.85e-5 N/m) are soft: against the rigid doublet of the same
+      geometry (RigidStepper, same fixed steps, same times) the bonded pair lags by an elastic
+      angle below the compliance scale 6 pi mu gamma a / k_t (5e-3 rad), and the lag is linear in
+      1/k_t (springs 4x softer: 4x the lag), i.e. the flexible doublet tends to the rigid one as
+      the springs stiffen.
+    """
+    import dataclasses
+    from engines.dynamics import FlexibleState, FlexibleStepper
+    p, s, x0 = _bonded_doublet()
+    a, t_end = p.radius, 0.05
+    ctl = StepControl(scheme="euler", dt=2e-4)
+    rigid = integrate(RigidStepper(a, p.viscosity, SimpleShear(GAMMA), np.array([0, 0]), None, HydroModel(), ctl),
+                      x0, t_end=t_end).state
+    d_rigid = (rigid[1] - rigid[0]) / np.linalg.norm(rigid[1] - rigid[0])
+    assert np.arccos(d_rigid[2]) > 0.1                    # the doublet turned
+    lag = {}
+    for soft in (1.0, 4.0):
+        q = dataclasses.replace(p, k_t=p.k_t / soft, k_phi=p.k_phi / soft)
+        run = integrate(FlexibleStepper(q, SimpleShear(GAMMA), HydroModel(), ctl),
+                        FlexibleState(x0, np.tile(np.eye(3), (2, 1, 1))), t_end=t_end)
+        x = run.state.x
+        assert run.state.table.n_bonds == 1 and run.t == pytest.approx(t_end)
+        assert abs(np.linalg.norm(x[1] - x[0]) - s * a) < 0.025 * abs(p.equilibrium_gap)
+        d = (x[1] - x[0]) / np.linalg.norm(x[1] - x[0])
+        lag[soft] = np.arccos(np.clip(d @ d_rigid, -1.0, 1.0))
+    assert 0 < lag[1.0] < 6 * np.pi * p.viscosity * GAMMA * a / p.k_t
+    assert 3.5 < lag[4.0] / lag[1.0] < 4.5

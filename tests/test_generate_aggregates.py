@@ -1,7 +1,8 @@
-"""Aggregate library generation (paper sec 2.2): engines.yade_aggregation and yade_scripts/generate_aggregates.py.
+"""Aggregate library generation (paper sec 2.2): engines.aggregates.growth, engines.yade.realise,
+engines.studies.aggregate_library and yade_scripts/generate_aggregates.py.
 
 Instant (ballistic) realisation end to end through the CLI; the DEM realisation
-(engines.yade_runs, needs yade) for single events; pure helpers (flux-weighted
+(engines.yade.realise, needs yade) for single events; pure helpers (flux-weighted
 impact points, contact-gap closing, growth with a size sink).
 """
 import json
@@ -15,11 +16,10 @@ import numpy as np
 import pytest
 
 from engines.aggregates import Aggregate, builtin_aggregate, load_aggregate
-from engines.montecarlo import MonteCarloParams, instant_sticking
-from engines.morphology import morphology
-from engines.yade_aggregation import (
-    DemRealisationOptions, close_contact_gap, grow_aggregates, sample_impact_point,
-)
+from engines.aggregates.growth import DemRealisationOptions, close_contact_gap, grow_aggregates, sample_impact_point
+from engines.aggregates.montecarlo import MonteCarloParams, instant_sticking
+from engines.aggregates.morphology import morphology
+from engines.encounter import StopCriteria
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
@@ -118,14 +118,16 @@ def test_grow_aggregates_counts_misses():
     g = grow_aggregates(MonteCarloParams(n_particles=30, max_size=6), flaky, seed=0)
     assert g.n_events == calls["n"] == g.n_merges + g.n_misses
     assert g.miss_rate == g.n_misses / g.n_events and 0.6 < g.miss_rate < 0.9
-    assert all(e["new_id"] == -1 for e in g.events if e["outcome"] == "miss")
+    assert (g.events.loc[g.events["outcome"] == "miss", "new_id"] == -1).all()
 
 
 def test_options_validation():
     with pytest.raises(ValueError):
         DemRealisationOptions(region="disc")
     with pytest.raises(ValueError):
-        DemRealisationOptions(contact_gap=0.0)
+        DemRealisationOptions(stop=StopCriteria(contact_gap=0.0))
+    with pytest.raises(ValueError):
+        DemRealisationOptions(upstream=-1.0)
     with pytest.raises(ValueError):
         DemRealisationOptions(impact=(0.1,))
     assert DemRealisationOptions(impact=[0.1, 0.2]).impact == (0.1, 0.2)
@@ -195,9 +197,9 @@ def test_cli_reaches_100_instant(tmp_path):
 
 @pytest.fixture(scope="module")
 def dem():
-    pytest.importorskip("engines.yade_runs", reason="the yade package is installed by `make setup`")
+    pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     from engines.config import RunConfig
-    from engines.yade_aggregation import dem_realise
+    from engines.yade.realise import dem_realise
     return RunConfig(), dem_realise
 
 
@@ -222,8 +224,8 @@ def test_dem_monomer_monomer_doublet(dem):
 
 def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     cfg, dem_realise = dem
-    from engines.encounter import EncounterSetup
-    from engines.yade_runs import run_encounter
+    from engines.encounter import EncounterSetup, StartPlacement
+    from engines.yade.runs import run_encounter
 
     a = cfg.radius
     realise = dem_realise(cfg, impact=(0.1, 0.25))
@@ -240,8 +242,9 @@ def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     assert abs(dm.min() - 2 * a) <= 1e-9 * 2 * a and dm.min() >= 2 * a * (1 - 1e-15)
     # the same encounter rerun directly: the merged geometry is the DEM's contact geometry
     rec = realise.records[-1]
-    setup = EncounterSetup(x0=0.1, y0=0.25, quat_i=tuple(rec[k] for k in ("qi_x", "qi_y", "qi_z", "qi_w")),
-                           quat_j=tuple(rec[k] for k in ("qj_x", "qj_y", "qj_z", "qj_w")))
+    setup = EncounterSetup(StartPlacement(x0=0.1, y0=0.25,
+                                          quat_i=tuple(rec[k] for k in ("qi_x", "qi_y", "qi_z", "qi_w")),
+                                          quat_j=tuple(rec[k] for k in ("qj_x", "qj_y", "qj_z", "qj_w"))))
     run = run_encounter(m, d, setup, cfg, return_positions=True)
     assert run.outcome.outcome == "aggregated"
     xi, xj = run.positions
@@ -264,10 +267,10 @@ def test_dem_miss_returns_none(dem):
 
 def test_run_encounter_positions_optional(dem):
     cfg, _ = dem
-    from engines.encounter import EncounterSetup
-    from engines.yade_runs import run_encounter
+    from engines.encounter import EncounterSetup, StartPlacement
+    from engines.yade.runs import run_encounter
     m = builtin_aggregate("monomer", cfg.radius)
-    run = run_encounter(m, m, EncounterSetup(x0=2.0, y0=2.0), cfg)
+    run = run_encounter(m, m, EncounterSetup(StartPlacement(x0=2.0, y0=2.0)), cfg)
     assert run.positions is None and run.outcome.outcome == "missed"
 
 

@@ -1,4 +1,4 @@
-"""Tests of engines.montecarlo (sec 2.2, eq 10; exact stochastic simulation).
+"""Tests of engines.aggregates.montecarlo (sec 2.2, eq 10; exact stochastic simulation).
 
 Statistical tests use fixed seeds; tolerances are 4 standard errors computed
 from the sampled data (or exactly, where known), so noise does not fail them
@@ -14,11 +14,11 @@ from scipy.sparse.linalg import expm_multiply
 from scipy.stats import chi2
 
 from engines.aggregates import Aggregate, builtin_aggregate, validate_aggregate
-from engines.montecarlo import (
+from engines.aggregates.montecarlo import (
     ConstantKernel, MonteCarloParams, ShearKernel, instant_sticking, number_density,
     run_monte_carlo,
 )
-from engines.morphology import outer_radius
+from engines.aggregates.morphology import outer_radius
 
 A = 500e-9
 GAMMA = 10.0

@@ -1,4 +1,4 @@
-"""Tests of engines.morphology (R_out, eqs 12-15, fractal fit)."""
+"""Tests of engines.aggregates.morphology (R_out, eqs 12-15, fractal fit)."""
 from itertools import combinations
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import minimize, nnls
 from scipy.spatial.transform import Rotation
 
-from engines.morphology import (
+from engines.aggregates.morphology import (
     enclosing_sphere, fit_fractal_dimension, inertia_tensor, morphology, outer_radius,
 )
 
@@ -220,7 +220,7 @@ def test_outer_radius_degenerate_sets():
 def test_small_set_solver_handles_affinely_dependent_subsets():
     """The <= 5-point exhaustive solver meets duplicate, collinear and coplanar
     subsets; they must be skipped (not crash, not win)."""
-    from engines.morphology import _meb_small
+    from engines.aggregates.morphology import _meb_small
     cases = [
         (np.array([[0, 0, 0], [0, 0, 0], [2, 0, 0.0]]), 1.0),                     # duplicate
         (np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [4, 0, 0.0]]), 2.0),  # collinear

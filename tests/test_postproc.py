@@ -42,7 +42,7 @@ def test_all_hit_is_square_flux_over_quarter_disc(n):
     expected = 3.0 * sum((iy + 0.5) / n * n for iy in range(n)) / n ** 2
     assert r.alpha == pytest.approx(expected, abs=1e-12)
     assert r.alpha == pytest.approx(1.5, abs=1e-12)
-    assert r.counts == {"aggregated": 2 * n * n, "missed": 0, "undetermined": 0}
+    assert r.counts == {"aggregated": 2 * n * n, "missed": 0, "undetermined": 0, "error": 0}
 
 
 @pytest.mark.parametrize("radius", [0.5, 0.8, 1.0])
@@ -104,6 +104,23 @@ def test_undetermined_policies_bracket():
     assert ex.undetermined == "exclude"
     with pytest.raises(ValueError):
         eff.collision_efficiency(df, undetermined="ignore")
+
+
+def test_error_rows_are_counted_and_bracketed_like_undetermined(tmp_path):
+    """A campaign with failed encounters (outcome "error", as collision_map writes them) is read:
+    errors count, are reported, and enter the bracket exactly as undetermined runs do."""
+    df = _undetermined_map()
+    ref = {pol: eff.collision_efficiency(df, undetermined=pol, n_boot=0) for pol in eff.UNDETERMINED_POLICIES}
+    df.loc[df["outcome"] == "undetermined", "outcome"] = ["undetermined", "error"]
+    path = syn.write_campaign(str(tmp_path / "err.csv"), df)
+    c = eff.load_campaign(path)
+    for pol, r0 in ref.items():
+        r = eff.collision_efficiency(c, undetermined=pol, n_boot=0)
+        assert (r.alpha, r.alpha_undetermined_miss, r.alpha_undetermined_hit) == pytest.approx(
+            (r0.alpha, r0.alpha_undetermined_miss, r0.alpha_undetermined_hit))
+        assert r.n_error == 1 and r.n_undetermined == 1 and r.counts["error"] == 1
+        assert "error = 1" in eff.format_result(r)
+    assert eff.main([path, "--n-boot", "0"]) == 0
 
 
 def test_all_undetermined_node_has_no_weight_under_exclude():

@@ -11,12 +11,13 @@ import pytest
 from engines.aggregates import AggregateError, builtin_aggregate, resolve_aggregate, save_aggregate
 from engines.config import RunConfig
 from engines.dynamics import RigidStepper, StepControl
-from engines.encounter import EncounterSetup
+from engines.encounter import EncounterSetup, StartPlacement, StopCriteria
 from engines.flows import Quiescent, SimpleShear
 from engines.hydrodynamics import HydroModel, mobility_solve, two_sphere
 
-yade_sd = pytest.importorskip("engines.yade_sd", reason="the yade package is installed by `make setup`")
-from engines import yade_runs  # noqa: E402
+yade_scene = pytest.importorskip("engines.yade.scene", reason="the yade package is installed by `make setup`")
+from engines.yade import engine as yade_engine  # noqa: E402
+from engines.yade import runs as yade_runs  # noqa: E402
 from yade import O  # noqa: E402
 
 CFG = RunConfig()
@@ -29,12 +30,18 @@ def test_near_contact_closing_speed_matches_exact_mobility():
     """Hard case 1: constant force pushes two spheres to gap 1e-6 a; closing speed = G(s) F/(3 pi mu a)."""
     F = 1e-13  # N, attractive (pair law < 0)
     x0 = np.array([[0, 0, 0], [0, 0, 2.2]]) * A
-    scene = yade_sd.build_rigid_scene([x0[:1], x0[1:]], A)
-    law = lambda h: np.full(h.shape, -F)  # noqa: E731
-    stepper = RigidStepper(A, MU, Quiescent(), scene.body_of_sphere, law, 10 * A, HydroModel(),
+    scene = yade_scene.build_rigid_scene([x0[:1], x0[1:]], A)
+
+    class ConstantAttraction:          # a pair law: force(h) (N, > 0 repulsive) within reach (m)
+        reach = 10 * A
+
+        def force(self, h):
+            return np.full(h.shape, -F)
+
+    stepper = RigidStepper(A, MU, Quiescent(), scene.body_of_sphere, ConstantAttraction(), HydroModel(),
                            StepControl(dt=1e-4, tol=1e-4, gap_fraction=0.5))
-    engine = yade_sd.StokesianEngine(scene, stepper)
-    yade_sd.install_engine(engine)
+    engine = yade_engine.StokesianEngine(scene, stepper)
+    yade_engine.install_engine(engine)
     target = 1e-6 * A
     for _ in range(20000):
         O.step()
@@ -76,7 +83,7 @@ def test_stiff_bonds_flexible_fixed_and_adaptive(agg):
         if control.scheme == "euler":
             assert run.steps >= 10000
         else:
-            assert t["t_s"][-1] * GAMMA > 9.9
+            assert t["t_s"].iloc[-1] * GAMMA > 9.9
 
 
 @pytest.mark.slow
@@ -87,13 +94,52 @@ def test_rigid_rod_jeffery_period_does_not_drift():
     ag = dataclasses.replace(ag, centres=Rotation.from_rotvec([0, -np.pi / 2, 0]).apply(ag.centres))
     cfg = dataclasses.replace(CFG, control=StepControl(dt=1e-3, tol=1e-4, max_strain_step=1.0))
     run = yade_runs.run_shear_single(ag, cfg, strain=170.0)
-    t, nz = run.table["t_s"], run.table["n1_z"]
+    t, nz = run.table["t_s"].to_numpy(), run.table["n1_z"].to_numpy()
     # flips: n1 (sign kept continuous) crosses the flow axis direction; use zero crossings of n1_z
     zc = t[1:][np.sign(nz[1:]) != np.sign(nz[:-1])]
     assert len(zc) >= 6, f"only {len(zc)} crossings"
     periods = zc[2:] - zc[:-2]  # a full orbit spans two crossings of n1_z = 0
     drift = abs(periods[-1] - periods[0]) / periods[0]
     assert drift < 5e-3, (periods, drift)
+
+
+@pytest.mark.parametrize("mode", ["rigid", "flexible"])
+def test_yade_moves_bodies_as_the_pure_driver(mode):
+    """The adapter adds no physics: 25 YADE steps of the engine (NewtonIntegrator moving DOF-blocked
+    clumps or spheres) and 25 steps of the pure driver (the system's own move) give the same
+    sphere centres (to round-off of the quaternion vs matrix rotation) and the same step sizes.
+
+    Rigid: a monomer passing a doublet with every inter-body gap well inside the lubrication
+    cutoff (0.3-0.7 a), so that no pair crosses the cutoff, where the mobilities jump and a
+    round-off difference in the positions could change a step."""
+    from engines.dynamics import FlexibleState, FlexibleStepper, integrate
+    from engines.colloids import unbonded_pair_law
+    n_steps = 25
+    if mode == "rigid":
+        xi = builtin_aggregate("doublet", A).centres
+        xj = np.array([[0.0, 0.5, -2.4]]) * A
+        scene = yade_scene.build_rigid_scene([xi, xj], A)
+        system = RigidStepper(A, MU, SimpleShear(GAMMA), scene.body_of_sphere, unbonded_pair_law(CFG.colloids),
+                              HydroModel(), CFG.control)
+        state0 = np.vstack([xi, xj])
+    else:
+        x0 = builtin_aggregate("rod:3", A).centres * (2 * A + CFG.colloids.equilibrium_gap) / (2 * A)
+        scene = yade_scene.build_free_scene(x0, A)
+        system = FlexibleStepper(CFG.colloids, SimpleShear(GAMMA), HydroModel(), CFG.control)
+        state0 = FlexibleState(x0, np.tile(np.eye(3), (3, 1, 1)))
+    engine = yade_engine.StokesianEngine(scene, system)
+    yade_engine.install_engine(engine)
+    dts = []
+    for _ in range(n_steps):
+        O.step()
+        dts.append(engine.last.dt)
+    pure_dts = []
+    run = integrate(system, state0, t_end=np.inf, max_steps=n_steps,
+                    callback=lambda t, state, step: pure_dts.append(step.dt))
+    x_pure = run.state if mode == "rigid" else run.state.x
+    np.testing.assert_allclose(dts, pure_dts, rtol=1e-9)
+    np.testing.assert_allclose(scene.positions(), x_pure, rtol=0, atol=1e-12 * A)
+    assert abs(O.time - run.t) <= 1e-12 * run.t
 
 
 def test_free_sphere_spins_at_half_shear_rate_in_yade():
@@ -132,20 +178,25 @@ def test_crowded_aggregate_solve_is_accurate():
 
 
 def test_encounter_near_stagnation_line_terminates():
-    """Hard case 5: y0 = 1e-3 (R_i + R_j) is decided or undetermined within its strain limit."""
-    setup = EncounterSetup(x0=0.25, y0=1e-3, max_strain=300.0)
+    """Hard case 5: y0 = 1e-3 (R_i + R_j), next to the stagnation line, is decided within its strain limit.
+
+    The start (x0, y0) = (0.25, 0.001) lies inside the monomer pair's capture cross-section
+    (alpha = 0.28 ~ r_c^3: r_c ~ 0.65 > 0.25), so the slow approach must end in contact, before
+    the strain limit, with the contact gap reached and nothing non-finite on the way.
+    """
+    setup = EncounterSetup(StartPlacement(x0=0.25, y0=1e-3), StopCriteria(max_strain=300.0))
     run = yade_runs.run_encounter(builtin_aggregate("monomer", A), builtin_aggregate("monomer", A), setup, CFG)
     o = run.outcome
-    assert o.outcome in ("aggregated", "missed", "undetermined")
-    assert o.strain_end <= 300.0 * 1.05 + 1.0
-    assert np.isfinite(o.min_gap_m)
+    assert o.outcome == "aggregated"
+    assert o.strain_end < 300.0
+    assert 0 < o.min_gap_m <= setup.stop.contact_gap
 
 
 def test_encounter_outcome_insensitive_to_contact_threshold():
     """The contact threshold (2 nm) does not decide the outcome: 1 nm and 5 nm agree."""
     outs = []
     for cg in (1e-9, 2e-9, 5e-9):
-        setup = EncounterSetup(x0=0.25, y0=0.5, contact_gap=cg)
+        setup = EncounterSetup(StartPlacement(x0=0.25, y0=0.5), StopCriteria(contact_gap=cg))
         outs.append(yade_runs.run_encounter(builtin_aggregate("monomer", A), builtin_aggregate("monomer", A),
                                             setup, CFG).outcome)
     assert {o.outcome for o in outs} == {"aggregated"}
@@ -156,7 +207,7 @@ def test_encounter_outcome_insensitive_to_contact_threshold():
 def test_several_scenes_in_one_process():
     for y0 in (0.3, 0.9):
         run = yade_runs.run_encounter(builtin_aggregate("monomer", A), builtin_aggregate("monomer", A),
-                                      EncounterSetup(x0=0.25, y0=y0), CFG)
+                                      EncounterSetup(StartPlacement(x0=0.25, y0=y0)), CFG)
         assert run.outcome.outcome in ("aggregated", "missed")
         assert len(O.bodies) == 2
 

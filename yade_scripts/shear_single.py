@@ -1,29 +1,27 @@
-"""One aggregate in the paper's shear flow u = gamma y e_z (the paper's Figs 7-8).
+"""One aggregate in the paper's shear flow u = gamma y e_z (the paper's Figs 7-8), or in another flow.
 
     yade -n -x yade_scripts/shear_single.py --agg rod:12 --strain 40 --out rod12.csv
     yade -n -x yade_scripts/shear_single.py --agg doublet --mode flexible --strain 10 --out d.csv
 
 The aggregate is a builtin (monomer, doublet, rod:N, tetrahedron) or an
 aggregate CSV file.  --mode rigid (a YADE clump) or flexible (free spheres
-held by JKR bonds and Becker-Briesen springs).  CSV columns: t_s, omega_x,
-omega_y, omega_z (rad/s: the aggregate's angular velocity), n1_x, n1_y, n1_z
-(unit vector along the longest principal semi-axis, eqs 12-14; NaN for a
-monomer, which has none); flexible mode adds bond_min_m, bond_max_m, n_bonds.
-A JSON sidecar records every parameter and the aggregate's morphology.
+held by JKR bonds and Becker-Briesen springs).  --flow picks the background
+flow (default the paper's simple shear), --shear-rate its rate.  CSV columns:
+t_s, omega_x, omega_y, omega_z (rad/s: the aggregate's angular velocity), n1_x,
+n1_y, n1_z (unit vector along the longest principal semi-axis, eqs 12-14; NaN
+for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
+n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
 """
-from __future__ import annotations
-
-import argparse
 import os
 import sys
 
-# small dense systems: one BLAS thread unless the user says otherwise (OpenBLAS threads spin)
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")   # before numpy and yade: small dense systems,
+os.environ.setdefault("OMP_NUM_THREADS", "1")        # one BLAS/OpenMP thread
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe().f_code.co_filename))))
 
-# under `yade -n -x`, __file__ is /usr/bin/yade: locate this script through its code object
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys._getframe().f_code.co_filename)))
-from common import add_run_options, config_from_args, write_sidecar, yade_argv  # noqa: E402
+import argparse  # noqa: E402
+
+from engines.cli import InputError, add_run_options, config_from_args, parse_quat, yade_argv  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,36 +40,30 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(yade_argv(argv))
-    import pandas as pd
+    from scipy.spatial.transform import Rotation
 
-    from engines.aggregates import resolve_aggregate
-    from engines.morphology import morphology
-    from engines.yade_runs import run_shear_single
+    from engines.aggregates import Aggregate, place_aggregate, resolve_aggregate
+    from engines.aggregates.morphology import morphology
+    from engines.yade.runs import run_shear_single
 
     if not (args.strain > 0):
         raise SystemExit(f"--strain must be > 0, got {args.strain}")
+    try:
+        quat = parse_quat(args.quat, "--quat")
+    except InputError as exc:
+        raise SystemExit(f"shear_single.py: error: {exc}") from None
     cfg = config_from_args(args)
     agg = resolve_aggregate(args.agg, cfg.radius)
-    from scipy.spatial.transform import Rotation
-
-    from engines.aggregates import Aggregate
-    q = [float(v) for v in args.quat.split(",")]
-    if len(q) != 4:
-        raise SystemExit(f"--quat needs 4 numbers x,y,z,w, got {args.quat!r}")
-    c = agg.centres - agg.centres.mean(axis=0)
-    agg = Aggregate(Rotation.from_quat(q).apply(c), agg.radius, agg.metadata)
+    agg = Aggregate(place_aggregate(agg, Rotation.from_quat(quat)), agg.radius, agg.metadata)
     run = run_shear_single(agg, cfg, args.strain, mode=args.mode)
     m = morphology(agg.centres, cfg.radius)
-    tab = run.table
     print(f"{args.agg} ({args.mode}): {run.steps} steps, {run.evaluations} solves, {run.wall_s:.2f} s wall; "
           f"SA = {m.shape_anisotropy:.3f}, mean omega_x / (gamma/2) = "
-          f"{tab['omega_x'].mean() / (cfg.shear_rate / 2):.4f}")
+          f"{run.table['omega_x'].to_numpy().mean() / (cfg.shear_rate / 2):.4f}")
     if args.out:
-        pd.DataFrame(tab).to_csv(args.out, index=False, float_format="%.17g")
-        write_sidecar(args.out, {"script": "shear_single.py", "agg": args.agg, "mode": args.mode,
-                                 "strain": args.strain, "steps": run.steps, "evaluations": run.evaluations,
-                                 "n_primary": m.n_primary, "shape_anisotropy": m.shape_anisotropy,
-                                 "r_out_m": m.outer_radius, "config": cfg.to_dict()})
+        run.save(args.out, {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
+                            "n_primary": m.n_primary, "shape_anisotropy": m.shape_anisotropy,
+                            "r_out_m": m.outer_radius, "config": cfg.to_dict()})
     return 0
 
 

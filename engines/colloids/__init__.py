@@ -1,9 +1,12 @@
 """Colloidal interactions (Frungieri & Vanni, section 2.1, eqs 4-9; Table 1 defaults).
 
 * ``params``   : ``ColloidParams`` (validated, SI) and its derived JKR numbers.
-* ``central``  : van der Waals with retardation (eq 4), JKR bond (eqs 5-6), the joined
-  law ``central_force(h, bonded, params) -> CentralForce(force, stiffness)`` and
-  ``stable_time_step``.
+* ``central``  : the laws as pure functions of the gap: van der Waals with retardation
+  (eq 4), JKR bond (eqs 5-6), ``stable_time_step``.
+* ``laws``     : which law acts on a pair: the joined law with hysteresis
+  ``central_force(h, bonded, params) -> CentralForce(force, stiffness)``, the law between
+  spheres of different rigid bodies (``unbonded_pair_law``, with its reach) and the lifting
+  of pair forces to sphere forces.
 * ``contacts`` : ``ContactTable`` (per-contact state) whose ``update`` forms/breaks bonds,
   applies the Becker-Briesen springs (eqs 7-9) with plastic yield, and returns
   per-sphere forces and torques.
@@ -13,11 +16,13 @@ Sign conventions: gap h = r - 2a (> 0 apart); force positive = repulsive; stiffn
 """
 from .params import ColloidParams, RETARDATION_MODELS
 from .central import (CentralForce, retardation_factor, vdw_force, vdw_energy, jkr_force,
-                      central_force, in_contact, stable_time_step, SK_SWITCH)
+                      stable_time_step, SK_SWITCH)
+from .laws import PairLaw, central_force, in_contact, interaction_reach, pair_forces, unbonded_pair_law
 from .contacts import (ContactTable, ContactUpdate, as_rotation_matrices, spring_state,
                        spring_forces, torsion_angle)
 
 __all__ = ["ColloidParams", "RETARDATION_MODELS", "CentralForce", "retardation_factor",
-           "vdw_force", "vdw_energy", "jkr_force", "central_force", "in_contact",
-           "stable_time_step", "SK_SWITCH", "ContactTable", "ContactUpdate",
-           "as_rotation_matrices", "spring_state", "spring_forces", "torsion_angle"]
+           "vdw_force", "vdw_energy", "jkr_force", "stable_time_step", "SK_SWITCH",
+           "central_force", "in_contact", "PairLaw", "unbonded_pair_law", "interaction_reach", "pair_forces",
+           "ContactTable", "ContactUpdate", "as_rotation_matrices", "spring_state", "spring_forces",
+           "torsion_angle"]

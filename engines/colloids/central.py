@@ -23,21 +23,8 @@ h~_eq = h~_po - 1.1^(-3/5) = -0.680 (exact JKR: -2/3), a stable equilibrium
 overlap; F > 0 (repulsive) for h~ < h~_eq; F(h=0) = -0.880 F_adh (exact JKR
 -8/9 F_adh).
 
-Hysteresis (the two branches of ``central_force``)
---------------------------------------------------
-* approaching, not bonded: van der Waals, eq 4, for 0 < h < vdw_cutoff; zero beyond.
-* a contact forms when the surfaces touch (h <= 0); from then on the pair is
-  bonded and follows JKR (jump-in from -4/3 F_adh to -0.88 F_adh at h = 0, both
-  attractive, so the pair is drawn on to h_eq).
-* a bonded pair follows JKR for all h <= h_po, in compression and in tension
-  (tensile strength F_adh); beyond h_po it breaks and is back on the van der
-  Waals branch (snap-off from -F_adh to -0.38 F_adh).
-* for 0 < h <= h_po the force depends on the bonded flag: that is the hysteresis.
-* van der Waals is **not** added on top of JKR for a bonded pair: gamma_s =
-  A_H/(24 pi z0^2) already makes the JKR adhesion the van der Waals attraction
-  (the vdW force at contact, A_H a/(12 z0^2) = 2 pi gamma_s a, is the DMT pull-off),
-  so adding both would count the adhesion twice.  The bonded law is one
-  continuous, monotone curve from compression to pull-off.
+The hysteresis between the two laws (which acts on a pair, bonded or not) is in
+``engines.colloids.laws``.
 
 Retardation (eq 4's f(h); Vanni & Baldi 2002 use Schenkel & Kitchener 1960)
 ----------------------------------------------------------------------------
@@ -67,7 +54,7 @@ from scipy.optimize import brentq
 from .params import JKR_COEFF, JKR_EXPONENT, ColloidParams
 
 __all__ = ["CentralForce", "retardation_factor", "vdw_force", "vdw_energy", "jkr_force",
-           "central_force", "in_contact", "stable_time_step", "SK_SWITCH"]
+           "stable_time_step", "SK_SWITCH"]
 
 # Schenkel & Kitchener (1960) constants
 _SK_B = 1.77                                            # small-p energy 1/(1 + 1.77 p)
@@ -232,29 +219,6 @@ def jkr_force(h, params: ColloidParams) -> CentralForce:
     force = fa * (-1.0 + JKR_COEFF * x ** JKR_EXPONENT)
     stiffness = fa * JKR_COEFF * JKR_EXPONENT * x ** (JKR_EXPONENT - 1.0) / L
     return CentralForce(force, stiffness)
-
-
-def in_contact(h, bonded, params: ColloidParams):
-    """Whether each pair is on the JKR branch: touching (h <= 0), or bonded and h <= h_po."""
-    h = np.asarray(h, dtype=float)
-    bonded = np.broadcast_to(np.asarray(bonded, dtype=bool), h.shape)
-    return (h <= 0.0) | (bonded & (h <= params.pulloff_gap))
-
-
-def central_force(h, bonded, params: ColloidParams) -> CentralForce:
-    """Joined central law (eqs 4-5) for P pairs: JKR where ``in_contact``, else van der Waals.
-
-    h: gaps (P,), m; bonded: (P,) bool, whether the pair was bonded before this step.
-    A pair with h <= 0 is in contact whatever the flag (a contact forms on touching);
-    a bonded pair with h > h_po has broken.  Returns ``CentralForce(force, stiffness)``,
-    force positive = repulsive (N), stiffness = -dF/dh (N/m).
-    """
-    h = np.asarray(h, dtype=float)
-    contact = in_contact(h, bonded, params)
-    jkr = jkr_force(h, params)
-    vdw = vdw_force(h, params)
-    return CentralForce(np.where(contact, jkr.force, vdw.force),
-                        np.where(contact, jkr.stiffness, vdw.stiffness))
 
 
 def stable_time_step(params: ColloidParams, drag, stiffness=None):

@@ -69,7 +69,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .central import CentralForce, central_force, in_contact
+from .central import CentralForce
+from .laws import central_force, in_contact
 from .params import ColloidParams
 
 __all__ = ["ContactTable", "ContactUpdate", "as_rotation_matrices", "spring_state",

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional
 
 __all__ = ["ColloidParams", "RETARDATION_MODELS", "JKR_COEFF", "JKR_EXPONENT"]
@@ -69,7 +69,7 @@ class ColloidParams:
     young: float = 3.4e9
     poisson: float = 0.3
     vdw_cutoff: Optional[float] = 20e-9
-    retardation: str = "schenkel-kitchener"
+    retardation: str = field(default="schenkel-kitchener", metadata={"choices": RETARDATION_MODELS})
     wavelength: float = 100e-9
     k_t: float = 1.85e-5
     k_phi: float = 9.2e-18

@@ -2,7 +2,7 @@
 builtins, random orientation, placement and merging.
 
 Pure kernel (numpy/scipy, no ``yade``); SI units (m).  Used by the YADE
-scripts to build scenes and by :mod:`engines.montecarlo` (paper sec 2.2) to
+scripts to build scenes and by :mod:`engines.aggregates.montecarlo` (paper sec 2.2) to
 grow aggregates.
 
 Aggregate file format (``.csv``)

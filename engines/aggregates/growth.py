@@ -1,24 +1,25 @@
-"""YADE adapter: DEM realisation of a Monte Carlo aggregation event (paper sec 2.2).
+"""Growth of an aggregate library by Monte Carlo shear aggregation (the paper's section 2.2).
 
-The Monte Carlo (:func:`engines.montecarlo.run_monte_carlo`) samples *which*
-pair meets and *when* from the Smoluchowski shear kernel with outer radii
-(eq 10), ``k_ij = (4/3) gamma (R_out,i + R_out,j)^3`` (m^3/s).  This module
-decides *whether* and *how* the pair sticks, by one DEM encounter of the two
-rigid aggregates with Stokesian Dynamics hydrodynamics and van der Waals
-attraction (:func:`engines.yade_runs.run_encounter`, sec 2.3):
+Pure module (no ``yade``).  The Monte Carlo (:func:`engines.aggregates.montecarlo.run_monte_carlo`)
+samples *which* pair meets and *when* from the Smoluchowski shear kernel with outer radii
+(eq 10), ``k_ij = (4/3) gamma (R_out,i + R_out,j)^3`` (m^3/s).  A *realisation*
+``realise(agg_i, agg_j, rng) -> Aggregate | None`` decides *whether* and *how* the pair
+sticks: :func:`engines.aggregates.montecarlo.instant_sticking` (ballistic hit-and-stick), or
+one DEM encounter of the two rigid aggregates with Stokesian Dynamics and van der Waals
+attraction (``engines.yade.realise.DemRealiser``, sec 2.3):
 
 1. uniform random orientations of both aggregates (i at the origin);
 2. an impact point (x0, y0) of j's centre of mass in the plane
    z0 = -upstream (R_out,i + R_out,j) (paper: upstream = 5), drawn with the
-   density of the *flux* through the Smoluchowski cross-section (see
-   :func:`sample_impact_point`);
+   density of the *flux* through the Smoluchowski cross-section
+   (:func:`sample_impact_point`);
 3. the encounter runs until contact (surface gap <= contact_gap, 2 nm),
-   a miss, or 'undetermined';
+   a miss, or 'undetermined' (:class:`engines.encounter.StopCriteria`);
 4. on 'aggregated' the two aggregates are merged *with the contact geometry
    the simulation produced*: the final sphere positions, with the small
    residual gap closed by a translation of j along the line of the closest
    pair (:func:`close_contact_gap`), validated by
-   :func:`engines.aggregates.merge_aggregates`;
+   :func:`engines.aggregates.geometry.merge_aggregates`;
 5. 'missed' and 'undetermined' return None: a miss for the Monte Carlo (the
    event used its waiting time; the observed merge rate is alpha_ij k_ij).
 
@@ -36,65 +37,60 @@ orientations when aggregates and their mirror images are equally likely;
 ``region="half"`` keeps both signs of x for strictly chiral pairs; cost is
 the same, one encounter per sample).
 
-Only the DEM call imports ``yade`` (lazily, inside :class:`DemRealiser`);
-the geometric helpers here are pure numpy.  Units: SI (m, s) unless stated;
-impact coordinates in units of R_out,i + R_out,j.
+:func:`grow_aggregates` runs the process and keeps every merge product
+(:class:`GrowthResult`).  Units: SI (m, s) unless stated; impact coordinates in units of
+R_out,i + R_out,j.
 """
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+import pandas as pd
 
-from .aggregates import Aggregate, AggregateError, merge_aggregates, random_rotation
-from .config import RunConfig
+from ..encounter import StartPlacement, StopCriteria
+from .geometry import Aggregate
 
-__all__ = ["DemRealisationOptions", "DemRealiser", "dem_realise", "sample_impact_point", "grow_aggregates",
-           "GrowthResult", "FormedAggregate",
-           "close_contact_gap", "REGIONS", "EVENT_COLUMNS"]
+__all__ = ["DemRealisationOptions", "sample_impact_point", "close_contact_gap", "grow_aggregates",
+           "GrowthResult", "FormedAggregate", "REGIONS", "EVENT_COLUMNS", "GROWTH_EVENT_COLUMNS"]
 
 REGIONS = ("quadrant", "half")
 
-#: columns of :attr:`DemRealiser.records` (one per realise call, in Monte Carlo event order)
+#: columns of a DEM realisation's event records (one per realise call, in Monte Carlo event order)
 EVENT_COLUMNS = ("size_i", "size_j", "x0", "y0", "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y",
                  "qj_z", "qj_w", "dem_outcome", "steps", "strain_end", "t_end_s", "min_gap_m",
                  "gap_closed_m", "r_out_i_m", "r_out_j_m", "wall_s")
 
+#: columns of :attr:`GrowthResult.events` (every sampled encounter, global ids)
+GROWTH_EVENT_COLUMNS = ("round", "time_s", "i", "j", "size_i", "size_j", "outcome", "new_id", "n_aggregates")
+
 
 @dataclass(frozen=True)
 class DemRealisationOptions:
-    """Contact geometry and stopping of the DEM realisation of one event.
+    """Start plane, stop criteria and impact sampling of the DEM realisation of one event.
 
-    upstream: j starts at z0 = -upstream (R_out,i + R_out,j) (paper: 5).
-    contact_gap: surface gap (m) counted as contact (default 2 nm, sec 2.3 / engines.encounter).
-    miss_factor: missed when z_j - z_i > miss_factor (R_out,i + R_out,j) (paper: 2).
-    max_strain: 'undetermined' beyond this strain gamma t; None: EncounterSetup's default
-        3 (upstream + miss_factor) / y0 bounded to [50, 20000].
-    region: "quadrant" (x0, y0 > 0, the paper's reduction) or "half" (y0 > 0, x0 of either sign).
+    upstream: j starts at z0 = -upstream (R_out,i + R_out,j) (paper: 5; engines.encounter.StartPlacement).
+    stop: engines.encounter.StopCriteria (contact gap, miss plane, strain and step limits).
+    region: impact points in the quadrant x0, y0 > 0 (the paper's reduction) or the half plane y0 > 0.
     impact: fixed (x0, y0) in units of R_out,i + R_out,j instead of random draws (tests, diagnostics).
-    max_steps: hard cap on DEM steps per event ('undetermined' beyond).
     max_shift_fraction: largest translation (units of a) accepted when closing the contact gap.
     """
 
-    upstream: float = 5.0
-    contact_gap: float = 2e-9
-    miss_factor: float = 2.0
-    max_strain: Optional[float] = None
-    region: str = "quadrant"
+    upstream: float = StartPlacement.upstream
+    stop: StopCriteria = field(default_factory=StopCriteria)
+    region: str = field(default="quadrant", metadata={"choices": REGIONS})
     impact: Optional[tuple] = None
-    max_steps: int = 2_000_000
     max_shift_fraction: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("upstream", "contact_gap", "miss_factor", "max_shift_fraction"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"DemRealisationOptions.{name} must be finite and > 0, got {v!r}")
-        if self.max_strain is not None and not (np.isfinite(self.max_strain) and self.max_strain > 0):
-            raise ValueError(f"DemRealisationOptions.max_strain must be None or > 0, got {self.max_strain!r}")
+        StartPlacement(upstream=self.upstream)          # the one validation of the start plane
+        if not isinstance(self.stop, StopCriteria):
+            raise TypeError(f"DemRealisationOptions.stop must be a StopCriteria, got {type(self.stop).__name__}")
+        if not (np.isfinite(self.max_shift_fraction) and self.max_shift_fraction > 0):
+            raise ValueError(f"DemRealisationOptions.max_shift_fraction must be finite and > 0, "
+                             f"got {self.max_shift_fraction!r}")
         if self.region not in REGIONS:
             raise ValueError(f"DemRealisationOptions.region must be one of {REGIONS}, got {self.region!r}")
         if self.impact is not None:
@@ -102,11 +98,13 @@ class DemRealisationOptions:
             if len(imp) != 2 or not all(np.isfinite(imp)):
                 raise ValueError(f"DemRealisationOptions.impact must be None or (x0, y0), got {self.impact!r}")
             object.__setattr__(self, "impact", imp)
-        if not (isinstance(self.max_steps, (int, np.integer)) and self.max_steps >= 1):
-            raise ValueError(f"DemRealisationOptions.max_steps must be an integer >= 1, got {self.max_steps!r}")
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        """Flat record for sidecars: upstream, the stop criteria's fields, region, impact, max_shift_fraction."""
+        d = {"upstream": self.upstream}
+        d.update({k: getattr(self.stop, k) for k in self.stop.__dataclass_fields__})
+        d.update(region=self.region, impact=self.impact, max_shift_fraction=self.max_shift_fraction)
+        return d
 
 
 def sample_impact_point(rng: np.random.Generator, region: str = "quadrant") -> tuple:
@@ -151,89 +149,6 @@ def close_contact_gap(xi: np.ndarray, xj: np.ndarray, radius: float) -> tuple:
     return xj + s * e, s
 
 
-@dataclass
-class DemRealiser:
-    """``realise(agg_i, agg_j, rng) -> Aggregate | None`` by one DEM encounter (see module doc).
-
-    cfg: RunConfig (physics, hydrodynamics, time stepping; its radius is the primary radius a).
-    options: DemRealisationOptions (contact geometry and stopping).
-    records: one dict per call (columns EVENT_COLUMNS), in the order of the Monte Carlo events.
-    The rng draws per call: orientation of i, orientation of j, then (unless options.impact)
-    the impact point, so a seeded Monte Carlo gives a reproducible library.
-    """
-
-    cfg: RunConfig
-    options: DemRealisationOptions = field(default_factory=DemRealisationOptions)
-    records: list = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.cfg, RunConfig):
-            raise TypeError("cfg must be a RunConfig")
-        if not isinstance(self.options, DemRealisationOptions):
-            raise TypeError("options must be a DemRealisationOptions")
-        from . import yade_runs  # noqa: F401  (imports yade; fail early, not at the first event)
-        self._yade_runs = yade_runs
-
-    def counts(self) -> dict:
-        """Numbers of DEM outcomes so far: aggregated, missed, undetermined."""
-        out = {"aggregated": 0, "missed": 0, "undetermined": 0}
-        for r in self.records:
-            out[r["dem_outcome"]] = out.get(r["dem_outcome"], 0) + 1
-        return out
-
-    def __call__(self, agg_i: Aggregate, agg_j: Aggregate, rng: np.random.Generator) -> Optional[Aggregate]:
-        from .encounter import EncounterSetup
-
-        t0 = time.perf_counter()
-        opt = self.options
-        a = self.cfg.radius
-        qi = tuple(float(v) for v in random_rotation(rng).as_quat())
-        qj = tuple(float(v) for v in random_rotation(rng).as_quat())
-        x0, y0 = opt.impact if opt.impact is not None else sample_impact_point(rng, opt.region)
-        setup = EncounterSetup(x0=x0, y0=y0, upstream=opt.upstream, quat_i=qi, quat_j=qj,
-                               contact_gap=opt.contact_gap, miss_factor=opt.miss_factor,
-                               max_strain=opt.max_strain)
-        run = self._yade_runs.run_encounter(agg_i, agg_j, setup, self.cfg, max_steps=opt.max_steps,
-                                            return_positions=True)
-        res = run.outcome
-        rec = {"size_i": agg_i.n, "size_j": agg_j.n, "x0": x0, "y0": y0,
-               "qi_x": qi[0], "qi_y": qi[1], "qi_z": qi[2], "qi_w": qi[3],
-               "qj_x": qj[0], "qj_y": qj[1], "qj_z": qj[2], "qj_w": qj[3],
-               "dem_outcome": res.outcome, "steps": res.steps, "strain_end": res.strain_end,
-               "t_end_s": res.t_end_s, "min_gap_m": res.min_gap_m, "gap_closed_m": float("nan"),
-               "r_out_i_m": run.r_out_i, "r_out_j_m": run.r_out_j, "wall_s": 0.0}
-        merged = None
-        if res.outcome == "aggregated":
-            xi, xj = run.positions
-            xj2, shift = close_contact_gap(xi, xj, a)
-            if abs(shift) > opt.max_shift_fraction * a:
-                raise AggregateError(
-                    f"DEM contact geometry needs a shift of {shift:.3g} m (> {opt.max_shift_fraction} a) "
-                    f"to touch exactly; final gap {res.min_gap_m:.3g} m")
-            rec["gap_closed_m"] = -shift
-            merged = merge_aggregates(Aggregate(xi, a), Aggregate(xj2, a))
-        rec["wall_s"] = time.perf_counter() - t0
-        self.records.append(rec)
-        return merged
-
-
-def dem_realise(cfg: RunConfig, options: DemRealisationOptions | None = None, **kwargs) -> DemRealiser:
-    """The DEM realisation ``realise(agg_i, agg_j, rng) -> Aggregate | None`` for run_monte_carlo.
-
-    ``options`` or keyword fields of :class:`DemRealisationOptions` (upstream, contact_gap,
-    miss_factor, max_strain, region, impact, max_steps).  Imports yade.
-    """
-    if options is None:
-        options = DemRealisationOptions(**kwargs)
-    elif kwargs:
-        raise TypeError("pass either options or keyword fields, not both")
-    return DemRealiser(cfg, options)
-
-
-# ---------------------------------------------------------------------------
-# Growth of a library (pure: any realise callback; no yade import)
-# ---------------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class FormedAggregate:
     """One merge product of the Monte Carlo process.
@@ -257,19 +172,20 @@ class FormedAggregate:
 class GrowthResult:
     """History of one library growth.
 
-    events: every sampled encounter as a dict (round, time_s, i, j, size_i, size_j, outcome
-        'merge'|'miss', new_id, n_aggregates = active aggregates after it), global ids, in order.
+    events: every sampled encounter, a DataFrame with columns GROWTH_EVENT_COLUMNS (round, time_s,
+        i, j, size_i, size_j, outcome 'merge'|'miss', new_id (-1 for a miss), n_aggregates = active
+        aggregates after it), global ids, in order.
     formed: every merge product (FormedAggregate), in formation order.
     final_ids: ids of the population at the end (active and sunk).
     stop_reason: "covered" (every size 2..max_size formed), "uncoverable" (the remaining
         population cannot form a missing size), "max_rounds", or the Monte Carlo stop of the
-        last round when it was not "max_size" (engines.montecarlo: "misses", "no_rate", ...);
+        last round when it was not "max_size" (engines.aggregates.montecarlo: "misses", "no_rate", ...);
         "max_size" when size filling is off.
     rounds: number of Monte Carlo rounds.  missing_sizes: sizes 2..max_size never formed.
     final_time_s: time of the last event, s.
     """
 
-    events: tuple
+    events: pd.DataFrame
     formed: tuple
     final_ids: tuple
     stop_reason: str
@@ -283,16 +199,16 @@ class GrowthResult:
 
     @property
     def n_merges(self) -> int:
-        return sum(1 for e in self.events if e["outcome"] == "merge")
+        return int((self.events["outcome"] == "merge").sum())
 
     @property
     def n_misses(self) -> int:
-        return sum(1 for e in self.events if e["outcome"] == "miss")
+        return int((self.events["outcome"] == "miss").sum())
 
     @property
     def miss_rate(self) -> float:
         """Fraction of sampled encounters that missed (NaN if none): 1 - flux-weighted mean efficiency."""
-        return self.n_misses / self.n_events if self.events else float("nan")
+        return self.n_misses / self.n_events if self.n_events else float("nan")
 
     def ancestry(self, agg_id: int) -> list:
         """Merge events that built aggregate ``agg_id`` (dicts new_id, i, j, time_s), by time."""
@@ -320,7 +236,7 @@ def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
                     max_rounds: int = 1000) -> GrowthResult:
     """Run the Monte Carlo of sec 2.2 (eq 10 kernel, constant volume) and keep every merge product.
 
-    params: engines.montecarlo.MonteCarloParams (N0 monomers of radius a at volume fraction phi;
+    params: engines.aggregates.montecarlo.MonteCarloParams (N0 monomers of radius a at volume fraction phi;
         V = N0 / n0 fixed; a round stops when the largest aggregate has >= max_size primaries).
     realise: ``realise(agg_i, agg_j, rng) -> Aggregate | None`` (DemRealiser or instant_sticking).
     seed: int or numpy Generator (one stream feeds the Monte Carlo and the realisations).
@@ -404,6 +320,7 @@ def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
             stop = "max_rounds"
             break
     missing = tuple(sorted(target - {f.aggregate.n for f in formed}))
-    return GrowthResult(events=tuple(events), formed=tuple(formed), final_ids=tuple(sorted(pop_ids + sunk_ids)),
+    events = pd.DataFrame(events, columns=list(GROWTH_EVENT_COLUMNS))
+    return GrowthResult(events=events, formed=tuple(formed), final_ids=tuple(sorted(pop_ids + sunk_ids)),
                         stop_reason=stop, rounds=rnd, missing_sizes=missing,
-                        final_time_s=float(events[-1]["time_s"] if events else 0.0))
+                        final_time_s=float(events["time_s"].iloc[-1] if len(events) else 0.0))

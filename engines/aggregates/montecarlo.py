@@ -59,7 +59,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .aggregates import Aggregate, builtin_aggregate, merge_aggregates, random_rotation
+from .geometry import Aggregate, builtin_aggregate, merge_aggregates, random_rotation
 from .morphology import enclosing_sphere
 
 __all__ = [

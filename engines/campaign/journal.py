@@ -1,0 +1,196 @@
+"""The journal of a campaign: stable task keys, digests, fingerprints, seeds, resume record.
+
+Pure module (no ``yade``).
+
+* A **task** is a small frozen dataclass (or dict) with a stable string ``key``; keys sort in
+  the order the CSV is written.  Its *digest* (a hash of all its fields) is journalled too, so
+  a journal entry is reused only for exactly the same task.
+* ``<out>.journal`` (JSON lines) lies next to the output CSV.  Line 1 is a header with a
+  *fingerprint* (sha256 of the caller's ``meta``: every physical and numerical parameter);
+  each further line is one finished task ``{"key", "digest", "status": "ok"|"error", "error",
+  "row"}``, written by the parent process only, flushed and fsync'ed.  On start the journal
+  is read, finished keys (same digest) are skipped; a torn last line (a kill during the write)
+  is dropped and truncated away.  A journal whose fingerprint differs from the current
+  parameters is refused (:class:`CampaignError`) unless ``restart=True`` (then it is moved to
+  ``<out>.journal.old``).  The journal is locked (``flock``) while a campaign runs, so two
+  campaigns cannot write it.
+* Determinism of random inputs: :func:`task_rng` derives a generator from ``(seed, *ids)``
+  through ``numpy.random.SeedSequence`` (spawn key = ids), never from execution order.
+"""
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import hashlib
+import json
+import os
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+
+from ..outputs import json_default
+
+__all__ = ["CampaignError", "task_key", "task_digest", "fingerprint", "task_rng", "journal_path",
+           "read_journal", "Journal", "JOURNAL_FORMAT"]
+
+JOURNAL_FORMAT = 1
+_JOURNAL_MAGIC = "shearagg-campaign-journal"
+
+
+class CampaignError(RuntimeError):
+    """A campaign cannot start or go on (bad inputs, foreign journal, locked journal, ...)."""
+
+
+def task_key(task) -> str:
+    """The stable string key of a task (attribute or dict item ``key``)."""
+    key = task.get("key") if isinstance(task, dict) else getattr(task, "key", None)
+    if not isinstance(key, str) or not key:
+        raise CampaignError(f"task {task!r} has no string key")
+    return key
+
+
+def _task_fields(task) -> dict:
+    if isinstance(task, dict):
+        return dict(task)
+    if dataclasses.is_dataclass(task):
+        return dataclasses.asdict(task)
+    raise CampaignError(f"task {task!r} is neither a dataclass nor a dict")
+
+
+def _canonical(obj) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=json_default)
+
+
+def task_digest(task) -> str:
+    """sha256 (16 hex digits) of all fields of a task: identifies it beyond its key."""
+    return hashlib.sha256(_canonical(_task_fields(task)).encode()).hexdigest()[:16]
+
+
+def fingerprint(meta: dict) -> str:
+    """sha256 of a parameter dict (canonical JSON)."""
+    return hashlib.sha256(_canonical(meta).encode()).hexdigest()
+
+
+def task_rng(seed: int, *ids: int) -> np.random.Generator:
+    """Generator determined by (seed, *ids) only: ``SeedSequence(seed, spawn_key=ids)``."""
+    if int(seed) < 0 or any(int(i) < 0 for i in ids):
+        raise ValueError(f"seed and ids must be non-negative integers, got {seed}, {ids}")
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=tuple(int(i) for i in ids)))
+
+
+
+def journal_path(out_csv: str) -> str:
+    return os.fspath(out_csv) + ".journal"
+
+
+def read_journal(path: str) -> tuple[Optional[dict], list[dict], int]:
+    """(header or None, entries, byte length of the intact part) of a journal file.
+
+    A torn last line (no newline, or not JSON) is not part of the intact length.
+    Unparseable lines in the middle are skipped with a warning on stderr.
+    """
+    with open(path, "rb") as fh:
+        data = fh.read()
+    header, entries = None, []
+    pos, good_end = 0, 0
+    lineno = 0
+    while pos < len(data):
+        nl = data.find(b"\n", pos)
+        if nl < 0:      # torn last line: a kill during the write
+            break
+        raw = data[pos:nl]
+        pos = nl + 1
+        lineno += 1
+        try:
+            obj = json.loads(raw.decode("utf-8")) if raw.strip() else None
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            if pos >= len(data):       # unparseable last line: treat as torn
+                break
+            print(f"[campaign] warning: {path}:{lineno}: skipping an unreadable journal line",
+                  file=sys.stderr)
+            good_end = pos
+            continue
+        good_end = pos
+        if obj is None:
+            continue
+        if lineno == 1 and isinstance(obj, dict) and obj.get("journal") == _JOURNAL_MAGIC:
+            header = obj
+        elif isinstance(obj, dict) and "key" in obj:
+            entries.append(obj)
+    return header, entries, good_end
+
+
+class Journal:
+    """Append-only record of finished tasks (one JSON line each, flushed and fsync'ed)."""
+
+    def __init__(self, path: str, meta: dict, restart: bool = False):
+        self.path = os.fspath(path)
+        self.meta = meta
+        self.fp = fingerprint(meta)
+        d = os.path.dirname(os.path.abspath(self.path))
+        os.makedirs(d, exist_ok=True)
+        self._fh = open(self.path, "a+b")
+        try:
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._fh.close()
+            raise CampaignError(f"{self.path} is locked: another campaign is writing it") from None
+        try:
+            self.entries = self._load(restart)
+        except BaseException:
+            self.close()
+            raise
+
+    def _load(self, restart: bool) -> dict:
+        header, entries, good_end = read_journal(self.path)
+        size = os.fstat(self._fh.fileno()).st_size
+        if size and header is None and good_end == 0:
+            entries = []          # only a torn header: start afresh
+        elif size and header is None:
+            raise CampaignError(f"{self.path} is not a campaign journal (no header line); "
+                                f"move it away or choose another output")
+        if header is not None and header.get("fingerprint") != self.fp:
+            if not restart:
+                raise CampaignError(
+                    f"{self.path} was written with different parameters (fingerprint "
+                    f"{str(header.get('fingerprint'))[:12]}..., now {self.fp[:12]}...); "
+                    f"use another output, or restart (--restart) to move it to .journal.old")
+            self._fh.close()
+            os.replace(self.path, self.path + ".old")
+            self._fh = open(self.path, "a+b")
+            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            header, entries, good_end, size = None, [], 0, 0
+        if size != good_end:
+            self._fh.truncate(good_end)      # drop a torn last line
+            os.fsync(self._fh.fileno())
+        if header is None:
+            self._fh.truncate(0)
+            self._write({"journal": _JOURNAL_MAGIC, "format": JOURNAL_FORMAT, "fingerprint": self.fp,
+                         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "meta": self.meta})
+        done = {}
+        for e in entries:
+            done[e["key"]] = e        # last entry of a key wins
+        return done
+
+    def _write(self, obj: dict) -> None:
+        line = json.dumps(obj, sort_keys=True, default=json_default, allow_nan=True) + "\n"
+        self._fh.seek(0, os.SEEK_END)
+        self._fh.write(line.encode("utf-8"))
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def append(self, key: str, digest: str, row: dict, error: Optional[str]) -> dict:
+        e = {"key": key, "digest": digest, "status": "ok" if error is None else "error",
+             "error": error, "row": row}
+        self._write(e)
+        self.entries[key] = e
+        return e
+
+    def close(self) -> None:
+        if self._fh is not None and not self._fh.closed:
+            try:
+                fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
+            finally:
+                self._fh.close()

@@ -1,0 +1,291 @@
+"""Running a campaign: every task not yet in the journal, on any executor, then the CSV.
+
+Pure module (no ``yade``): the YADE work is the task *function* the caller supplies
+(``engines.studies.collision_map.EncounterJob`` for the encounter grid).
+
+* A **task function** ``fn(task) -> dict`` (one flat CSV row) must be picklable (a
+  module-level function or an instance of a module-level class): it is sent to the workers
+  with every task.  It should keep expensive state (``import yade``) in the worker process;
+  YADE scenes are rebuilt per task.
+* A task that raises is recorded with outcome ``"error"`` and its message (row built by
+  ``error_row(task, message)``); the campaign goes on.  A worker process that *dies*
+  (segfault, ``os._exit``) breaks a process pool: the pool is recreated and the tasks that
+  were in flight are rerun one at a time, so the one that kills its worker is found and
+  recorded as an error.
+* Resume: see :mod:`engines.campaign.journal`.  When every task is finished the CSV is
+  rewritten atomically from the journal, rows sorted by key, floats written with ``repr``
+  (exact round trip): the same tasks give the same CSV whatever the completion order or
+  worker count.  An interrupted campaign leaves the CSV untouched (the journal holds the
+  partial state).
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import traceback
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Sequence
+
+from ..outputs import write_csv_rows
+from .executors import EXECUTORS, ExecutorPool
+from .journal import CampaignError, Journal, journal_path, task_digest, task_key
+
+__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign"]
+
+
+@dataclass(frozen=True)
+class CampaignOptions:
+    """How a campaign runs (not what it computes: none of this enters the fingerprint).
+
+    executor: "local" (processes, fork, one per core), "mpi" (mpi4py.futures; needs
+              ``mpiexec -n K python -m mpi4py.futures script.py``) or "serial" (in this process).
+    jobs: worker processes for "local" (None: all cores); ignored by "mpi" (K - 1 workers).
+    progress_interval_s: at most one progress line per this many seconds (stderr).
+    quiet: no progress lines.
+    retry_errors: rerun tasks journalled as errors (default: they count as finished).
+    restart: move a journal with different parameters aside instead of refusing it.
+    label: prefix of the progress lines.
+    """
+
+    executor: str = "local"
+    jobs: Optional[int] = None
+    progress_interval_s: float = 1.0
+    quiet: bool = False
+    retry_errors: bool = False
+    restart: bool = False
+    label: str = "campaign"
+
+    def __post_init__(self) -> None:
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}, got {self.executor!r}")
+        if self.jobs is not None and int(self.jobs) < 1:
+            raise ValueError(f"jobs must be >= 1, got {self.jobs}")
+        if not (self.progress_interval_s >= 0):
+            raise ValueError(f"progress_interval_s must be >= 0, got {self.progress_interval_s}")
+
+
+
+def _fmt_s(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}h{m:02d}m{sec:02d}s" if h else (f"{m}m{sec:02d}s" if m else f"{sec}s")
+
+
+class Progress:
+    """Throttled progress lines: done/total, rate, ETA (at most one per interval_s)."""
+
+    def __init__(self, total: int, already: int, label: str = "campaign", interval_s: float = 1.0,
+                 stream=None, enabled: bool = True):
+        self.total, self.already, self.label = int(total), int(already), label
+        self.interval_s = float(interval_s)
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.t0 = time.monotonic()
+        self.last = -math.inf
+        self.new = 0
+        self.errors = 0
+        self.lines = 0
+        self._printed = -1
+
+    def line(self) -> str:
+        done = self.already + self.new
+        el = time.monotonic() - self.t0
+        rate = self.new / el if el > 0 else 0.0
+        remaining = self.total - done
+        eta = remaining / rate if rate > 0 else (0.0 if remaining == 0 else math.inf)
+        pct = 100.0 * done / self.total if self.total else 100.0
+        return (f"[{self.label}] {done}/{self.total} done ({pct:.1f}%), {self.errors} errors, "
+                f"{rate:.3g} tasks/s, elapsed {_fmt_s(el)}, ETA {_fmt_s(eta)}")
+
+    def update(self, error: bool = False, force: bool = False) -> None:
+        self.new += 0 if force else 1
+        self.errors += int(error)
+        now = time.monotonic()
+        done = self.already + self.new
+        if force and done == self._printed:
+            return
+        if self.enabled and (force or now - self.last >= self.interval_s):
+            self.last = now
+            self._printed = done
+            self.lines += 1
+            print(self.line(), file=self.stream, flush=True)
+
+
+def _call(fn, task):
+    """Runs in the worker: never raises for a task error (messages survive any pickling)."""
+    t0 = time.perf_counter()
+    try:
+        row = fn(task)
+        if not isinstance(row, dict):
+            raise TypeError(f"task function returned {type(row).__name__}, not a dict row")
+        return row, None, time.perf_counter() - t0
+    except Exception as exc:  # noqa: BLE001
+        tb = traceback.format_exc(limit=6)
+        msg = f"{type(exc).__name__}: {exc}"
+        return None, msg + "\n" + tb, time.perf_counter() - t0
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """What a campaign did: total tasks, skipped (journalled before), ran now, errors (all), complete."""
+
+    out_csv: str
+    journal: str
+    total: int
+    skipped: int
+    ran: int
+    errors: int
+    complete: bool
+    wall_s: float
+    rows: list = field(default_factory=list, repr=False)
+    error_messages: dict = field(default_factory=dict, repr=False)
+
+
+def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns: Sequence[str],
+                 meta: dict, error_row: Callable[[Any, str], dict],
+                 options: CampaignOptions = CampaignOptions(),
+                 pool: Optional[ExecutorPool] = None,
+                 on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None,
+                 on_start: Optional[Callable[[int, int], None]] = None) -> CampaignResult:
+    """Run every task not yet in the journal of ``out_csv``; write the CSV when all are finished.
+
+    tasks: objects with a unique string ``key`` (dataclasses or dicts).
+    fn: picklable task function, ``fn(task) -> row dict``.
+    meta: every parameter that determines the results (its hash is the journal fingerprint).
+    error_row(task, message): the CSV row of a failed task (outcome "error").
+    pool: an :class:`ExecutorPool` to share between campaigns (else one is made from options).
+    on_row(task, row, error): called in this process after each task is journalled.
+    on_start(total, skipped): called once the journal is accepted, before any task runs.
+    """
+    t_start = time.monotonic()
+    tasks = list(tasks)
+    keys = [task_key(t) for t in tasks]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})[:5]
+        raise CampaignError(f"duplicate task keys: {dup}")
+    digests = {k: task_digest(t) for k, t in zip(keys, tasks)}
+    jpath = journal_path(out_csv)
+    journal = Journal(jpath, meta, restart=options.restart)
+    try:
+        def finished(k):
+            e = journal.entries.get(k)
+            if e is None or e.get("digest") != digests[k]:
+                return False
+            return not (options.retry_errors and e.get("status") == "error")
+
+        pending = [t for k, t in zip(keys, tasks) if not finished(k)]
+        skipped = len(tasks) - len(pending)
+        if on_start is not None:
+            on_start(len(tasks), skipped)
+        progress = Progress(len(tasks), skipped, options.label, options.progress_interval_s,
+                            enabled=not options.quiet)
+        if not options.quiet:
+            print(f"[{options.label}] {len(tasks)} tasks, {skipped} already in {jpath}, "
+                  f"{len(pending)} to run ({options.executor})", file=sys.stderr, flush=True)
+
+        def record(task, row, err):
+            k = task_key(task)
+            if err is not None:
+                row = error_row(task, err.splitlines()[0] if err else "error")
+            journal.append(k, digests[k], row, err)
+            progress.update(error=err is not None)
+            if on_row is not None:
+                on_row(task, row, err)
+
+        own_pool = pool is None
+        if own_pool:
+            pool = ExecutorPool(options.executor, options.jobs)
+        interrupted = True
+        try:
+            if pending:
+                _execute(pending, fn, pool, record)
+            interrupted = False
+        finally:
+            if own_pool:
+                pool.close(cancel=interrupted)
+        if pending:
+            progress.update(force=True)
+        entries = [journal.entries[k] for k in sorted(keys)
+                   if k in journal.entries and journal.entries[k].get("digest") == digests[k]]
+        complete = len(entries) == len(tasks)
+        rows = [e["row"] for e in entries]
+        errs = {e["key"]: e.get("error") for e in entries if e.get("status") == "error"}
+        if complete:
+            write_csv_rows(out_csv, columns, rows)
+        if not options.quiet:
+            print(f"[{options.label}] finished: {len(rows)}/{len(tasks)} tasks, {len(errs)} errors"
+                  + (f" -> {out_csv}" if complete else " (incomplete: CSV not written)"),
+                  file=sys.stderr, flush=True)
+        return CampaignResult(os.fspath(out_csv), jpath, len(tasks), skipped, len(pending), len(errs),
+                              complete, time.monotonic() - t_start, rows, errs)
+    finally:
+        journal.close()
+
+
+def _inflight_limit(pool: ExecutorPool, n: int) -> int:
+    # serial: one at a time, so each result is journalled before the next task starts
+    return 1 if pool.kind == "serial" else max(2, 2 * n)
+
+
+def _execute(pending: list, fn, pool: ExecutorPool, record) -> None:
+    """Submit with a bounded number in flight; isolate tasks that kill their worker."""
+    queue = deque(pending)
+    suspects: deque = deque()
+    inflight: dict = {}
+    ex, n = pool.get(len(pending))
+    limit = _inflight_limit(pool, n)
+    while queue or suspects or inflight:
+        broken = False
+        try:
+            if suspects:    # after a broken pool: rerun the tasks that were in flight, one at a time
+                if not inflight:
+                    t = suspects[0]
+                    inflight[ex.submit(_call, fn, t)] = (t, True)
+                    suspects.popleft()
+            else:
+                while queue and len(inflight) < limit:
+                    t = queue[0]
+                    inflight[ex.submit(_call, fn, t)] = (t, False)
+                    queue.popleft()
+        except BrokenProcessPool:
+            broken = True   # the task that could not be submitted stays queued
+        if not broken:
+            done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+            for f in done:
+                t, isolated = inflight.pop(f)
+                try:
+                    row, err, _wall = f.result()
+                except BrokenProcessPool as exc:
+                    broken = True
+                    if isolated or not pool.can_recover:
+                        record(t, None, f"worker process died while running this task ({exc})")
+                    else:
+                        suspects.append(t)
+                    continue
+                except Exception as exc:  # noqa: BLE001  (e.g. the result could not be pickled)
+                    record(t, None, f"{type(exc).__name__}: {exc}")
+                    continue
+                record(t, row, err)
+        if broken:
+            for f, (t, isolated) in list(inflight.items()):
+                if f.done() and not f.cancelled() and f.exception() is None:
+                    row, err, _wall = f.result()
+                    record(t, row, err)
+                elif isolated or not pool.can_recover:
+                    record(t, None, "worker process died while running this task")
+                else:
+                    suspects.append(t)
+            inflight.clear()
+            if not pool.can_recover:
+                raise CampaignError("the executor broke and cannot be recreated")
+            pool.reset()
+            ex, n = pool.get(len(queue) + len(suspects))
+            limit = _inflight_limit(pool, n)

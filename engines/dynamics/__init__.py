@@ -1,0 +1,19 @@
+"""Inertialess dynamics: one step controller and the systems it advances (pure, no ``yade``).
+
+* ``control``: :class:`StepControl` (fixed Euler or adaptive Heun), :func:`advance` (one accepted
+  step of any system, state in and out), :func:`integrate` (the pure driver), :class:`StepError`.
+* ``rigid``: :class:`RigidStepper`, rigid aggregates (state: sphere centres); :func:`move_rigid`.
+* ``flexible``: :class:`FlexibleStepper`, free spheres held by JKR bonds and Becker-Briesen
+  springs, the normal bond stiffness implicit (state: :class:`FlexibleState`).
+
+The YADE adapter (``engines.yade.engine``) calls :func:`advance` once per YADE step.
+"""
+from .control import SCHEMES, Integration, Step, StepControl, StepError, System, advance, integrate
+from .flexible import (FlexibleState, FlexibleStepper, FlexibleVelocities, aggregate_angular_velocity,
+                       to_bond_equilibrium)
+from .rigid import RigidStepper, RigidVelocities, move_rigid, rotvec_matrix
+
+__all__ = ["SCHEMES", "StepControl", "StepError", "Step", "System", "Integration", "advance", "integrate",
+           "RigidStepper", "RigidVelocities", "move_rigid", "rotvec_matrix",
+           "FlexibleStepper", "FlexibleState", "FlexibleVelocities", "aggregate_angular_velocity",
+           "to_bond_equilibrium"]

@@ -1,0 +1,213 @@
+"""One step controller for inertialess (Stokesian) dynamics: fixed Euler or adaptive Heun.
+
+Pure kernel (no ``yade``).  Physics: with negligible inertia (the paper's
+eq 3) the velocities of a configuration follow from force balance, so the
+motion is a first-order system dX/dt = V(X).  A *system* (rigid bodies,
+:mod:`engines.dynamics.rigid`; bonded free spheres,
+:mod:`engines.dynamics.flexible`) supplies the velocity function and the move
+function; this module decides the steps, once for every system.
+
+Schemes (:class:`StepControl`):
+
+* ``"euler"``: X_{n+1} = X_n + dt V(X_n) with the fixed step ``dt``; the
+  paper's scheme (dt = 1e-7 s).
+* ``"heun"``: explicit trapezoidal rule (second order).  Predictor
+  X* = move(X_n, V(X_n), dt), corrector V = (V(X_n) + V(X*))/2.  The
+  difference of the two stages,
+
+      err = (dt/2) max_k ( |U*_k - U_k| + |Omega*_k - Omega_k| l_k ) / a,
+
+  (k over the moving units: bodies or spheres; l_k their lever arm, a the
+  sphere radius) estimates the local error of the embedded Euler step in
+  units of a.  A step with err > ``tol`` is rejected and retried with
+  dt (tol/err)^(1/2) * SAFETY (at least MAX_SHRINK dt); an accepted step
+  proposes dt (tol/err)^(1/2) * SAFETY (at most MAX_GROWTH dt) for the next,
+  bounded by the system's ``dt_max``.  A step that would need dt < ``dt_min``
+  raises :class:`StepError` (it cannot be stable at that tolerance); nothing
+  runs into NaN.
+* A system may refuse a predictor (``admissible``): the rigid system's gap
+  guard rejects a predictor that closes the smallest gap between bodies by
+  more than ``gap_fraction`` of itself, so a step never jumps a contact; the
+  step is halved (GUARD_SHRINK).
+* A system whose velocities depend on the step (``implicit = True``: the
+  linearly implicit bonds of flexible aggregates) is re-evaluated at the start
+  of every trial step; otherwise the start velocities are computed once.
+
+State in and out: :func:`advance` takes a state and the proposed step and
+returns a :class:`Step` (what to apply, for how long, the next proposal);
+it keeps no state of its own.  :func:`integrate` is the pure driver (no YADE)
+that moves a state with the system's own move function, as YADE's
+NewtonIntegrator moves DOF-blocked bodies.
+
+Units: SI (s for steps, the sphere radius a for the tolerance).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Generic, Optional, Protocol, TypeVar
+
+import numpy as np
+
+__all__ = ["StepControl", "StepError", "Step", "Integration", "System", "advance", "integrate", "SCHEMES",
+           "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
+
+SCHEMES = ("heun", "euler")
+
+#: step-size control constants of the Heun controller (see the module docstring)
+SAFETY = 0.9
+MAX_GROWTH = 2.0
+MAX_SHRINK = 0.2
+GUARD_SHRINK = 0.5
+
+
+class StepError(RuntimeError):
+    """A time step cannot be taken stably (it would need dt below dt_min), or a state is not finite."""
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """Time-step control.
+
+    scheme:   "heun" (adaptive, 2nd order) or "euler" (fixed, the paper's scheme).
+    dt:       the initial (heun) or fixed (euler) step, s.  Paper: 1e-7 s.
+    tol:      heun: local error tolerance per step, units of the sphere radius a.
+    dt_min:   smallest step (s) the controller may take before raising StepError.
+    max_strain_step: largest step in strain units (dt_max = this / shear rate).
+    gap_fraction: largest fraction of the smallest inter-body gap one predictor may close.
+    """
+
+    scheme: str = field(default="heun", metadata={"choices": SCHEMES})
+    dt: float = 1e-3
+    tol: float = 1e-4
+    dt_min: float = 1e-12
+    max_strain_step: float = 1.0
+    gap_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be 'heun' or 'euler', got {self.scheme!r}")
+        for name in ("dt", "tol", "dt_min", "max_strain_step", "gap_fraction"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"StepControl.{name} must be a positive number, got {v}")
+        if self.gap_fraction >= 1:
+            raise ValueError(f"StepControl.gap_fraction must be < 1, got {self.gap_fraction}")
+        if self.dt_min > self.dt:
+            raise ValueError(f"StepControl.dt_min ({self.dt_min}) exceeds dt ({self.dt})")
+
+    def max_step(self, rate: float) -> float:
+        """dt_max = max_strain_step / rate (s); inf for a fluid at rest."""
+        return self.max_strain_step / rate if rate > 0 else np.inf
+
+
+S = TypeVar("S")   # a system's state
+V = TypeVar("V")   # a system's velocities at one state (with .U, .Om: (K, 3) arrays)
+
+
+class System(Protocol[S, V]):
+    """What :func:`advance` needs of a system (see the module docstring).
+
+    control: its StepControl; dt_max: largest step (s); length: the error unit (sphere radius a, m);
+    implicit: velocities depend on dt (re-evaluated for every trial step).
+    """
+
+    control: StepControl
+    dt_max: float
+    length: float
+    implicit: bool
+
+    def velocities(self, state: S, dt: float) -> V: ...
+
+    def move(self, state: S, start: V, U: np.ndarray, Om: np.ndarray, dt: float) -> S: ...
+
+    def lever(self, state: S, start: V) -> np.ndarray: ...
+
+    def admissible(self, state: S, start: V, trial: S) -> bool: ...
+
+
+@dataclass(frozen=True)
+class Step(Generic[V]):
+    """One accepted step: apply U, Om (per moving unit) for dt.
+
+    err: the error estimate (units of a; 0 for euler); dt_next: the proposal for the next step;
+    rejected: trial steps rejected before this one; evaluations: velocity evaluations it took;
+    start: the system's velocities at the step's start state (forces, gaps, contact update ...).
+    """
+
+    dt: float
+    U: np.ndarray
+    Om: np.ndarray
+    err: float
+    dt_next: float
+    rejected: int
+    evaluations: int
+    start: Any
+
+
+def advance(system: System, state, proposal: float) -> Step:
+    """Take one accepted step of ``system`` from ``state``; ``proposal`` is the step to try first (s)."""
+    c = system.control
+    if c.scheme == "euler":
+        v = system.velocities(state, c.dt)
+        return Step(c.dt, v.U, v.Om, 0.0, c.dt, 0, 1, v)
+    dt = min(proposal, system.dt_max)
+    rejected = evaluations = 0
+    v1 = lever = None
+    while True:
+        if dt < c.dt_min:
+            raise StepError(
+                f"time step {dt:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {c.tol:g} a); "
+                f"the motion cannot be integrated stably at this tolerance")
+        if v1 is None or system.implicit:
+            v1 = system.velocities(state, dt)
+            evaluations += 1
+        trial = system.move(state, v1, v1.U, v1.Om, dt)
+        if not system.admissible(state, v1, trial):
+            dt *= GUARD_SHRINK
+            rejected += 1
+            continue
+        v2 = system.velocities(trial, dt)
+        evaluations += 1
+        if lever is None or system.implicit:
+            lever = system.lever(state, v1)
+        dx = 0.5 * dt * (np.linalg.norm(v2.U - v1.U, axis=1) + np.linalg.norm(v2.Om - v1.Om, axis=1) * lever)
+        err = float(dx.max() / system.length)
+        if err <= c.tol:
+            fac = MAX_GROWTH if err == 0 else min(MAX_GROWTH, SAFETY * np.sqrt(c.tol / err))
+            return Step(dt, 0.5 * (v1.U + v2.U), 0.5 * (v1.Om + v2.Om), err, min(dt * fac, system.dt_max),
+                        rejected, evaluations, v1)
+        dt *= max(MAX_SHRINK, SAFETY * np.sqrt(c.tol / err))
+        rejected += 1
+
+
+@dataclass(frozen=True)
+class Integration:
+    """Result of :func:`integrate`: final state, time (s), steps, rejected trials, velocity evaluations."""
+
+    state: Any
+    t: float
+    steps: int
+    rejected: int
+    evaluations: int
+
+
+def integrate(system: System, state, t_end: float, callback: Optional[Callable] = None,
+              max_steps: int = 10_000_000) -> Integration:
+    """Pure driver (no YADE): advance ``state`` to ``t_end`` (s) with the system's move function.
+
+    ``callback(t, state, step)`` runs after every accepted step (``step`` describes the step just
+    taken from the old state, ``state`` is the new one); it may return True to stop early.
+    """
+    t, steps, rejected, evaluations = 0.0, 0, 0, 0
+    proposal = system.control.dt
+    while t < t_end * (1 - 1e-12) and steps < max_steps:
+        step = advance(system, state, proposal)
+        state = system.move(state, step.start, step.U, step.Om, step.dt)
+        proposal = step.dt_next
+        t += step.dt
+        steps += 1
+        rejected += step.rejected
+        evaluations += step.evaluations
+        if callback is not None and callback(t, state, step):
+            break
+    return Integration(state, t, steps, rejected, evaluations)

@@ -1,0 +1,188 @@
+"""Inertialess dynamics of rigid aggregates of equal spheres: velocities of one configuration.
+
+Pure kernel (no ``yade`` import).  :class:`RigidStepper` is a system for the
+step controller (:mod:`engines.dynamics.control`): its state is the (N, 3)
+array of sphere centres (m), its moving units are the bodies.  The YADE
+adapter (:mod:`engines.yade.engine`) calls :func:`engines.dynamics.advance`
+once per YADE step, sets the returned body velocities on DOF-blocked clumps and
+the returned step on ``O.dt``; YADE's NewtonIntegrator then moves them exactly
+as :func:`move_rigid` does (``pos += U dt``, ``ori = q(Omega dt) ori``).
+
+Physics: Stokesian Dynamics with negligible inertia (the paper's eq 3): at
+every instant the body velocities follow from force balance between the
+hydrodynamic and the colloidal forces (``engines.hydrodynamics.mobility_solve``).
+Colloidal forces act along the line of centres between spheres of
+*different* bodies (:class:`engines.colloids.PairLaw`; inside a rigid body
+they cancel by Newton's third law).
+
+Units: SI throughout (m, s, N).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..colloids.laws import PairLaw, pair_forces
+from ..flows import LinearFlow
+from ..hydrodynamics import HydroModel, mobility_solve
+from .control import StepControl, StepError
+
+__all__ = ["RigidStepper", "RigidVelocities", "move_rigid", "rotvec_matrix"]
+
+
+def rotvec_matrix(w: np.ndarray) -> np.ndarray:
+    """Rotation matrices exp([w]x) for rotation vectors w (B,3) (Rodrigues), shape (B,3,3)."""
+    w = np.asarray(w, dtype=float)
+    th = np.linalg.norm(w, axis=-1)
+    safe = np.where(th > 0, th, 1.0)
+    k = w / safe[..., None]
+    K = np.zeros(w.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2] = -k[..., 2], k[..., 1]
+    K[..., 1, 0], K[..., 1, 2] = k[..., 2], -k[..., 0]
+    K[..., 2, 0], K[..., 2, 1] = -k[..., 1], k[..., 0]
+    s, c = np.sin(th)[..., None, None], np.cos(th)[..., None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def move_rigid(x: np.ndarray, body: np.ndarray, centres: np.ndarray, U: np.ndarray,
+               Om: np.ndarray, dt: float) -> np.ndarray:
+    """Positions after a rigid step: x' = X_b + U_b dt + exp(dt [Omega_b]x)(x - X_b)."""
+    Rm = rotvec_matrix(Om * dt)
+    rel = x - centres[body]
+    return centres[body] + U[body] * dt + np.einsum("nij,nj->ni", Rm[body], rel)
+
+
+@dataclass(frozen=True)
+class RigidVelocities:
+    """Body velocities at one configuration (SI).
+
+    U (B,3) m/s at the body centres (B,3) m; Om (B,3) rad/s; min_gap: smallest surface gap between
+    spheres of different bodies (m, inf for one body); residual of the SD solve; sphere_forces (N,3):
+    the colloidal forces on the spheres (N).
+    """
+
+    U: np.ndarray
+    Om: np.ndarray
+    centres: np.ndarray
+    min_gap: float
+    residual: float
+    sphere_forces: np.ndarray
+
+    @property
+    def sphere_torques(self) -> None:
+        """Colloidal torques on the spheres: none (central forces between bodies)."""
+        return None
+
+
+@dataclass(frozen=True)
+class RigidStepper:
+    """Rigid bodies made of equal spheres as a system of the step controller (state: centres (N,3), m).
+
+    radius a (m), viscosity mu (Pa s), flow (LinearFlow), body: body id of each sphere (N,),
+    pair_law: the central colloidal force between spheres of different bodies
+    (:class:`engines.colloids.PairLaw`, acting within its reach; None: no colloidal forces),
+    hydro: HydroModel, control: StepControl.
+    """
+
+    radius: float
+    viscosity: float
+    flow: LinearFlow
+    body: np.ndarray
+    pair_law: Optional[PairLaw] = None
+    hydro: HydroModel = field(default_factory=HydroModel)
+    control: StepControl = field(default_factory=StepControl)
+
+    #: velocities do not depend on the step (no implicit terms)
+    implicit = False
+
+    def __post_init__(self) -> None:
+        body = np.asarray(self.body)
+        _, inv = np.unique(body, return_inverse=True)
+        object.__setattr__(self, "body", body)
+        object.__setattr__(self, "_inv", inv)
+        object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
+        object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
+
+    @property
+    def length(self) -> float:
+        return self.radius
+
+    @property
+    def body_index(self) -> np.ndarray:
+        """(N,) body of each sphere, numbered 0..B-1 by sorted body id."""
+        return self._inv
+
+    # -- one configuration -------------------------------------------------
+    def inter_body_pairs(self, x: np.ndarray, reach: float):
+        """Sphere pairs (i<j) of different bodies with gap < reach (m): (pairs, gaps, unit d i->j)."""
+        a = self.radius
+        pairs = cKDTree(x / a).query_pairs(2.0 + reach / a, output_type="ndarray")
+        if pairs.size:
+            pairs = pairs[self._inv[pairs[:, 0]] != self._inv[pairs[:, 1]]]
+        if not pairs.size:
+            return pairs.reshape(0, 2), np.zeros(0), np.zeros((0, 3))
+        rv = x[pairs[:, 1]] - x[pairs[:, 0]]
+        r = np.linalg.norm(rv, axis=1)
+        return pairs, r - 2 * a, rv / r[:, None]
+
+    def min_inter_gap(self, x: np.ndarray) -> float:
+        """Smallest surface gap between spheres of different bodies (m); inf for one body."""
+        if self.n_bodies < 2:
+            return np.inf
+        n = x.shape[0]
+        if n <= 64:  # brute force beats building trees for small systems
+            d2 = np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=-1)
+            d2[self._inv[:, None] == self._inv[None, :]] = np.inf
+            return float(np.sqrt(d2.min())) - 2 * self.radius
+        best = np.inf
+        for b in range(self.n_bodies):
+            mine = self._inv == b
+            d, _ = cKDTree(x[~mine]).query(x[mine], k=1)
+            best = min(best, float(d.min()))
+        return best - 2 * self.radius
+
+    def velocities(self, x: np.ndarray, dt: float = 0.0) -> RigidVelocities:
+        """Body velocities at centres x (N,3) (the step ``dt`` does not enter: no implicit terms)."""
+        x = np.asarray(x, dtype=float)
+        if not np.all(np.isfinite(x)):
+            raise StepError("sphere positions are not finite")
+        F = np.zeros_like(x)
+        law = self.pair_law
+        if law is not None and law.reach > 0:
+            pairs, h, d = self.inter_body_pairs(x, law.reach)
+            if pairs.size:
+                F = pair_forces(F, pairs, law.force(h), d)
+        res = mobility_solve(x, self.radius, self.viscosity, flow=self.flow, forces=F,
+                             bodies=self._inv, model=self.hydro)
+        U, Om = res.body_velocities, res.body_angular_velocities
+        if not (np.all(np.isfinite(U)) and np.all(np.isfinite(Om))):
+            raise StepError("hydrodynamic solve returned non-finite velocities")
+        return RigidVelocities(U, Om, res.body_centres, self.min_inter_gap(x), res.residual, F)
+
+    # -- the controller's interface ------------------------------------------
+    def move(self, x: np.ndarray, start: RigidVelocities, U: np.ndarray, Om: np.ndarray, dt: float) -> np.ndarray:
+        """Centres after moving each body rigidly by (U, Om) for dt about its centre at the step's start."""
+        return move_rigid(x, self._inv, start.centres, U, Om, dt)
+
+    def lever(self, x: np.ndarray, start: RigidVelocities) -> np.ndarray:
+        """(B,) lever arm of each body: its largest sphere-centre distance from the body centre, plus a."""
+        ext = np.zeros(self.n_bodies)
+        rel = x - start.centres[self._inv]
+        np.maximum.at(ext, self._inv, np.linalg.norm(rel, axis=1))
+        return ext + self.radius
+
+    def admissible(self, x: np.ndarray, start: RigidVelocities, trial: np.ndarray) -> bool:
+        """Gap guard: a predictor may close the smallest inter-body gap by at most gap_fraction of it."""
+        if not np.isfinite(start.min_gap):
+            return True
+        return not (self.min_inter_gap(trial) < (1 - self.control.gap_fraction) * start.min_gap)
+
+    # -- reading a YADE scene (engines.yade.engine) ---------------------------
+    uses_orientations = False
+
+    def observe(self, x: np.ndarray, orientations=None, last=None) -> np.ndarray:
+        """The state of the scene: the sphere centres (orientations and the last step do not enter)."""
+        return x

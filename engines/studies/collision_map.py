@@ -1,0 +1,462 @@
+"""Collision map of one aggregate pair (the paper's section 2.3 grid): tasks, rows, metadata, runs.
+
+Pure at import (no ``yade``; the worker imports it on its first encounter), so
+post-processing imports :data:`COLUMNS` and :data:`OUTCOMES` from here.
+
+Grid: aggregate i's centre of mass at the origin; j's starts at the cell
+centres of the square [0, R_out,i + R_out,j]^2 (x > 0, y > 0), i.e.
+x0 = (ix + 0.5)/n, y0 = (iy + 0.5)/n in units of R_out,i + R_out,j, in the
+plane z = -upstream (R_out,i + R_out,j); ``reps`` encounters per node with
+fresh random orientations of both aggregates (default 4, 1 for two
+monomers).  ``extra_y0`` adds deflection runs at x0 = 0 beyond the grid
+(rows with ix = -1, iy = index in the list; they never enter eq 11).
+
+Orientations come from numpy SeedSequence(seed, spawn_key=(0, ix, iy, rep))
+(extra rows: (1, k, rep)), never from the execution order.
+
+Output: one CSV row per encounter (:data:`COLUMNS`), sorted by (ix, iy, rep)
+with the extra rows last; ``FILE.csv.json`` records every parameter and the
+status; ``FILE.csv.journal`` is the resume record (a killed run started again
+with the same options reruns nothing already finished; different physics with
+the same output is refused unless restart).  Trajectories (optional):
+``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with :data:`TRAJ_COLUMNS`.
+
+Table of pairs (:func:`read_table`): a whitespace table, first line a header
+(``i j [options]``), then one pair per line ``i j [--opt value ...]``.
+
+Exit status of :func:`run_maps` (:attr:`MapsResult.exit_status`): 0 all encounters ran,
+3 some ended in outcome 'error' (the CSV is still written), 1 a campaign is incomplete.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+import re
+import shlex
+import sys
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..aggregates import Aggregate, AggregateError, random_rotation, resolve_aggregate
+from ..aggregates.morphology import outer_radius
+from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, run_campaign, task_rng
+from ..cli import InputError
+from ..config import RunConfig
+from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
+from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria
+from ..outputs import write_csv_rows, write_sidecar
+
+__all__ = ["COLUMNS", "TRAJ_COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
+           "PreparedPair", "prepare_pair", "read_table", "default_pair_id", "trajectory_name",
+           "write_trajectory", "run_prepared", "run_maps", "MapsResult"]
+
+#: the columns of a collision-map CSV, in order
+COLUMNS = ("pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
+           "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
+           "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
+           "r_out_i_m", "r_out_j_m")
+#: the columns of a trajectory file (j's centre of mass relative to i's)
+TRAJ_COLUMNS = TRAJECTORY_COLUMNS
+#: outcomes a row can have: an encounter's, or "error" (the encounter failed to run)
+OUTCOMES = ENCOUNTER_OUTCOMES + ("error",)
+
+FORMAT = 1
+
+
+# ---------------------------------------------------------------------------
+# tasks
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class EncounterTask:
+    """One encounter of the grid (paper sec 2.3): j starts at (x0, y0, -upstream) (R_out,i + R_out,j).
+
+    kind "grid": node (ix, iy) of the n x n grid at the cell centres of [0, 1]^2;
+    kind "extra": a deflection run beyond the grid (ix = -1, iy = index in the extra list, x0 = 0).
+    quat_i, quat_j: orientations (x, y, z, w), from task_rng (seed, kind, ix, iy, rep).
+    """
+
+    kind: str
+    ix: int
+    iy: int
+    rep: int
+    x0: float
+    y0: float
+    quat_i: tuple
+    quat_j: tuple
+
+    @property
+    def key(self) -> str:
+        if self.kind == "grid":
+            return f"g{self.ix:04d}.{self.iy:04d}.{self.rep:03d}"
+        return f"x{self.iy:04d}.{self.rep:03d}"
+
+
+def encounter_grid(grid_n: int, reps: int, seed: int, extra_y0: Sequence[float] = ()) -> list:
+    """All tasks of one pair: grid_n^2 nodes x reps, then len(extra_y0) x reps deflection runs.
+
+    Node (ix, iy) is at x0 = (ix + 0.5)/n, y0 = (iy + 0.5)/n (units of R_out,i + R_out,j).
+    Orientations of i and j: two uniform random rotations from
+    task_rng(seed, 0, ix, iy, rep) (grid) or task_rng(seed, 1, k, rep) (extra row k).
+    """
+    if int(grid_n) < 1:
+        raise ValueError(f"grid_n must be >= 1, got {grid_n}")
+    if int(reps) < 1:
+        raise ValueError(f"reps must be >= 1, got {reps}")
+    if int(seed) < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+
+    def quats(rng):
+        qi = tuple(float(v) for v in random_rotation(rng).as_quat())
+        qj = tuple(float(v) for v in random_rotation(rng).as_quat())
+        return qi, qj
+
+    n = int(grid_n)
+    tasks = []
+    for ix in range(n):
+        for iy in range(n):
+            for rep in range(int(reps)):
+                qi, qj = quats(task_rng(seed, 0, ix, iy, rep))
+                tasks.append(EncounterTask("grid", ix, iy, rep, (ix + 0.5) / n, (iy + 0.5) / n, qi, qj))
+    for k, y0 in enumerate(extra_y0):
+        y0 = float(y0)
+        if not (math.isfinite(y0) and y0 > 0):
+            raise ValueError(f"extra y0 values must be finite and > 0, got {y0}")
+        for rep in range(int(reps)):
+            qi, qj = quats(task_rng(seed, 1, k, rep))
+            tasks.append(EncounterTask("extra", -1, k, rep, 0.0, y0, qi, qj))
+    return tasks
+
+
+# ---------------------------------------------------------------------------
+# what one map is
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class MapSpec:
+    """Everything that defines one collision map (validated by :func:`prepare_pair`).
+
+    i: aggregate i: monomer, doublet, rod:N, tetrahedron, or an aggregate CSV file.
+    j: aggregate j (as i).
+    pair_id: name of the pair in the rows (None: made from i and j).
+    grid_n: grid nodes per side (paper: 20).
+    reps: encounters per node with fresh random orientations (None: 4; 1 for two monomers).
+    extra_y0: comma list of y0 (units of R_out,i + R_out,j) of extra runs at x0 = 0, e.g. 1.2,1.5,2,2.5,3.
+    seed: seed of the random orientations (>= 0).
+    upstream: z0 = -upstream (R_out,i + R_out,j) (engines.encounter.StartPlacement).
+    stop: the encounters' stop criteria (engines.encounter.StopCriteria).
+    config: physics and numerics (engines.config.RunConfig).
+    out: the output CSV.
+    out_dir: the folder of OUT_DIR/<pair_id>.csv when out is None.
+    trajectories: folder of one trajectory CSV per encounter ("": OUT.traj; None: none).
+    """
+
+    i: str = "monomer"
+    j: str = "monomer"
+    pair_id: Optional[str] = None
+    grid_n: int = 20
+    reps: Optional[int] = None
+    extra_y0: tuple = ()
+    seed: int = 0
+    upstream: float = StartPlacement.upstream
+    stop: StopCriteria = field(default_factory=StopCriteria)
+    config: RunConfig = field(default_factory=RunConfig)
+    out: Optional[str] = None
+    out_dir: Optional[str] = None
+    trajectories: Optional[str] = None
+
+    @property
+    def name(self) -> str:
+        return self.pair_id or default_pair_id(self.i, self.j)
+
+    @property
+    def out_csv(self) -> Optional[str]:
+        if self.out:
+            return self.out
+        return os.path.join(self.out_dir, self.name + ".csv") if self.out_dir else None
+
+
+def _slug(spec: str) -> str:
+    s = spec.strip()
+    if os.path.exists(s) and not re.fullmatch(r"(?i)(monomer|doublet|tetrahedron|rod:\d+)", s):
+        s = os.path.splitext(os.path.basename(s))[0]
+    s = s.replace(":", "")
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", s) or "agg"
+
+
+def default_pair_id(spec_i: str, spec_j: str) -> str:
+    return f"{_slug(spec_i)}__{_slug(spec_j)}"
+
+
+# ---------------------------------------------------------------------------
+# the task function (runs in the workers)
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class EncounterJob:
+    """Everything a worker needs for any encounter of one pair (picklable, sent with each task)."""
+
+    pair_id: str
+    spec_i: str
+    spec_j: str
+    agg_i: Aggregate
+    agg_j: Aggregate
+    r_out_i: float
+    r_out_j: float
+    grid_n: int
+    upstream: float
+    stop: StopCriteria
+    cfg: RunConfig
+    traj_dir: Optional[str] = None
+
+    def base_row(self, task: EncounterTask) -> dict:
+        qi, qj = task.quat_i, task.quat_j
+        return {"pair_id": self.pair_id, "i": self.spec_i, "j": self.spec_j, "grid_n": self.grid_n,
+                "ix": task.ix, "iy": task.iy, "x0": task.x0, "y0": task.y0, "upstream": self.upstream,
+                "rep": task.rep,
+                "qi_x": qi[0], "qi_y": qi[1], "qi_z": qi[2], "qi_w": qi[3],
+                "qj_x": qj[0], "qj_y": qj[1], "qj_z": qj[2], "qj_w": qj[3],
+                "r_out_i_m": self.r_out_i, "r_out_j_m": self.r_out_j}
+
+    def error_row(self, task: EncounterTask, message: str) -> dict:
+        row = self.base_row(task)
+        row.update(outcome="error", steps=None, strain=None, t_end_s=None, wall_s=None,
+                   min_gap_m=None, max_y_dev=None)
+        return row
+
+    def setup(self, task: EncounterTask) -> EncounterSetup:
+        return EncounterSetup(StartPlacement(x0=task.x0, y0=task.y0, upstream=self.upstream,
+                                             quat_i=tuple(task.quat_i), quat_j=tuple(task.quat_j)), self.stop)
+
+    def __call__(self, task: EncounterTask) -> dict:
+        if "yade" not in sys.modules:
+            from ..yade import prepare_import
+            prepare_import()
+        from ..yade.runs import run_encounter   # imports yade once per worker process
+
+        want_traj = self.traj_dir is not None
+        run = run_encounter(self.agg_i, self.agg_j, self.setup(task), self.cfg, trajectory=want_traj)
+        o = run.outcome
+        row = self.base_row(task)
+        row.update(outcome=o.outcome, steps=int(o.steps), strain=float(o.strain_end), t_end_s=float(o.t_end_s),
+                   wall_s=float(o.wall_s), min_gap_m=float(o.min_gap_m), max_y_dev=float(o.max_y_dev),
+                   r_out_i_m=float(run.r_out_i), r_out_j_m=float(run.r_out_j))
+        if want_traj:
+            write_trajectory(os.path.join(self.traj_dir, trajectory_name(task)), run.trajectory)
+        return row
+
+
+def trajectory_name(task: EncounterTask) -> str:
+    return f"ix{task.ix}_iy{task.iy}_rep{task.rep}.csv"
+
+
+def write_trajectory(path: str, traj) -> None:
+    """Atomic CSV of j's centre relative to i's (columns TRAJ_COLUMNS, floats exact)."""
+    rows = ({c: float(v) for c, v in zip(TRAJ_COLUMNS, vals)} for vals in zip(*(traj[c] for c in TRAJ_COLUMNS)))
+    write_csv_rows(path, TRAJ_COLUMNS, rows)
+
+
+# ---------------------------------------------------------------------------
+# preparing a pair (parent process; refuses bad inputs before any work)
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PreparedPair:
+    """A validated map: the task function, its tasks, the journal's parameter record (meta), the
+    sidecar, the output CSV and the repetitions per node."""
+
+    job: EncounterJob
+    tasks: list
+    meta: dict
+    sidecar: dict
+    out_csv: str
+    reps: int
+
+
+def _agg_digest(agg: Aggregate) -> str:
+    h = hashlib.sha256(np.ascontiguousarray(agg.centres, dtype="<f8").tobytes())
+    h.update(repr(float(agg.radius)).encode())
+    return h.hexdigest()
+
+
+def prepare_pair(spec: MapSpec) -> PreparedPair:
+    """Validate a map (InputError before any work) and build its tasks, metadata and task function."""
+    pair_id = spec.name
+    out_csv = spec.out_csv
+    if not out_csv:
+        raise InputError("--out FILE.csv or --out-dir DIR is required")
+    if spec.grid_n < 1:
+        raise InputError(f"--grid-n must be >= 1, got {spec.grid_n}")
+    if spec.reps is not None and spec.reps < 1:
+        raise InputError(f"--reps must be >= 1, got {spec.reps}")
+    if spec.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {spec.seed}")
+    cfg = spec.config
+    if cfg.flow != "simple-shear":
+        raise InputError(f"a collision map is defined in the simple shear u = gamma y e_z (paper sec 2.3), "
+                         f"not in flow {cfg.flow!r}")
+    a = cfg.radius
+    try:
+        agg_i = resolve_aggregate(spec.i, a)
+        agg_j = resolve_aggregate(spec.j, a)
+    except AggregateError as exc:
+        raise InputError(str(exc)) from None
+    try:   # the same checks every encounter's setup will run
+        StartPlacement(upstream=spec.upstream)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    stop = spec.stop
+    extra = tuple(float(v) for v in spec.extra_y0)
+    both_monomers = agg_i.n == 1 and agg_j.n == 1
+    reps = spec.reps if spec.reps is not None else (1 if both_monomers else 4)
+    r_i, r_j = outer_radius(agg_i.centres, a), outer_radius(agg_j.centres, a)
+    traj_dir = None
+    if spec.trajectories is not None:
+        traj_dir = os.path.abspath(spec.trajectories or (out_csv + ".traj"))
+    job = EncounterJob(pair_id=pair_id, spec_i=spec.i, spec_j=spec.j, agg_i=agg_i, agg_j=agg_j,
+                       r_out_i=float(r_i), r_out_j=float(r_j), grid_n=int(spec.grid_n),
+                       upstream=float(spec.upstream), stop=stop, cfg=cfg, traj_dir=traj_dir)
+    try:
+        tasks = encounter_grid(spec.grid_n, reps, spec.seed, extra)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    config = cfg.to_dict()
+    # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
+    meta = {"script": "collision_map.py", "format": FORMAT, "version": __version__,
+            "pair_id": pair_id, "i": spec.i, "j": spec.j,
+            "agg_i": {"n": agg_i.n, "sha256": _agg_digest(agg_i)},
+            "agg_j": {"n": agg_j.n, "sha256": _agg_digest(agg_j)},
+            "grid_n": int(spec.grid_n), "upstream": float(spec.upstream), "seed": int(spec.seed),
+            "contact_gap_m": float(stop.contact_gap), "miss_factor": float(stop.miss_factor),
+            "max_strain": None if stop.max_strain is None else float(stop.max_strain),
+            "max_steps": int(stop.max_steps), "config": config}
+    col, hyd, ctl = config["colloids"], config["hydro"], config["control"]
+    sidecar = dict(meta)
+    sidecar.update({
+        "reps": reps, "extra_y0": list(extra), "n_tasks": len(tasks),
+        "r_out_i_m": float(r_i), "r_out_j_m": float(r_j), "radius_m": a,
+        "model": {"sd_level": hyd.get("level"), "lubrication": hyd.get("lubrication"),
+                  "vdw_cutoff_m": col.get("vdw_cutoff"), "retardation": col.get("retardation"),
+                  "mode": "rigid aggregates, inertialess (force- and torque-free), stop at first contact",
+                  "step_scheme": ctl.get("scheme")},
+        "grid": "x0 = (ix + 0.5)/grid_n, y0 = (iy + 0.5)/grid_n in units of r_out_i_m + r_out_j_m; "
+                "z0 = -upstream (r_out_i_m + r_out_j_m); i's centre of mass at the origin",
+        "extra_rows": "ix = -1 marks --extra-y0 runs (x0 = 0, iy = index in extra_y0): exclude from eq 11",
+        "orientations": "quat (x, y, z, w) of i then j: two uniform rotations from "
+                        "numpy SeedSequence(seed, spawn_key=(0, ix, iy, rep)) (extra rows: (1, iy, rep))",
+        "columns": list(COLUMNS),
+        "outcomes": list(OUTCOMES),
+        "trajectories": traj_dir,
+        "journal": out_csv + ".journal",
+    })
+    return PreparedPair(job, tasks, meta, sidecar, out_csv, reps)
+
+
+def read_table(path: str) -> list:
+    """Rows of a pair table as (lineno, i, j, [option tokens]); header line first."""
+    try:
+        with open(path) as fh:
+            lines = fh.read().splitlines()
+    except OSError as exc:
+        raise InputError(f"cannot read table {path!r}: {exc}") from None
+    rows, header = [], None
+    for lineno, line in enumerate(lines, start=1):
+        try:
+            tok = shlex.split(line, comments=True)
+        except ValueError as exc:
+            raise InputError(f"{path}:{lineno}: {exc}") from None
+        if not tok:
+            continue
+        if header is None:
+            header = tok
+            if len(tok) < 2 or [t.lower() for t in tok[:2]] != ["i", "j"]:
+                raise InputError(f"{path}:{lineno}: the first line must be a header starting 'i j', got {line!r}")
+            continue
+        if len(tok) < 2 or tok[0].startswith("-") or tok[1].startswith("-"):
+            raise InputError(f"{path}:{lineno}: expected 'i j [--option value ...]', got {line!r}")
+        rows.append((lineno, tok[0], tok[1], tok[2:]))
+    if not rows:
+        raise InputError(f"{path}: no pairs (a header line, then one 'i j' pair per line)")
+    return rows
+
+
+# ---------------------------------------------------------------------------
+# running
+# ---------------------------------------------------------------------------
+
+def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool) -> CampaignResult:
+    """Run (or resume) one prepared map on ``pool``; writes the CSV when complete and the sidecar."""
+    side = dict(pp.sidecar)
+    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None)
+
+    def on_start(total, skipped):      # only once the journal has been accepted
+        write_sidecar(pp.out_csv, side)
+        if pp.job.traj_dir:
+            os.makedirs(pp.job.traj_dir, exist_ok=True)
+
+    res = run_campaign(pp.tasks, pp.job, pp.out_csv, COLUMNS, pp.meta, pp.job.error_row, options, pool,
+                       on_start=on_start)
+    counts = {}
+    for r in res.rows:
+        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    side.update(status="complete" if res.complete else "incomplete", outcome_counts=counts,
+                n_errors=res.errors, ran_this_session=res.ran, skipped_from_journal=res.skipped,
+                errors=[{"key": k, "message": (m or "").splitlines()[0] if m else ""}
+                        for k, m in sorted(res.error_messages.items())],
+                wall_s_total_encounters=float(sum((r.get("wall_s") or 0.0) for r in res.rows)))
+    write_sidecar(pp.out_csv, side)
+    summary = " ".join(f"{k}={v}" for k, v in sorted(counts.items()))
+    print(f"{pp.job.pair_id}: {len(res.rows)}/{res.total} encounters ({summary}) -> {pp.out_csv}", flush=True)
+    return res
+
+
+@dataclass(frozen=True)
+class MapsResult:
+    """What :func:`run_maps` did: one CampaignResult per map, in order."""
+
+    results: tuple
+
+    @property
+    def n_errors(self) -> int:
+        return sum(r.errors for r in self.results)
+
+    @property
+    def n_incomplete(self) -> int:
+        return sum(not r.complete for r in self.results)
+
+    @property
+    def exit_status(self) -> int:
+        """0 all ran, 3 some encounter ended in 'error', 1 a campaign is incomplete."""
+        return 3 if self.n_errors else (1 if self.n_incomplete else 0)
+
+
+def run_maps(specs: Sequence[MapSpec], options: CampaignOptions = CampaignOptions(),
+             origins: Optional[Sequence[str]] = None) -> MapsResult:
+    """Validate every map first (InputError before any work), then run them on one worker pool.
+
+    options: how they run (executor, jobs, progress, retry_errors, restart); each map's progress
+    lines are labelled with its pair id.  origins: where each spec came from (e.g. "pairs.txt:3"),
+    to name it in error messages.
+    """
+    named = origins is not None
+    origins = list(origins) if named else [f"map {k + 1}" for k in range(len(specs))]
+    prepared, seen = [], {}
+    for spec, origin in zip(specs, origins):
+        try:
+            pp = prepare_pair(spec)
+        except InputError as exc:
+            raise InputError(f"{origin}: {exc}" if named or len(specs) > 1 else str(exc)) from None
+        if pp.out_csv in seen:
+            raise InputError(f"{origin}: pair {pp.job.pair_id!r} writes the same output as {seen[pp.out_csv]}")
+        seen[pp.out_csv] = origin
+        prepared.append(pp)
+    results = []
+    with ExecutorPool(options.executor, options.jobs) as pool:
+        for pp in prepared:
+            results.append(run_prepared(pp, dataclasses.replace(options, label=pp.job.pair_id), pool))
+    return MapsResult(tuple(results))

@@ -1,0 +1,78 @@
+"""The Stokesian engine: one entry point per YADE step, for any system of ``engines.dynamics``.
+
+:class:`StokesianEngine` is called once per step from a PyRunner placed
+between ForceResetter and NewtonIntegrator (:func:`install_engine`).  Each call
+
+1. reads the scene (sphere centres; orientations when the system uses them) and
+   lets the system build its state (``system.observe``: the rigid system's state
+   is the centres, the flexible one adds orientations and the contact state left
+   by the previous step);
+2. takes one accepted step with the step controller
+   (:func:`engines.dynamics.advance`: colloidal forces, SD mobility solve, error
+   control);
+3. pushes the colloidal forces (and torques) into ``O.forces`` (for export:
+   Newton ignores forces on blocked bodies), sets the units' velocities and
+   ``O.dt`` to the accepted step.
+
+YADE's NewtonIntegrator then moves every unit exactly as the system's own
+``move`` does (pos += v dt, ori = q(w dt) ori).  The physics is all in the pure
+systems; the engine holds only what links one step to the next (the last step
+and the proposed next step size).
+"""
+from __future__ import annotations
+
+import __main__
+
+from yade import O
+from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
+
+from ..dynamics import Step, advance
+from .scene import Scene
+
+__all__ = ["StokesianEngine", "install_engine"]
+
+
+class StokesianEngine:
+    """Per-step engine: colloidal forces + SD mobility -> unit velocities and O.dt.
+
+    scene: the Scene; system: RigidStepper or FlexibleStepper (engines.dynamics).
+    After each call: ``last`` (the Step taken), ``steps``, ``rejected``, ``evaluations`` (totals).
+    """
+
+    def __init__(self, scene: Scene, system):
+        self.scene = scene
+        self.system = system
+        self.last: Step | None = None
+        self.dt_next = system.control.dt
+        self.steps = 0
+        self.rejected = 0
+        self.evaluations = 0
+
+    def __call__(self) -> None:
+        scene, system = self.scene, self.system
+        x = scene.positions()
+        R = scene.orientations() if system.uses_orientations else None
+        step = advance(system, system.observe(x, R, self.last), self.dt_next)
+        start = step.start
+        scene.push(start.sphere_forces, start.sphere_torques)
+        scene.set_velocities(step.U, step.Om)
+        O.dt = step.dt
+        self.last = step
+        self.dt_next = step.dt_next
+        self.steps += 1
+        self.rejected += step.rejected
+        self.evaluations += step.evaluations
+
+
+def install_engine(engine: StokesianEngine, name: str = "_STOKESIAN_ENGINE") -> None:
+    """Install ForceResetter, a PyRunner calling ``engine`` each step, and NewtonIntegrator.
+
+    The PyRunner command runs in ``__main__``'s namespace (docs/yade.md), so
+    the engine is published there under ``name``.
+    """
+    setattr(__main__, name, engine)
+    O.engines = [
+        ForceResetter(),
+        PyRunner(command=f"{name}()", iterPeriod=1, initRun=True),
+        NewtonIntegrator(damping=0.0),
+    ]

@@ -1,0 +1,222 @@
+"""Whole runs in the current YADE process: one encounter, one aggregate in shear.
+
+Several scenes run one after another in one process (``O.reset()`` and a
+leak-free rebuild each time); the campaign workers reuse this.  Scripts in
+``yade_scripts/`` parse the command line and call these functions.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+import pandas as pd
+from yade import O
+
+from ..aggregates import Aggregate
+from ..aggregates.morphology import morphology, outer_radius
+from ..colloids import unbonded_pair_law
+from ..config import RunConfig
+from ..dynamics import FlexibleStepper, RigidStepper, aggregate_angular_velocity, to_bond_equilibrium
+from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup, place_pair
+from ..flows import SimpleShear
+from ..outputs import write_frame, write_sidecar
+from . import engine as yade_engine
+from .scene import build_free_scene, build_rigid_scene
+
+__all__ = ["run_encounter", "EncounterRun", "run_shear_single", "ShearRun", "MODES",
+           "SHEAR_COLUMNS", "FLEXIBLE_COLUMNS"]
+
+@dataclass(frozen=True)
+class EncounterRun:
+    """Outcome plus, on request, the trajectory and the final positions.
+
+    r_out_i, r_out_j: outer radii (m).
+    trajectory: with ``run_encounter(..., trajectory=True)``, a DataFrame (TRAJECTORY_COLUMNS) of
+        j's centre relative to i's at every step; else None.
+    positions: with ``run_encounter(..., return_positions=True)``, the world sphere centres (m)
+        at the end of the run as ``(xi, xj)``, arrays (n_i, 3) and (n_j, 3) in the row order of
+        agg_i.centres / agg_j.centres (for 'aggregated': the contact geometry); else None.
+    """
+
+    outcome: EncounterOutcome
+    r_out_i: float
+    r_out_j: float
+    trajectory: Optional[pd.DataFrame] = None
+    positions: Optional[tuple] = None
+
+    def save(self, meta: dict, out: Optional[str] = None, trajectory: Optional[str] = None) -> None:
+        """Write the outcome row to ``out`` and the trajectory to ``trajectory`` (CSVs, each with a
+        JSON sidecar of ``meta`` plus the outer radii)."""
+        meta = dict(meta, r_out_i_m=self.r_out_i, r_out_j_m=self.r_out_j)
+        if out:
+            write_frame(out, pd.DataFrame([self.outcome.as_row()]))
+            write_sidecar(out, meta)
+        if trajectory:
+            write_frame(trajectory, self.trajectory)
+            write_sidecar(trajectory, meta)
+
+
+def _check_radius(cfg: RunConfig, *aggs: Aggregate) -> float:
+    a = cfg.radius
+    for agg in aggs:
+        if abs(agg.radius - a) > 1e-9 * a:
+            raise ValueError(f"aggregate radius {agg.radius} differs from the run's radius {a}")
+    return a
+
+
+def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg: RunConfig,
+                  trajectory: bool = False, return_positions: bool = False) -> EncounterRun:
+    """One encounter of rigid aggregates i (centre at the origin) and j (paper section 2.3).
+
+    setup: start placement and stop criteria (engines.encounter); cfg: physics and numerics.
+    The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
+    trajectory: also return j's path relative to i; return_positions: also return the final world
+    sphere centres (m) as ``EncounterRun.positions``.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(cfg.undisturbed_flow, SimpleShear):
+        raise ValueError(f"an encounter is defined in the simple shear u = gamma y e_z (paper sec 2.3), "
+                         f"not in flow {cfg.flow!r}")
+    a = _check_radius(cfg, agg_i, agg_j)
+    Ri = outer_radius(agg_i.centres, a)
+    Rj = outer_radius(agg_j.centres, a)
+    r_sum = Ri + Rj
+    xi, xj = place_pair(agg_i.centres, agg_j.centres, r_sum, setup.start)
+    scene = build_rigid_scene([xi, xj], a)
+    stepper = RigidStepper(a, cfg.viscosity, cfg.undisturbed_flow, scene.body_of_sphere,
+                           unbonded_pair_law(cfg.colloids), cfg.hydro, cfg.control)
+    engine = yade_engine.StokesianEngine(scene, stepper)
+    yade_engine.install_engine(engine)
+    O.dt = cfg.control.dt
+    mon = EncounterMonitor(setup, r_sum, a, cfg.shear_rate)
+    rows = [] if trajectory else None
+
+    def observe(t, steps):
+        c = scene.centres()
+        gap = stepper.min_inter_gap(scene.positions())
+        if rows is not None:
+            rel = c[1] - c[0]
+            rows.append((t, rel[0], rel[1], rel[2], gap))
+        return mon.update(t, c[0], c[1], gap, steps)
+
+    out = observe(0.0, 0)
+    while out is None:
+        O.step()
+        out = observe(O.time, engine.steps)
+    res = EncounterOutcome(
+        outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
+        min_gap_m=float(mon.min_gap), max_y_dev=mon.max_y_dev(), wall_s=time.perf_counter() - t0,
+        evaluations=engine.evaluations)
+    traj = None if rows is None else pd.DataFrame(rows, columns=list(TRAJECTORY_COLUMNS))
+    final = None
+    if return_positions:
+        x = scene.positions()
+        final = (x[:agg_i.n].copy(), x[agg_i.n:].copy())
+    return EncounterRun(res, Ri, Rj, traj, final)
+
+
+# ---------------------------------------------------------------------------
+# one aggregate in shear (Figs 7-8)
+# ---------------------------------------------------------------------------
+
+#: columns of ShearRun.table: time, the aggregate's angular velocity (rad/s), its n1 axis
+SHEAR_COLUMNS = ("t_s", "omega_x", "omega_y", "omega_z", "n1_x", "n1_y", "n1_z")
+#: extra columns in flexible mode: shortest and longest bond (centre distance, m), bonds
+FLEXIBLE_COLUMNS = ("bond_min_m", "bond_max_m", "n_bonds")
+
+
+@dataclass(frozen=True)
+class _Mode:
+    """How an aggregate is simulated: its YADE scene, its system, what is recorded per step."""
+
+    prepare: Callable      # (x0 centred, cfg) -> initial centres
+    scene: Callable        # (centres, radius) -> Scene
+    system: Callable       # (cfg, scene) -> RigidStepper | FlexibleStepper
+    record: Callable       # (x at the step's start, step start velocities, a) -> (omega (3,), extra columns)
+    columns: tuple         # extra columns
+
+
+def _rigid_record(x, start, a):
+    return start.Om[0], ()
+
+
+def _flexible_record(x, start, a):
+    up = start.update
+    b = up.table.bonded
+    dist = up.gap[b] + 2 * a
+    extra = (float(dist.min()) if dist.size else np.nan, float(dist.max()) if dist.size else np.nan, int(b.sum()))
+    return aggregate_angular_velocity(x, start.U, start.Om, a), extra
+
+
+MODES = {
+    "rigid": _Mode(
+        prepare=lambda x0, cfg: x0,
+        scene=lambda x0, a: build_rigid_scene([x0], a),
+        system=lambda cfg, scene: RigidStepper(cfg.radius, cfg.viscosity, cfg.undisturbed_flow,
+                                               scene.body_of_sphere, None, cfg.hydro, cfg.control),
+        record=_rigid_record, columns=()),
+    "flexible": _Mode(
+        prepare=lambda x0, cfg: to_bond_equilibrium(x0, cfg.colloids) if len(x0) > 1 else x0,
+        scene=build_free_scene,
+        system=lambda cfg, scene: FlexibleStepper(cfg.colloids, cfg.undisturbed_flow, cfg.hydro, cfg.control),
+        record=_flexible_record, columns=FLEXIBLE_COLUMNS),
+}
+
+
+@dataclass(frozen=True)
+class ShearRun:
+    """Time series of one aggregate in shear and what it cost.
+
+    table: DataFrame, one row per step at the step's start state: SHEAR_COLUMNS (+ FLEXIBLE_COLUMNS
+        in flexible mode); steps, evaluations (velocity evaluations), wall_s.
+    """
+
+    table: pd.DataFrame
+    steps: int
+    evaluations: int
+    wall_s: float
+
+    def save(self, out: str, meta: dict) -> None:
+        """Write the time series to the CSV ``out`` with a JSON sidecar of ``meta`` and the costs."""
+        write_frame(out, self.table)
+        write_sidecar(out, dict(meta, steps=self.steps, evaluations=self.evaluations))
+
+
+def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = "rigid",
+                     max_steps: int = 10_000_000) -> ShearRun:
+    """One aggregate (centre of mass at the origin) in the run's flow for ``strain`` (rate x time).
+
+    mode "rigid": a YADE clump (RigidStepper); "flexible": free spheres held by
+    JKR bonds and Becker-Briesen springs, formed at the start wherever spheres
+    touch (FlexibleStepper).  Rows are recorded at every step's start state;
+    omega is the aggregate's angular velocity (rad/s), n1 its longest
+    principal semi-axis direction (eq 14), sign kept continuous in time.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {sorted(MODES)}, got {mode!r}")
+    m = MODES[mode]
+    t0 = time.perf_counter()
+    a = _check_radius(cfg, agg)
+    x0 = np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0)
+    scene = m.scene(m.prepare(x0, cfg), a)
+    engine = yade_engine.StokesianEngine(scene, m.system(cfg, scene))
+    yade_engine.install_engine(engine)
+    O.dt = cfg.control.dt
+    rows = []
+    n1_prev = None
+    t_end = strain / cfg.shear_rate
+    while engine.steps < max_steps:
+        x = scene.positions()
+        t = float(O.time)
+        if t >= t_end * (1 - 1e-12):
+            break
+        O.step()
+        om, extra = m.record(x, engine.last.start, a)
+        n1 = morphology(x, a, reference_axis=n1_prev).n1 if agg.n > 1 else np.full(3, np.nan)
+        n1_prev = n1 if agg.n > 1 else None
+        rows.append((t, float(om[0]), float(om[1]), float(om[2]), float(n1[0]), float(n1[1]), float(n1[2]))
+                    + extra)
+    table = pd.DataFrame(rows, columns=list(SHEAR_COLUMNS + m.columns))
+    return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0)
