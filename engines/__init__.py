@@ -1,6 +1,7 @@
 """Physics of colloidal aggregates in shear flow (Frungieri & Vanni).
 
 Pure kernels (numpy/scipy in, arrays out, no ``yade`` import) live in the
-sub-modules; only the ``engines.yade_*`` adapters import ``yade``.
+sub-packages; only the ``engines.yade`` adapters import ``yade``.  The layers
+and the unit convention: ARCHITECTURE.md.
 """
 __version__ = "0.1.0"

@@ -41,11 +41,11 @@ def str2bool(v: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected a boolean (true/false), got {v!r}")
 
 
-def _float_or_none(v: str):
-    t = str(v).strip().lower()
-    if t in ("none", "null", "off", "inf"):
-        return None
-    return float(v)
+def _float_or_none(words=("none", "null", "off", "inf")):
+    """float, or None for one of ``words`` (a field's ``metadata["none_words"]``)."""
+    def parse(v: str):
+        return None if str(v).strip().lower() in words else float(v)
+    return parse
 
 
 def _field_help(cls, name: str) -> str:
@@ -57,11 +57,11 @@ def _field_help(cls, name: str) -> str:
     return ""
 
 
-def _option_type(tp: str):
+def _option_type(tp: str, metadata):
     if "bool" in tp:
         return str2bool
     if "Optional[float]" in tp or "float | None" in tp or ("None" in tp and "float" in tp):
-        return _float_or_none
+        return _float_or_none(*([metadata["none_words"]] if "none_words" in metadata else []))
     if "float" in tp:
         return float
     if "int" in tp:
@@ -85,11 +85,15 @@ def add_dataclass_options(parser: argparse.ArgumentParser, cls: Type, prefix: st
 
     skip: fields left out; only: the fields to add (None: all); group: an argument group to add
     them to (default: a new group named after the class); defaults: command-line defaults that
-    differ from the dataclass's (field name -> value).  A field's ``metadata["choices"]`` becomes
-    the option's choices.
+    differ from the dataclass's (field name -> value).  A field's metadata may set
+    ``choices``, ``option`` (the option's name, without prefix and dashes), ``none_words``
+    (words meaning None for an optional float) and ``argparse`` (extra ``add_argument``
+    keywords, e.g. ``action="store_true"`` for a flag).  The fields added are recorded in the
+    parser's defaults, so :func:`dataclass_from_args` reads exactly those.
     """
     if group is None:
         group = parser.add_argument_group(f"{cls.__name__} ({cls.__module__})")
+    added = []
     for f in dataclasses.fields(cls):
         if f.name in skip or not f.init or (only is not None and f.name not in only):
             continue
@@ -97,23 +101,38 @@ def add_dataclass_options(parser: argparse.ArgumentParser, cls: Type, prefix: st
             f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
         if defaults and f.name in defaults:
             default = defaults[f.name]
-        opt = "--" + (prefix + "-" if prefix else "") + f.name.replace("_", "-")
+        name = f.metadata.get("option", f.name.replace("_", "-"))
+        opt = "--" + (prefix + "-" if prefix else "") + name
         helptext = f.metadata.get("help") or _field_help(cls, f.name)
         tp = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
         choices = f.metadata.get("choices")
-        group.add_argument(opt, default=default, dest=f"{prefix}__{f.name}", type=_option_type(tp),
-                           metavar="{" + ",".join(choices) + "}" if choices else f.name.upper(),
-                           choices=tuple(choices) if choices else None,
-                           help=f"{helptext} (default: {default!r})".replace("%", "%%"))
+        kwargs = dict(default=default, dest=_dest(prefix, f.name), type=_option_type(tp, f.metadata),
+                      metavar="{" + ",".join(choices) + "}" if choices else f.name.upper(),
+                      choices=tuple(choices) if choices else None,
+                      help=f"{helptext} (default: {default!r})".replace("%", "%%"))
+        extra = dict(f.metadata.get("argparse", {}))
+        if "action" in extra:
+            for k in ("type", "metavar", "choices"):
+                kwargs.pop(k)
+        kwargs.update(extra)
+        group.add_argument(opt, **kwargs)
+        added.append(f.name)
+    key = _registry(cls, prefix)
+    parser.set_defaults(**{key: tuple(parser.get_default(key) or ()) + tuple(added)})
+
+
+def _dest(prefix: str, name: str) -> str:
+    return f"{prefix}__{name}"
+
+
+def _registry(cls: Type, prefix: str) -> str:
+    return f"__fields__{cls.__module__}.{cls.__qualname__}__{prefix}"
 
 
 def dataclass_from_args(cls: Type, args: argparse.Namespace, prefix: str = "", **overrides):
-    """Build ``cls`` from the options added by :func:`add_dataclass_options` (validation runs)."""
-    values = {}
-    for f in dataclasses.fields(cls):
-        key = f"{prefix}__{f.name}"
-        if hasattr(args, key):
-            values[f.name] = getattr(args, key)
+    """Build ``cls`` from the options :func:`add_dataclass_options` added for it (and ``overrides``);
+    validation runs.  Fields not on the command line keep the dataclass defaults."""
+    values = {name: getattr(args, _dest(prefix, name)) for name in getattr(args, _registry(cls, prefix), ())}
     values.update(overrides)
     return cls(**values)
 
@@ -121,14 +140,18 @@ def dataclass_from_args(cls: Type, args: argparse.Namespace, prefix: str = "", *
 _NESTED = (("colloids", "colloid"), ("hydro", "hydro"), ("control", "step"))
 
 
-def add_run_options(p: argparse.ArgumentParser) -> None:
-    """Every physical parameter and model choice of a run (engines.config.RunConfig), Table 1 defaults."""
+def add_run_options(p: argparse.ArgumentParser, flow: bool = False) -> None:
+    """Every physical parameter and model choice of a run (engines.config.RunConfig), Table 1 defaults.
+
+    flow: offer ``--flow`` (the background flow by name); off for runs that exist only in the
+    paper's simple shear (encounters, collision maps, aggregate libraries).
+    """
     from .colloids import ColloidParams
     from .config import RunConfig
     from .dynamics import StepControl
     from .hydrodynamics import HydroModel
 
-    add_dataclass_options(p, RunConfig, skip=tuple(n for n, _ in _NESTED))
+    add_dataclass_options(p, RunConfig, skip=tuple(n for n, _ in _NESTED) + (() if flow else ("flow_name",)))
     for cls, prefix in ((ColloidParams, "colloid"), (HydroModel, "hydro"), (StepControl, "step")):
         add_dataclass_options(p, cls, prefix=prefix)
 

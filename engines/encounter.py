@@ -33,7 +33,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 __all__ = ["OUTCOMES", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
-           "EncounterMonitor", "place_pair"]
+           "EncounterMonitor", "place_pair", "quaternion_columns"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -92,7 +92,7 @@ class StopCriteria:
 
     contact_gap: float = 2e-9
     miss_factor: float = 2.0
-    max_strain: Optional[float] = None
+    max_strain: Optional[float] = field(default=None, metadata={"none_words": ("none", "auto")})
     max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
@@ -132,6 +132,11 @@ class EncounterSetup:
     def strain_limit(self) -> float:
         """The strain at which this encounter is declared 'undetermined'."""
         return self.stop.strain_limit(self.start)
+
+
+def quaternion_columns(quat_i, quat_j) -> dict:
+    """The orientation columns of an encounter's record: qi_x, qi_y, qi_z, qi_w, qj_x, ..., qj_w."""
+    return {f"q{b}_{c}": q[k] for b, q in (("i", quat_i), ("j", quat_j)) for k, c in enumerate("xyzw")}
 
 
 def place_pair(ci: np.ndarray, cj: np.ndarray, r_sum: float, start: StartPlacement):

@@ -6,7 +6,7 @@ E_yz = E_zy = gamma/2.  Any linear flow is described by its constant
 velocity-gradient tensor L_ij = d u_i / d x_j (SI, 1/s); E_inf is the
 symmetric part of L and Omega_inf is half the vorticity.
 
-Named flows.  A run selects its flow by name (``RunConfig.flow``, option
+Named flows.  A run selects its flow by name (``RunConfig.flow_name``, option
 ``--flow``) and rate (``--shear-rate``): every subclass of :class:`LinearFlow`
 that sets ``name`` (and takes its rate as the one constructor argument) is
 registered in :data:`FLOWS`.  Adding a flow is one such class here.
@@ -98,7 +98,7 @@ class PureExtension(LinearFlow):
     """Axisymmetric extension: stretching rate ``rate`` along ``axis`` (default z), -rate/2 across."""
 
     name = "extension"
-    description = "axisymmetric extension u = rate (-x/2, -y/2, z)"
+    description = "axisymmetric extension u = rate (-x/2, -y/2, z)"   # the default axis, z
 
     def __init__(self, rate: float, axis: int = 2):
         L = -0.5 * _finite_rate(rate, "rate") * np.eye(3)

@@ -3,9 +3,9 @@
 One definition of how the project writes what it produces (pure module, no
 ``yade``):
 
-* :func:`json_ready` / :func:`json_default`: numpy arrays and scalars as plain
-  JSON values (the same conversion is used for campaign fingerprints, so a
-  parameter record hashes the same wherever it is written);
+* :func:`json_default`: numpy arrays and scalars as plain JSON values (the
+  same conversion is used for campaign fingerprints, so a parameter record
+  hashes the same wherever it is written);
 * :func:`plain`: a flat dict with numpy scalars unwrapped and NaN/inf as None
   (JSON has no NaN);
 * :func:`write_sidecar`: ``FILE + '.json'`` beside an output, atomically;

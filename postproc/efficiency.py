@@ -466,12 +466,11 @@ def add_campaign_arguments(p: argparse.ArgumentParser, n_boot: int = 2000) -> No
 
 def parse_campaign_cli(parser: argparse.ArgumentParser, argv: Optional[Sequence[str]]):
     """(args, files) of a post-processing command line; files are ``args.files`` with globs
-    expanded.  No file: says so on stderr and exits with status 2."""
+    expanded (empty: says so on stderr)."""
     args = parser.parse_args(argv)
     files = expand_paths(args.files)
     if not files:
         print("no campaign files", file=sys.stderr)
-        raise SystemExit(2)
     return args, files
 
 
@@ -486,6 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args, files = parse_campaign_cli(build_parser(), argv)
+    if not files:
+        return 2
     results = []
     for k, f in enumerate(files):
         r = collision_efficiency(load_campaign(f), undetermined=args.undetermined,

@@ -39,7 +39,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from engines.outputs import write_sidecar  # noqa: E402
+from engines.outputs import atomic_write_text, write_sidecar  # noqa: E402
 
 from .efficiency import (Campaign, add_campaign_arguments, collision_efficiency, expand_paths,  # noqa: E402
                          load_campaign, node_weights, parse_campaign_cli)
@@ -391,8 +391,7 @@ def sensitivity_table(paths, labels: Optional[Sequence[str]] = None, **kw) -> pd
 
 def write_table(table: pd.DataFrame, path: str, params: Optional[dict] = None) -> str:
     """Write ``table`` as CSV at ``path`` and a JSON sidecar ``path + '.json'`` (params + columns)."""
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    table.to_csv(path, index=False)
+    atomic_write_text(path, table.to_csv(index=False))
     write_sidecar(path, {"params": params or {}, "columns": list(table.columns),
                          "n_rows": int(len(table))})
     return path
@@ -412,6 +411,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args, files = parse_campaign_cli(build_parser(), argv)
+    if not files:
+        return 2
     os.makedirs(args.out, exist_ok=True)
     camps = [load_campaign(f) for f in files]
     for c in camps:

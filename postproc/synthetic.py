@@ -15,14 +15,15 @@ import numpy as np
 import pandas as pd
 
 from engines.outputs import write_sidecar
-from engines.studies.collision_map import COLUMNS, TRAJ_COLUMNS
+from engines.encounter import TRAJECTORY_COLUMNS as _TRAJECTORY_COLUMNS
+from engines.studies.collision_map import COLUMNS
 
 __all__ = ["CAMPAIGN_COLUMNS", "TRAJECTORY_COLUMNS", "synthetic_campaign", "write_campaign",
            "write_trajectories", "default_meta"]
 
 #: the columns collision_map writes (engines.studies.collision_map), as lists
 CAMPAIGN_COLUMNS = list(COLUMNS)
-TRAJECTORY_COLUMNS = list(TRAJ_COLUMNS)
+TRAJECTORY_COLUMNS = list(_TRAJECTORY_COLUMNS)
 
 
 def default_meta(grid_n: int, reps: int, upstream: float = 5.0, seed: int = 0,

@@ -301,6 +301,30 @@ def test_columns_and_outcomes_have_one_definition():
     assert cm.OUTCOMES == ("aggregated", "missed", "undetermined", "error") == efficiency.OUTCOMES
 
 
+def test_journal_fingerprint_depends_on_the_physics_only(tmp_path):
+    """A resumed map is recognised by its parameters: the fingerprint ignores how many repetitions,
+    extra runs, trajectories or which output, and changes with every parameter of a row."""
+    from engines.campaign import fingerprint
+    from engines.config import RunConfig
+    from engines.encounter import StopCriteria
+
+    def fp(**kw):
+        spec = cm.MapSpec(**{"i": "monomer", "j": "doublet", "grid_n": 3, "out": str(tmp_path / "a.csv"), **kw})
+        return fingerprint(cm.prepare_pair(spec).meta)
+
+    base = fp()
+    for same in (dict(reps=2), dict(extra_y0=(1.5, 2.0)), dict(trajectories=""), dict(out=str(tmp_path / "b.csv"))):
+        assert fp(**same) == base, same
+    for other in (dict(grid_n=4), dict(seed=1), dict(upstream=6.0), dict(j="rod:3"), dict(pair_id="x"),
+                  dict(stop=StopCriteria(contact_gap=1e-9)), dict(stop=StopCriteria(max_steps=10)),
+                  dict(config=RunConfig(shear_rate=20.0))):
+        assert fp(**other) != base, other
+    from engines.campaign import task_digest
+    digests = [{t.key: task_digest(t) for t in cm.prepare_pair(cm.MapSpec(j="doublet", grid_n=3, reps=r,
+                                                                           out="x.csv")).tasks} for r in (1, 2)]
+    assert digests[0].items() <= digests[1].items()      # more repetitions reuse every journalled task
+
+
 def test_cli_help_works():
     r = cli("--help")
     assert r.returncode == 0 and "--grid-n" in r.stdout and "--executor" in r.stdout, r.stderr
@@ -336,8 +360,10 @@ def test_cli_tiny_real_campaign(tmp_path):
     assert len(rows) == 4                                   # two monomers: 1 rep per node
     assert [(int(x["ix"]), int(x["iy"]), int(x["rep"])) for x in rows] == [(0, 0, 0), (0, 1, 0), (1, 0, 0), (1, 1, 0)]
     assert {float(x["x0"]) for x in rows} == {0.25, 0.75}
+    # the monomer pair captures within r_c ~ 0.65 (alpha = 0.28 ~ r_c^3): the node at r = 0.35 hits,
+    # the three at r >= 0.79 miss
+    assert [x["outcome"] for x in rows] == ["aggregated", "missed", "missed", "missed"]
     for x in rows:
-        assert x["outcome"] in ("aggregated", "missed", "undetermined"), x
         assert float(x["r_out_i_m"]) == float(x["r_out_j_m"]) == 5e-7 and float(x["upstream"]) == 5.0
         assert int(x["steps"]) > 0 and float(x["min_gap_m"]) > 0
     side = json.load(open(str(out) + ".json"))

@@ -75,7 +75,7 @@ def _parser():
     import argparse
     p = argparse.ArgumentParser()
     add_stop_options(p)
-    add_run_options(p)
+    add_run_options(p, flow=True)
     return p
 
 
@@ -95,7 +95,8 @@ def test_stop_and_run_options_come_from_the_dataclasses():
     up, stop = stop_from_args(args)
     assert stop == StopCriteria(contact_gap=1e-9, max_steps=7)
     cfg = config_from_args(args)
-    assert cfg.flow == "extension" and cfg.control.scheme == "euler" and cfg.hydro.level == "FT"
+    assert cfg.flow_name == "extension" and cfg.control.scheme == "euler" and cfg.hydro.level == "FT"
+    np.testing.assert_array_equal(cfg.flow.gradient, PureExtension(cfg.shear_rate).gradient)
     with pytest.raises(SystemExit):
         p.parse_args(["--hydro-level", "FTT"])           # choices from the level table
 
@@ -127,7 +128,7 @@ def test_named_flows():
     with pytest.raises(ValueError, match="known flows"):
         named_flow("vortex", 1.0)
     with pytest.raises(ValueError, match="flow must be one of"):
-        RunConfig(flow="vortex")
+        RunConfig(flow_name="vortex")
 
 
 def test_a_new_flow_is_one_class():
@@ -139,8 +140,8 @@ def test_a_new_flow_is_one_class():
             super().__init__(np.diag([rate, -rate, 0.0]))
 
     try:
-        cfg = RunConfig(flow="test-planar-extension", shear_rate=2.0)
-        np.testing.assert_array_equal(cfg.undisturbed_flow.gradient, np.diag([2.0, -2.0, 0.0]))
+        cfg = RunConfig(flow_name="test-planar-extension", shear_rate=2.0)
+        np.testing.assert_array_equal(cfg.flow.gradient, np.diag([2.0, -2.0, 0.0]))
         assert cfg.to_dict()["flow"] == "planar extension u = rate (x, -y, 0)"
     finally:
         FLOWS.pop("test-planar-extension")

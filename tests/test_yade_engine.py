@@ -107,23 +107,28 @@ def test_rigid_rod_jeffery_period_does_not_drift():
 def test_yade_moves_bodies_as_the_pure_driver(mode):
     """The adapter adds no physics: 25 YADE steps of the engine (NewtonIntegrator moving DOF-blocked
     clumps or spheres) and 25 steps of the pure driver (the system's own move) give the same
-    sphere centres (to round-off of the quaternion vs matrix rotation) and the same step sizes.
+    sphere centres (to 1e-10 a: round-off of the quaternion vs matrix rotation) and the same steps.
 
-    Rigid: a monomer passing a doublet with every inter-body gap well inside the lubrication
-    cutoff (0.3-0.7 a), so that no pair crosses the cutoff, where the mobilities jump and a
-    round-off difference in the positions could change a step."""
+    Rigid: a monomer passing a tumbling doublet with every inter-body gap well inside the
+    lubrication cutoff (0.3-0.8 a), so that no pair crosses the cutoff, where the mobilities jump
+    and a round-off difference in the positions could change a step.  Flexible: a bonded rod of 3
+    tumbling in the shear plane."""
+    from scipy.spatial.transform import Rotation
     from engines.dynamics import FlexibleState, FlexibleStepper, integrate
-    from engines.colloids import unbonded_pair_law
+    from engines.colloids import UnbondedLaw
     n_steps = 25
+    tilt = Rotation.from_rotvec([0.0, -1.2, 0.3])         # off the vorticity axis x: the bodies turn
     if mode == "rigid":
-        xi = builtin_aggregate("doublet", A).centres
-        xj = np.array([[0.0, 0.5, -2.4]]) * A
+        xi = tilt.apply(builtin_aggregate("doublet", A).centres)
+        d = tilt.apply([1.0, 0.0, 0.0])
+        n = np.cross(d, [0.0, 0.0, 1.0])
+        xj = 2.35 * A * (n / np.linalg.norm(n))[None] * np.sign(n[1])     # gaps 0.55 a to both spheres
         scene = yade_scene.build_rigid_scene([xi, xj], A)
-        system = RigidStepper(A, MU, SimpleShear(GAMMA), scene.body_of_sphere, unbonded_pair_law(CFG.colloids),
+        system = RigidStepper(A, MU, SimpleShear(GAMMA), scene.body_of_sphere, UnbondedLaw(CFG.colloids),
                               HydroModel(), CFG.control)
         state0 = np.vstack([xi, xj])
     else:
-        x0 = builtin_aggregate("rod:3", A).centres * (2 * A + CFG.colloids.equilibrium_gap) / (2 * A)
+        x0 = tilt.apply(builtin_aggregate("rod:3", A).centres) * (2 * A + CFG.colloids.equilibrium_gap) / (2 * A)
         scene = yade_scene.build_free_scene(x0, A)
         system = FlexibleStepper(CFG.colloids, SimpleShear(GAMMA), HydroModel(), CFG.control)
         state0 = FlexibleState(x0, np.tile(np.eye(3), (3, 1, 1)))
@@ -138,7 +143,7 @@ def test_yade_moves_bodies_as_the_pure_driver(mode):
                     callback=lambda t, state, step: pure_dts.append(step.dt))
     x_pure = run.state if mode == "rigid" else run.state.x
     np.testing.assert_allclose(dts, pure_dts, rtol=1e-9)
-    np.testing.assert_allclose(scene.positions(), x_pure, rtol=0, atol=1e-12 * A)
+    np.testing.assert_allclose(scene.positions(), x_pure, rtol=0, atol=1e-10 * A)
     assert abs(O.time - run.t) <= 1e-12 * run.t
 
 

@@ -22,55 +22,45 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.campaign import EXECUTORS, CampaignError, CampaignOptions  # noqa: E402
+from engines.campaign import CampaignError, CampaignOptions  # noqa: E402
 from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, stop_from_args, yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402
-
-_SPEC_OPTIONS = ("i", "j", "pair_id", "grid_n", "reps", "extra_y0", "seed")
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="collision_map.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("pair and grid (engines.studies.collision_map.MapSpec)")
-    add_dataclass_options(p, cm.MapSpec, only=_SPEC_OPTIONS, group=g)
+    add_dataclass_options(p, cm.MapSpec, only=("i", "j", "pair_id", "grid_n", "reps", "extra_y0", "seed"), group=g)
     add_stop_options(p)
     o = p.add_argument_group("output")
-    o.add_argument("--out", default=None, help="output CSV (+ .json sidecar, + .journal resume record)")
-    o.add_argument("--trajectories", nargs="?", const="", default=None, metavar="DIR",
-                   help="write one trajectory CSV per encounter into DIR (default DIR: OUT.traj)")
+    add_dataclass_options(p, cm.MapSpec, only=("out", "trajectories", "out_dir"), group=o)
     o.add_argument("--table", default=None, help="table of pairs (header line, then 'i j [options]' per line)")
-    o.add_argument("--out-dir", default=None,
-                   help="output folder: OUT-DIR/<pair_id>.csv (table mode: one CSV per pair); --out wins")
-    x = p.add_argument_group("execution")
-    x.add_argument("--executor", choices=EXECUTORS, default="local",
-                   help="local processes (fork), MPI (under mpiexec -m mpi4py.futures) or serial")
-    x.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    x.add_argument("--retry-errors", action="store_true", help="rerun encounters journalled as errors")
-    x.add_argument("--restart", action="store_true",
-                   help="if the journal was written with other parameters, move it aside and start afresh")
-    x.add_argument("--progress-interval", type=float, default=1.0, help="seconds between progress lines")
-    x.add_argument("--quiet", action="store_true", help="no progress lines")
+    x = p.add_argument_group("execution (engines.campaign.CampaignOptions)")
+    add_dataclass_options(p, CampaignOptions, skip=("label",), group=x)
     add_run_options(p)
     return p
 
 
-def spec_from_args(args, out=None) -> cm.MapSpec:
+def spec_from_args(args, out=None):
+    """(MapSpec, CampaignOptions) of parsed options; InputError for a bad run option."""
     try:
         upstream, stop = stop_from_args(args)
         config = config_from_args(args)
+        options = dataclass_from_args(CampaignOptions, args)
     except (ValueError, TypeError) as exc:
         raise InputError(f"bad run option: {exc}") from None
-    return dataclass_from_args(cm.MapSpec, args, upstream=upstream, stop=stop, config=config, out=out or args.out,
-                               out_dir=args.out_dir, trajectories=args.trajectories)
+    overrides = {"out": out} if out else {}
+    return dataclass_from_args(cm.MapSpec, args, upstream=upstream, stop=stop, config=config, **overrides), options
 
 
 def table_specs(parser, argv, args):
-    """One MapSpec per table row (row options after the command line's) and where each came from."""
-    if not args.out_dir:
+    """One (MapSpec, CampaignOptions) per table row (row options after the command line's), and origins."""
+    out_dir = getattr(args, "__out_dir")
+    if not out_dir:
         raise InputError("--table needs --out-dir")
-    specs, origins = [], []
+    rows, origins, seen = [], [], {}
     for lineno, i, j, tok in cm.read_table(args.table):
         origin = f"{args.table}:{lineno}"
         try:
@@ -78,14 +68,17 @@ def table_specs(parser, argv, args):
         except SystemExit:
             raise InputError(f"{origin}: bad options {tok}") from None
         pid = getattr(a, "__pair_id") or cm.default_pair_id(i, j)
-        if a.trajectories:
-            a.trajectories = os.path.join(a.trajectories, pid)
+        if pid in seen:
+            raise InputError(f"{origin}: pair id {pid!r} repeats line {seen[pid]}")
+        seen[pid] = lineno
+        if getattr(a, "__trajectories"):
+            setattr(a, "__trajectories", os.path.join(getattr(a, "__trajectories"), pid))
         try:
-            specs.append(spec_from_args(a, out=os.path.join(args.out_dir, pid + ".csv")))
+            rows.append(spec_from_args(a, out=os.path.join(out_dir, pid + ".csv")))
         except InputError as exc:
             raise InputError(f"{origin}: {exc}") from None
         origins.append(origin)
-    return specs, origins
+    return rows, origins
 
 
 def main(argv=None) -> int:
@@ -93,10 +86,9 @@ def main(argv=None) -> int:
     argv = yade_argv(argv)
     args = parser.parse_args(argv)
     try:
-        specs, origins = table_specs(parser, argv, args) if args.table else ([spec_from_args(args)], None)
-        options = CampaignOptions(executor=args.executor, jobs=args.jobs, progress_interval_s=args.progress_interval,
-                                  quiet=args.quiet, retry_errors=args.retry_errors, restart=args.restart)
-        res = cm.run_maps(specs, options, origins)
+        top = spec_from_args(args)
+        rows, origins = table_specs(parser, argv, args) if args.table else ([top], None)
+        res = cm.run_maps([spec for spec, _ in rows], [opts for _, opts in rows], origins, pool_options=top[1])
     except (InputError, CampaignError) as exc:
         print(f"collision_map.py: error: {exc}", file=sys.stderr)
         return 2

@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options, config_from_args,  # noqa: E402
-                         parse_quat, stop_from_args, yade_argv)
+                         dataclass_from_args, stop_from_args, yade_argv)
 from engines.encounter import StartPlacement  # noqa: E402
 
 
@@ -32,10 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_argument_group("pair and start")
     g.add_argument("--i", default="monomer", help="aggregate i: monomer, doublet, rod:N, tetrahedron, or a CSV file")
     g.add_argument("--j", default="monomer", help="aggregate j (as --i)")
-    add_dataclass_options(p, StartPlacement, only=("x0", "y0"), group=g)
-    g.add_argument("--quat-i", default=None, help="orientation of i as x,y,z,w (default: from --seed)")
-    g.add_argument("--quat-j", default=None, help="orientation of j as x,y,z,w (default: from --seed)")
-    g.add_argument("--seed", type=int, default=0, help="seed of the random orientations")
+    add_dataclass_options(p, StartPlacement, only=("x0", "y0", "quat_i", "quat_j"), group=g,
+                          defaults={"quat_i": None, "quat_j": None})      # None: a random orientation
+    g.add_argument("--seed", type=int, default=0, help="seed of the random orientations (--quat-i/-j not given)")
     add_stop_options(p)
     o = p.add_argument_group("output")
     o.add_argument("--out", default=None, help="outcome CSV (one row) + JSON sidecar")
@@ -48,7 +47,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(yade_argv(argv))
     import numpy as np
 
-    from engines.aggregates import random_rotation, resolve_aggregate
+    from engines.aggregates import random_quaternion, resolve_aggregate
     from engines.encounter import EncounterSetup
     from engines.yade.runs import run_encounter
 
@@ -56,14 +55,13 @@ def main(argv=None) -> int:
     agg_i = resolve_aggregate(args.i, cfg.radius)
     agg_j = resolve_aggregate(args.j, cfg.radius)
     rng = np.random.default_rng(args.seed)
-    qi, qj = (parse_quat(q, name) if q is not None else tuple(random_rotation(rng).as_quat())
-              for q, name in ((args.quat_i, "--quat-i"), (args.quat_j, "--quat-j")))
+    quats = {k: getattr(args, "__" + k) or random_quaternion(rng) for k in ("quat_i", "quat_j")}   # i first
     upstream, stop = stop_from_args(args)
-    start = StartPlacement(x0=getattr(args, "__x0"), y0=getattr(args, "__y0"), upstream=upstream, quat_i=qi, quat_j=qj)
+    start = dataclass_from_args(StartPlacement, args, **quats)
     run = run_encounter(agg_i, agg_j, EncounterSetup(start, stop), cfg, trajectory=args.trajectory is not None)
     print(" ".join(f"{k}={v}" for k, v in run.outcome.as_row().items()))
     run.save({"script": "encounter.py", "i": args.i, "j": args.j, "seed": args.seed,
-              "setup": {"start": start.__dict__, "stop": stop.__dict__}, "config": cfg.to_dict()},
+              "setup": dict(start.__dict__, **stop.__dict__), "config": cfg.to_dict()},
              out=args.out, trajectory=args.trajectory)
     return 0
 

@@ -38,8 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="generate_aggregates.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("aggregation process")
-    g.add_argument("--out", required=True, help="output folder of the library")
-    add_dataclass_options(p, LibrarySpec, only=("seed", "realisation", "fill_sizes", "max_rounds"), group=g)
+    add_dataclass_options(p, LibrarySpec, only=("out", "seed", "realisation", "fill_sizes", "max_rounds"), group=g)
     add_dataclass_options(p, MonteCarloParams, only=_MC_OPTIONS, group=g, defaults={"n_particles": 200})
     d = p.add_argument_group("DEM encounter (--realisation dem)")
     add_stop_options(p, group=d)
@@ -47,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     o = p.add_argument_group("output")
     o.add_argument("--figures", type=str2bool, default=True, help="write DIR/figures (true/false)")
     o.add_argument("--n-draw", type=int, default=4, help="aggregates drawn in figures/aggregates.png")
-    o.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_dataclass_options(p, LibrarySpec, only=("quiet",), group=o)
     add_run_options(p)
     return p
 
@@ -60,14 +59,13 @@ def main(argv=None) -> int:
         cfg = config_from_args(args)
         upstream, stop = stop_from_args(args)
         spec = dataclass_from_args(
-            LibrarySpec, args, out=args.out, config=cfg, quiet=args.quiet, argv=tuple(argv),
+            LibrarySpec, args, config=cfg, argv=tuple(argv),
             monte_carlo=dataclass_from_args(MonteCarloParams, args, radius=cfg.radius, shear_rate=cfg.shear_rate),
             dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
     except ValueError as exc:
         parser.error(str(exc))
-    from postproc.library import write_figures
-
     def figures(fig_dir, rows, aggs, radius, meta):
+        from postproc.library import write_figures   # matplotlib only when figures are wanted
         return write_figures(fig_dir, rows, aggs, radius, meta, args.n_draw)
     generate_library(spec, figures=figures if args.figures else None)
     return 0

@@ -22,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.cli import InputError, add_run_options, config_from_args, parse_quat, yade_argv  # noqa: E402
+from engines.dynamics import MODES  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,18 +33,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quat", default="0,-0.7071067811865476,0,0.7071067811865476",
                    help="initial orientation x,y,z,w applied about the centre of mass (default turns the "
                         "builtins' x axis onto the flow direction z, so rods tumble in the shear plane)")
-    p.add_argument("--mode", choices=("rigid", "flexible"), default="rigid", help="rigid clump or bonded free spheres")
+    p.add_argument("--mode", choices=tuple(MODES), default="rigid", help="rigid clump or bonded free spheres")
     p.add_argument("--out", default=None, help="time-series CSV (+ JSON sidecar)")
-    add_run_options(p)
+    add_run_options(p, flow=True)
     return p
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(yade_argv(argv))
-    from scipy.spatial.transform import Rotation
-
-    from engines.aggregates import Aggregate, place_aggregate, resolve_aggregate
-    from engines.aggregates.morphology import morphology
+    from engines.aggregates import resolve_aggregate
     from engines.yade.runs import run_shear_single
 
     if not (args.strain > 0):
@@ -53,17 +51,11 @@ def main(argv=None) -> int:
     except InputError as exc:
         raise SystemExit(f"shear_single.py: error: {exc}") from None
     cfg = config_from_args(args)
-    agg = resolve_aggregate(args.agg, cfg.radius)
-    agg = Aggregate(place_aggregate(agg, Rotation.from_quat(quat)), agg.radius, agg.metadata)
-    run = run_shear_single(agg, cfg, args.strain, mode=args.mode)
-    m = morphology(agg.centres, cfg.radius)
-    print(f"{args.agg} ({args.mode}): {run.steps} steps, {run.evaluations} solves, {run.wall_s:.2f} s wall; "
-          f"SA = {m.shape_anisotropy:.3f}, mean omega_x / (gamma/2) = "
-          f"{run.table['omega_x'].to_numpy().mean() / (cfg.shear_rate / 2):.4f}")
+    run = run_shear_single(resolve_aggregate(args.agg, cfg.radius), cfg, args.strain, mode=args.mode, orientation=quat)
+    print(f"{args.agg} ({args.mode}): {run.summary()}")
     if args.out:
         run.save(args.out, {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
-                            "n_primary": m.n_primary, "shape_anisotropy": m.shape_anisotropy,
-                            "r_out_m": m.outer_radius, "config": cfg.to_dict()})
+                            "config": cfg.to_dict()})
     return 0
 
 

@@ -13,8 +13,9 @@ Pure kernels (numpy/scipy, no ``yade``); SI units.
 """
 from .geometry import (BUILTIN_NAMES, DEFAULT_CONTACT_TOL, DEFAULT_OVERLAP_TOL, RADIUS_REL_TOL, Aggregate,
                        AggregateError, builtin_aggregate, load_aggregate, merge_aggregates, place_aggregate,
-                       random_rotation, randomly_oriented, resolve_aggregate, save_aggregate, validate_aggregate)
+                       random_quaternion, random_rotation, randomly_oriented, resolve_aggregate, save_aggregate,
+                       validate_aggregate)
 
 __all__ = ["AggregateError", "Aggregate", "DEFAULT_OVERLAP_TOL", "DEFAULT_CONTACT_TOL", "RADIUS_REL_TOL",
            "BUILTIN_NAMES", "validate_aggregate", "load_aggregate", "save_aggregate", "builtin_aggregate",
-           "resolve_aggregate", "random_rotation", "place_aggregate", "randomly_oriented", "merge_aggregates"]
+           "resolve_aggregate", "random_rotation", "random_quaternion", "place_aggregate", "randomly_oriented", "merge_aggregates"]

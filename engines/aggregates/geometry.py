@@ -61,6 +61,7 @@ __all__ = [
     "builtin_aggregate",
     "resolve_aggregate",
     "random_rotation",
+    "random_quaternion",
     "place_aggregate",
     "randomly_oriented",
     "merge_aggregates",
@@ -365,6 +366,11 @@ def random_rotation(rng: np.random.Generator) -> Rotation:
     if not isinstance(rng, np.random.Generator):
         raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
     return Rotation.random(random_state=rng)
+
+
+def random_quaternion(rng: np.random.Generator) -> tuple:
+    """A uniform random orientation as a quaternion (x, y, z, w) of Python floats (one draw of ``rng``)."""
+    return tuple(float(v) for v in random_rotation(rng).as_quat())
 
 
 def place_aggregate(centres, rotation: Rotation | None = None, position=(0.0, 0.0, 0.0)) -> np.ndarray:

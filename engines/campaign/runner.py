@@ -42,22 +42,21 @@ __all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign"]
 class CampaignOptions:
     """How a campaign runs (not what it computes: none of this enters the fingerprint).
 
-    executor: "local" (processes, fork, one per core), "mpi" (mpi4py.futures; needs
-              ``mpiexec -n K python -m mpi4py.futures script.py``) or "serial" (in this process).
-    jobs: worker processes for "local" (None: all cores); ignored by "mpi" (K - 1 workers).
-    progress_interval_s: at most one progress line per this many seconds (stderr).
+    executor: local processes (fork, one per core), MPI (mpi4py.futures, under mpiexec -n K python -m mpi4py.futures SCRIPT) or serial (in this process).
+    jobs: local worker processes (None: all cores); ignored by mpi (K - 1 workers).
+    progress_interval_s: seconds between progress lines (stderr).
     quiet: no progress lines.
     retry_errors: rerun tasks journalled as errors (default: they count as finished).
-    restart: move a journal with different parameters aside instead of refusing it.
+    restart: if the journal was written with other parameters, move it aside and start afresh.
     label: prefix of the progress lines.
     """
 
-    executor: str = "local"
+    executor: str = field(default="local", metadata={"choices": EXECUTORS})
     jobs: Optional[int] = None
-    progress_interval_s: float = 1.0
-    quiet: bool = False
-    retry_errors: bool = False
-    restart: bool = False
+    progress_interval_s: float = field(default=1.0, metadata={"option": "progress-interval"})
+    quiet: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
+    retry_errors: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
+    restart: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
     label: str = "campaign"
 
     def __post_init__(self) -> None:

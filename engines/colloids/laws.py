@@ -23,8 +23,8 @@ Hysteresis (the two branches of :func:`central_force`)
   so adding both would count the adhesion twice.  The bonded law is one
   continuous, monotone curve from compression to pull-off.
 
-Between rigid bodies (:func:`unbonded_pair_law`)
------------------------------------------------
+Between rigid bodies (:class:`UnbondedLaw`)
+-------------------------------------------
 Spheres of *different* rigid aggregates in an encounter are never bonded (the
 encounter stops at the first contact, paper sec 2.3), so they interact by the
 unbonded branch of :func:`central_force`: van der Waals (eq 4) for h > 0.  The law
@@ -45,7 +45,7 @@ import numpy as np
 from .central import CentralForce, jkr_force, vdw_force
 from .params import ColloidParams
 
-__all__ = ["in_contact", "central_force", "PairLaw", "unbonded_pair_law", "interaction_reach",
+__all__ = ["in_contact", "central_force", "UnbondedLaw", "interaction_reach",
            "pair_forces", "NO_CUTOFF_REACH"]
 
 #: neighbour range (units of a) of the van der Waals law when its cutoff is switched off
@@ -81,9 +81,11 @@ def interaction_reach(params: ColloidParams) -> float:
 
 
 @dataclass(frozen=True)
-class PairLaw:
-    """A central force law between spheres of different bodies: ``force(h)`` (N, > 0 repulsive)
-    for gaps h (P,) m, acting for gaps below ``reach`` (m)."""
+class UnbondedLaw:
+    """The central law between spheres of different rigid aggregates in an encounter (module doc):
+    ``force(h)`` (N, > 0 repulsive) for gaps h (P,) m, the unbonded branch of :func:`central_force`,
+    acting for gaps below ``reach`` (m, :func:`interaction_reach`).  A pair law of
+    ``engines.dynamics.RigidStepper``."""
 
     params: ColloidParams
 
@@ -93,11 +95,6 @@ class PairLaw:
 
     def force(self, h: np.ndarray) -> np.ndarray:
         return central_force(h, np.zeros(np.shape(h), dtype=bool), self.params).force
-
-
-def unbonded_pair_law(params: ColloidParams) -> PairLaw:
-    """The law between spheres of different rigid aggregates in an encounter (see the module doc)."""
-    return PairLaw(params)
 
 
 def pair_forces(F: np.ndarray, pairs: np.ndarray, f: np.ndarray, d: np.ndarray) -> np.ndarray:

@@ -11,9 +11,12 @@ The YADE adapter (``engines.yade.engine``) calls :func:`advance` once per YADE s
 from .control import SCHEMES, Integration, Step, StepControl, StepError, System, advance, integrate
 from .flexible import (FlexibleState, FlexibleStepper, FlexibleVelocities, aggregate_angular_velocity,
                        to_bond_equilibrium)
-from .rigid import RigidStepper, RigidVelocities, move_rigid, rotvec_matrix
+from .rigid import PairLaw, RigidStepper, RigidVelocities, move_rigid, rotvec_matrix
 
-__all__ = ["SCHEMES", "StepControl", "StepError", "Step", "System", "Integration", "advance", "integrate",
+#: how an aggregate can be simulated: as one rigid body, or as bonded free spheres
+MODES = {"rigid": RigidStepper, "flexible": FlexibleStepper}
+
+__all__ = ["MODES", "PairLaw", "SCHEMES", "StepControl", "StepError", "Step", "System", "Integration", "advance", "integrate",
            "RigidStepper", "RigidVelocities", "move_rigid", "rotvec_matrix",
            "FlexibleStepper", "FlexibleState", "FlexibleVelocities", "aggregate_angular_velocity",
            "to_bond_equilibrium"]

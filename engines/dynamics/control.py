@@ -101,19 +101,21 @@ class StepControl:
 
 
 S = TypeVar("S")   # a system's state
-V = TypeVar("V")   # a system's velocities at one state (with .U, .Om: (K, 3) arrays)
+V = TypeVar("V")   # a system's velocities at one state (see System)
 
 
 class System(Protocol[S, V]):
     """What :func:`advance` needs of a system (see the module docstring).
 
-    control: its StepControl; dt_max: largest step (s); length: the error unit (sphere radius a, m);
-    implicit: velocities depend on dt (re-evaluated for every trial step).
+    control: its StepControl; dt_max: largest step (s); radius: the sphere radius a (m), the unit of
+    the error; implicit: velocities depend on dt (re-evaluated for every trial step).  The
+    velocities object has U, Om ((K, 3) per moving unit) and, for the YADE engine,
+    sphere_forces (N, 3) and sphere_torques ((N, 3) or None).
     """
 
     control: StepControl
     dt_max: float
-    length: float
+    radius: float
     implicit: bool
 
     def velocities(self, state: S, dt: float) -> V: ...
@@ -153,12 +155,15 @@ def advance(system: System, state, proposal: float) -> Step:
     dt = min(proposal, system.dt_max)
     rejected = evaluations = 0
     v1 = lever = None
+    if not system.implicit:                 # the start velocities do not depend on the step
+        v1 = system.velocities(state, dt)
+        evaluations += 1
     while True:
         if dt < c.dt_min:
             raise StepError(
                 f"time step {dt:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {c.tol:g} a); "
                 f"the motion cannot be integrated stably at this tolerance")
-        if v1 is None or system.implicit:
+        if system.implicit:
             v1 = system.velocities(state, dt)
             evaluations += 1
         trial = system.move(state, v1, v1.U, v1.Om, dt)
@@ -171,7 +176,7 @@ def advance(system: System, state, proposal: float) -> Step:
         if lever is None or system.implicit:
             lever = system.lever(state, v1)
         dx = 0.5 * dt * (np.linalg.norm(v2.U - v1.U, axis=1) + np.linalg.norm(v2.Om - v1.Om, axis=1) * lever)
-        err = float(dx.max() / system.length)
+        err = float(dx.max() / system.radius)
         if err <= c.tol:
             fac = MAX_GROWTH if err == 0 else min(MAX_GROWTH, SAFETY * np.sqrt(c.tol / err))
             return Step(dt, 0.5 * (v1.U + v2.U), 0.5 * (v1.Om + v2.Om), err, min(dt * fac, system.dt_max),

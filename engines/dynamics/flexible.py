@@ -103,10 +103,6 @@ class FlexibleStepper:
     def radius(self) -> float:
         return self.params.radius
 
-    @property
-    def length(self) -> float:
-        return self.params.radius
-
     def velocities(self, state: FlexibleState, dt: float) -> FlexibleVelocities:
         """Sphere velocities at ``state`` with the bond stiffness implicit over a step dt (s)."""
         x = np.asarray(state.x, dtype=float)

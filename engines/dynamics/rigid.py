@@ -12,25 +12,34 @@ Physics: Stokesian Dynamics with negligible inertia (the paper's eq 3): at
 every instant the body velocities follow from force balance between the
 hydrodynamic and the colloidal forces (``engines.hydrodynamics.mobility_solve``).
 Colloidal forces act along the line of centres between spheres of
-*different* bodies (:class:`engines.colloids.PairLaw`; inside a rigid body
-they cancel by Newton's third law).
+*different* bodies (a :class:`PairLaw`, e.g. :class:`engines.colloids.UnbondedLaw`;
+inside a rigid body they cancel by Newton's third law).
 
 Units: SI throughout (m, s, N).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Optional, Protocol
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..colloids.laws import PairLaw, pair_forces
+from ..colloids.laws import pair_forces
 from ..flows import LinearFlow
 from ..hydrodynamics import HydroModel, mobility_solve
 from .control import StepControl, StepError
 
-__all__ = ["RigidStepper", "RigidVelocities", "move_rigid", "rotvec_matrix"]
+__all__ = ["RigidStepper", "RigidVelocities", "PairLaw", "move_rigid", "rotvec_matrix"]
+
+
+class PairLaw(Protocol):
+    """A central force between spheres of different bodies: ``force(h)`` (N, > 0 repulsive) for
+    gaps h (P,) m, acting for gaps below ``reach`` (m)."""
+
+    reach: float
+
+    def force(self, h: np.ndarray) -> np.ndarray: ...
 
 
 def rotvec_matrix(w: np.ndarray) -> np.ndarray:
@@ -83,7 +92,7 @@ class RigidStepper:
 
     radius a (m), viscosity mu (Pa s), flow (LinearFlow), body: body id of each sphere (N,),
     pair_law: the central colloidal force between spheres of different bodies
-    (:class:`engines.colloids.PairLaw`, acting within its reach; None: no colloidal forces),
+    (:class:`PairLaw`, e.g. engines.colloids.UnbondedLaw; None: no colloidal forces),
     hydro: HydroModel, control: StepControl.
     """
 
@@ -105,15 +114,6 @@ class RigidStepper:
         object.__setattr__(self, "_inv", inv)
         object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
-
-    @property
-    def length(self) -> float:
-        return self.radius
-
-    @property
-    def body_index(self) -> np.ndarray:
-        """(N,) body of each sphere, numbered 0..B-1 by sorted body id."""
-        return self._inv
 
     # -- one configuration -------------------------------------------------
     def inter_body_pairs(self, x: np.ndarray, reach: float):

@@ -77,7 +77,7 @@ class LibrarySpec:
     argv: the command line, recorded in the sidecar.
     """
 
-    out: str
+    out: str = field(metadata={"argparse": {"required": True}})
     seed: int = 0
     monte_carlo: MonteCarloParams = field(default_factory=MonteCarloParams)
     realisation: str = field(default="dem", metadata={"choices": REALISATIONS})
@@ -85,7 +85,7 @@ class LibrarySpec:
     max_rounds: int = 1000
     dem: DemRealisationOptions = field(default_factory=DemRealisationOptions)
     config: RunConfig = field(default_factory=RunConfig)
-    quiet: bool = False
+    quiet: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
     argv: tuple = ()
 
     def __post_init__(self) -> None:
@@ -93,9 +93,11 @@ class LibrarySpec:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.realisation not in REALISATIONS:
             raise ValueError(f"realisation must be one of {REALISATIONS}, got {self.realisation!r}")
-        if self.config.flow != "simple-shear":
-            raise ValueError(f"the aggregation kernel (eq 10) and the encounters are those of the simple shear "
-                             f"u = gamma y e_z, not of flow {self.config.flow!r}")
+        self.config.require_simple_shear("an aggregate library (the kernel of eq 10 and its encounters)")
+        mc = self.monte_carlo
+        if not (mc.radius == self.config.radius and mc.shear_rate == self.config.shear_rate):
+            raise ValueError(f"monte_carlo radius/shear rate ({mc.radius}, {mc.shear_rate}) differ from the "
+                             f"run's ({self.config.radius}, {self.config.shear_rate})")
 
 
 @dataclass(frozen=True)
@@ -174,6 +176,8 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None) -> L
     figures: optional ``figures(fig_dir, rows, aggregates, radius, meta) -> [paths]`` (e.g.
     ``postproc.library.write_figures``), called with the library before the summary sidecar is
     written (which lists the figures).
+    The DEM realisation runs YADE in this process: ``engines.yade.prepare_import()`` first (it sets
+    OMP_NUM_THREADS=1 unless set, and ``__main__.__builtins__``), then a YADE scene per event.
     """
     t_start = time.perf_counter()
     os.makedirs(spec.out, exist_ok=True)

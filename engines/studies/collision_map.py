@@ -19,7 +19,7 @@ with the extra rows last; ``FILE.csv.json`` records every parameter and the
 status; ``FILE.csv.journal`` is the resume record (a killed run started again
 with the same options reruns nothing already finished; different physics with
 the same output is refused unless restart).  Trajectories (optional):
-``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with :data:`TRAJ_COLUMNS`.
+``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``.
 
 Table of pairs (:func:`read_table`): a whitespace table, first line a header
 (``i j [options]``), then one pair per line ``i j [--opt value ...]``.
@@ -42,16 +42,16 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .. import __version__
-from ..aggregates import Aggregate, AggregateError, random_rotation, resolve_aggregate
+from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
 from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, run_campaign, task_rng
 from ..cli import InputError
 from ..config import RunConfig
 from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
-from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria
+from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
 from ..outputs import write_csv_rows, write_sidecar
 
-__all__ = ["COLUMNS", "TRAJ_COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
+__all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
            "PreparedPair", "prepare_pair", "read_table", "default_pair_id", "trajectory_name",
            "write_trajectory", "run_prepared", "run_maps", "MapsResult"]
 
@@ -60,8 +60,6 @@ COLUMNS = ("pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "r
            "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
            "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
            "r_out_i_m", "r_out_j_m")
-#: the columns of a trajectory file (j's centre of mass relative to i's)
-TRAJ_COLUMNS = TRAJECTORY_COLUMNS
 #: outcomes a row can have: an encounter's, or "error" (the encounter failed to run)
 OUTCOMES = ENCOUNTER_OUTCOMES + ("error",)
 
@@ -112,9 +110,7 @@ def encounter_grid(grid_n: int, reps: int, seed: int, extra_y0: Sequence[float] 
         raise ValueError(f"seed must be >= 0, got {seed}")
 
     def quats(rng):
-        qi = tuple(float(v) for v in random_rotation(rng).as_quat())
-        qj = tuple(float(v) for v in random_rotation(rng).as_quat())
-        return qi, qj
+        return random_quaternion(rng), random_quaternion(rng)
 
     n = int(grid_n)
     tasks = []
@@ -151,9 +147,9 @@ class MapSpec:
     upstream: z0 = -upstream (R_out,i + R_out,j) (engines.encounter.StartPlacement).
     stop: the encounters' stop criteria (engines.encounter.StopCriteria).
     config: physics and numerics (engines.config.RunConfig).
-    out: the output CSV.
-    out_dir: the folder of OUT_DIR/<pair_id>.csv when out is None.
-    trajectories: folder of one trajectory CSV per encounter ("": OUT.traj; None: none).
+    out: output CSV (+ .json sidecar, + .journal resume record).
+    out_dir: output folder: OUT_DIR/<pair_id>.csv when out is None (table mode: one CSV per pair).
+    trajectories: write one trajectory CSV per encounter into this folder (given without a value: OUT.traj).
     """
 
     i: str = "monomer"
@@ -168,7 +164,8 @@ class MapSpec:
     config: RunConfig = field(default_factory=RunConfig)
     out: Optional[str] = None
     out_dir: Optional[str] = None
-    trajectories: Optional[str] = None
+    trajectories: Optional[str] = field(default=None, metadata={"argparse": {"nargs": "?", "const": "",
+                                                                             "metavar": "DIR"}})
 
     @property
     def name(self) -> str:
@@ -215,12 +212,9 @@ class EncounterJob:
     traj_dir: Optional[str] = None
 
     def base_row(self, task: EncounterTask) -> dict:
-        qi, qj = task.quat_i, task.quat_j
         return {"pair_id": self.pair_id, "i": self.spec_i, "j": self.spec_j, "grid_n": self.grid_n,
                 "ix": task.ix, "iy": task.iy, "x0": task.x0, "y0": task.y0, "upstream": self.upstream,
-                "rep": task.rep,
-                "qi_x": qi[0], "qi_y": qi[1], "qi_z": qi[2], "qi_w": qi[3],
-                "qj_x": qj[0], "qj_y": qj[1], "qj_z": qj[2], "qj_w": qj[3],
+                "rep": task.rep, **quaternion_columns(task.quat_i, task.quat_j),
                 "r_out_i_m": self.r_out_i, "r_out_j_m": self.r_out_j}
 
     def error_row(self, task: EncounterTask, message: str) -> dict:
@@ -234,6 +228,8 @@ class EncounterJob:
                                              quat_i=tuple(task.quat_i), quat_j=tuple(task.quat_j)), self.stop)
 
     def __call__(self, task: EncounterTask) -> dict:
+        """One encounter in this (worker) process: before its first import of yade it calls
+        ``engines.yade.prepare_import()`` (OMP_NUM_THREADS=1 unless set, ``__main__.__builtins__``)."""
         if "yade" not in sys.modules:
             from ..yade import prepare_import
             prepare_import()
@@ -256,9 +252,9 @@ def trajectory_name(task: EncounterTask) -> str:
 
 
 def write_trajectory(path: str, traj) -> None:
-    """Atomic CSV of j's centre relative to i's (columns TRAJ_COLUMNS, floats exact)."""
-    rows = ({c: float(v) for c, v in zip(TRAJ_COLUMNS, vals)} for vals in zip(*(traj[c] for c in TRAJ_COLUMNS)))
-    write_csv_rows(path, TRAJ_COLUMNS, rows)
+    """Atomic CSV of j's centre relative to i's (columns TRAJECTORY_COLUMNS, floats exact)."""
+    cols = TRAJECTORY_COLUMNS
+    write_csv_rows(path, cols, ({c: float(v) for c, v in zip(cols, vals)} for vals in zip(*(traj[c] for c in cols))))
 
 
 # ---------------------------------------------------------------------------
@@ -297,9 +293,10 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
     if spec.seed < 0:
         raise InputError(f"--seed must be >= 0, got {spec.seed}")
     cfg = spec.config
-    if cfg.flow != "simple-shear":
-        raise InputError(f"a collision map is defined in the simple shear u = gamma y e_z (paper sec 2.3), "
-                         f"not in flow {cfg.flow!r}")
+    try:
+        cfg.require_simple_shear("a collision map")
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     a = cfg.radius
     try:
         agg_i = resolve_aggregate(spec.i, a)
@@ -312,6 +309,8 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
         raise InputError(str(exc)) from None
     stop = spec.stop
     extra = tuple(float(v) for v in spec.extra_y0)
+    if not all(0 < v < 1e6 for v in extra):
+        raise InputError(f"--extra-y0 values must be in (0, 1e6) (units of R_out,i + R_out,j), got {list(extra)}")
     both_monomers = agg_i.n == 1 and agg_j.n == 1
     reps = spec.reps if spec.reps is not None else (1 if both_monomers else 4)
     r_i, r_j = outer_radius(agg_i.centres, a), outer_radius(agg_j.centres, a)
@@ -435,14 +434,18 @@ class MapsResult:
         return 3 if self.n_errors else (1 if self.n_incomplete else 0)
 
 
-def run_maps(specs: Sequence[MapSpec], options: CampaignOptions = CampaignOptions(),
-             origins: Optional[Sequence[str]] = None) -> MapsResult:
+def run_maps(specs: Sequence[MapSpec], options=CampaignOptions(),
+             origins: Optional[Sequence[str]] = None, pool_options: Optional[CampaignOptions] = None) -> MapsResult:
     """Validate every map first (InputError before any work), then run them on one worker pool.
 
-    options: how they run (executor, jobs, progress, retry_errors, restart); each map's progress
-    lines are labelled with its pair id.  origins: where each spec came from (e.g. "pairs.txt:3"),
-    to name it in error messages.
+    options: how they run (executor, jobs, progress, retry_errors, restart): one CampaignOptions for
+    all maps, or one per map; each map's progress lines are labelled with its pair id.
+    pool_options: the executor and jobs of the one worker pool (default: the first map's options).
+    origins: where each spec came from (e.g. "pairs.txt:3"), to name it in error messages.
     """
+    per_map = [options] * len(specs) if isinstance(options, CampaignOptions) else list(options)
+    if len(per_map) != len(specs):
+        raise ValueError(f"{len(per_map)} options for {len(specs)} maps")
     named = origins is not None
     origins = list(origins) if named else [f"map {k + 1}" for k in range(len(specs))]
     prepared, seen = [], {}
@@ -456,7 +459,10 @@ def run_maps(specs: Sequence[MapSpec], options: CampaignOptions = CampaignOption
         seen[pp.out_csv] = origin
         prepared.append(pp)
     results = []
-    with ExecutorPool(options.executor, options.jobs) as pool:
-        for pp in prepared:
-            results.append(run_prepared(pp, dataclasses.replace(options, label=pp.job.pair_id), pool))
+    if not prepared:
+        return MapsResult(())
+    pool_options = pool_options or per_map[0]
+    with ExecutorPool(pool_options.executor, pool_options.jobs) as pool:
+        for pp, opts in zip(prepared, per_map):
+            results.append(run_prepared(pp, dataclasses.replace(opts, label=pp.job.pair_id), pool))
     return MapsResult(tuple(results))

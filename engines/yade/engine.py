@@ -43,7 +43,6 @@ class StokesianEngine:
         self.scene = scene
         self.system = system
         self.last: Step | None = None
-        self.dt_next = system.control.dt
         self.steps = 0
         self.rejected = 0
         self.evaluations = 0
@@ -52,13 +51,13 @@ class StokesianEngine:
         scene, system = self.scene, self.system
         x = scene.positions()
         R = scene.orientations() if system.uses_orientations else None
-        step = advance(system, system.observe(x, R, self.last), self.dt_next)
+        proposal = system.control.dt if self.last is None else self.last.dt_next
+        step = advance(system, system.observe(x, R, self.last), proposal)
         start = step.start
         scene.push(start.sphere_forces, start.sphere_torques)
         scene.set_velocities(step.U, step.Om)
         O.dt = step.dt
         self.last = step
-        self.dt_next = step.dt_next
         self.steps += 1
         self.rejected += step.rejected
         self.evaluations += step.evaluations

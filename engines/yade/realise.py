@@ -17,10 +17,10 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-from ..aggregates import Aggregate, AggregateError, merge_aggregates, random_rotation
+from ..aggregates import Aggregate, AggregateError, merge_aggregates, random_quaternion
 from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, close_contact_gap, sample_impact_point
 from ..config import RunConfig
-from ..encounter import OUTCOMES, EncounterSetup, StartPlacement
+from ..encounter import OUTCOMES, EncounterSetup, StartPlacement, quaternion_columns
 from .runs import run_encounter
 
 __all__ = ["DemRealiser", "dem_realise"]
@@ -64,15 +64,12 @@ class DemRealiser:
         t0 = time.perf_counter()
         opt = self.options
         a = self.cfg.radius
-        qi = tuple(float(v) for v in random_rotation(rng).as_quat())
-        qj = tuple(float(v) for v in random_rotation(rng).as_quat())
+        qi, qj = random_quaternion(rng), random_quaternion(rng)
         x0, y0 = opt.impact if opt.impact is not None else sample_impact_point(rng, opt.region)
         setup = EncounterSetup(StartPlacement(x0=x0, y0=y0, upstream=opt.upstream, quat_i=qi, quat_j=qj), opt.stop)
         run = run_encounter(agg_i, agg_j, setup, self.cfg, return_positions=True)
         res = run.outcome
-        rec = {"size_i": agg_i.n, "size_j": agg_j.n, "x0": x0, "y0": y0,
-               "qi_x": qi[0], "qi_y": qi[1], "qi_z": qi[2], "qi_w": qi[3],
-               "qj_x": qj[0], "qj_y": qj[1], "qj_z": qj[2], "qj_w": qj[3],
+        rec = {"size_i": agg_i.n, "size_j": agg_j.n, "x0": x0, "y0": y0, **quaternion_columns(qi, qj),
                "dem_outcome": res.outcome, "steps": res.steps, "strain_end": res.strain_end,
                "t_end_s": res.t_end_s, "min_gap_m": res.min_gap_m, "gap_closed_m": float("nan"),
                "r_out_i_m": run.r_out_i, "r_out_j_m": run.r_out_j, "wall_s": 0.0}

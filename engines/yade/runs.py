@@ -14,13 +14,15 @@ import numpy as np
 import pandas as pd
 from yade import O
 
-from ..aggregates import Aggregate
-from ..aggregates.morphology import morphology, outer_radius
-from ..colloids import unbonded_pair_law
+from scipy.spatial.transform import Rotation
+
+from ..aggregates import Aggregate, place_aggregate
+from ..aggregates.morphology import Morphology, morphology, outer_radius
+from ..colloids import UnbondedLaw
 from ..config import RunConfig
+from ..dynamics import MODES as SYSTEMS
 from ..dynamics import FlexibleStepper, RigidStepper, aggregate_angular_velocity, to_bond_equilibrium
 from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup, place_pair
-from ..flows import SimpleShear
 from ..outputs import write_frame, write_sidecar
 from . import engine as yade_engine
 from .scene import build_free_scene, build_rigid_scene
@@ -74,19 +76,18 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
     trajectory: also return j's path relative to i; return_positions: also return the final world
     sphere centres (m) as ``EncounterRun.positions``.
+    Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine.install_engine).
     """
     t0 = time.perf_counter()
-    if not isinstance(cfg.undisturbed_flow, SimpleShear):
-        raise ValueError(f"an encounter is defined in the simple shear u = gamma y e_z (paper sec 2.3), "
-                         f"not in flow {cfg.flow!r}")
+    cfg.require_simple_shear("an encounter")
     a = _check_radius(cfg, agg_i, agg_j)
     Ri = outer_radius(agg_i.centres, a)
     Rj = outer_radius(agg_j.centres, a)
     r_sum = Ri + Rj
     xi, xj = place_pair(agg_i.centres, agg_j.centres, r_sum, setup.start)
     scene = build_rigid_scene([xi, xj], a)
-    stepper = RigidStepper(a, cfg.viscosity, cfg.undisturbed_flow, scene.body_of_sphere,
-                           unbonded_pair_law(cfg.colloids), cfg.hydro, cfg.control)
+    stepper = RigidStepper(a, cfg.viscosity, cfg.flow, scene.body_of_sphere,
+                           UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
     engine = yade_engine.StokesianEngine(scene, stepper)
     yade_engine.install_engine(engine)
     O.dt = cfg.control.dt
@@ -150,19 +151,20 @@ def _flexible_record(x, start, a):
     return aggregate_angular_velocity(x, start.U, start.Om, a), extra
 
 
-MODES = {
+MODES = {      # keys: engines.dynamics.MODES
     "rigid": _Mode(
         prepare=lambda x0, cfg: x0,
         scene=lambda x0, a: build_rigid_scene([x0], a),
-        system=lambda cfg, scene: RigidStepper(cfg.radius, cfg.viscosity, cfg.undisturbed_flow,
+        system=lambda cfg, scene: RigidStepper(cfg.radius, cfg.viscosity, cfg.flow,
                                                scene.body_of_sphere, None, cfg.hydro, cfg.control),
         record=_rigid_record, columns=()),
     "flexible": _Mode(
         prepare=lambda x0, cfg: to_bond_equilibrium(x0, cfg.colloids) if len(x0) > 1 else x0,
         scene=build_free_scene,
-        system=lambda cfg, scene: FlexibleStepper(cfg.colloids, cfg.undisturbed_flow, cfg.hydro, cfg.control),
+        system=lambda cfg, scene: FlexibleStepper(cfg.colloids, cfg.flow, cfg.hydro, cfg.control),
         record=_flexible_record, columns=FLEXIBLE_COLUMNS),
 }
+assert set(MODES) == set(SYSTEMS)
 
 
 @dataclass(frozen=True)
@@ -170,34 +172,52 @@ class ShearRun:
     """Time series of one aggregate in shear and what it cost.
 
     table: DataFrame, one row per step at the step's start state: SHEAR_COLUMNS (+ FLEXIBLE_COLUMNS
-        in flexible mode); steps, evaluations (velocity evaluations), wall_s.
+        in flexible mode); steps, evaluations (velocity evaluations), wall_s;
+    morphology: of the aggregate as it started (engines.aggregates.morphology.Morphology).
     """
 
     table: pd.DataFrame
     steps: int
     evaluations: int
     wall_s: float
+    morphology: Morphology
+    rate: float
+
+    def summary(self) -> str:
+        """One line: cost, shape anisotropy, mean omega_x / (rate/2) (1 for a sphere in simple shear)."""
+        return (f"{self.steps} steps, {self.evaluations} solves, {self.wall_s:.2f} s wall; "
+                f"SA = {self.morphology.shape_anisotropy:.3f}, mean omega_x / (gamma/2) = "
+                f"{self.table['omega_x'].to_numpy().mean() / (self.rate / 2):.4f}")
 
     def save(self, out: str, meta: dict) -> None:
-        """Write the time series to the CSV ``out`` with a JSON sidecar of ``meta`` and the costs."""
+        """Write the time series to the CSV ``out`` with a JSON sidecar of ``meta``, the costs and the
+        aggregate's morphology."""
+        m = self.morphology
         write_frame(out, self.table)
-        write_sidecar(out, dict(meta, steps=self.steps, evaluations=self.evaluations))
+        write_sidecar(out, dict(meta, steps=self.steps, evaluations=self.evaluations, n_primary=m.n_primary,
+                                shape_anisotropy=m.shape_anisotropy, r_out_m=m.outer_radius))
 
 
 def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = "rigid",
-                     max_steps: int = 10_000_000) -> ShearRun:
+                     orientation: Optional[tuple] = None, max_steps: int = 10_000_000) -> ShearRun:
     """One aggregate (centre of mass at the origin) in the run's flow for ``strain`` (rate x time).
 
     mode "rigid": a YADE clump (RigidStepper); "flexible": free spheres held by
     JKR bonds and Becker-Briesen springs, formed at the start wherever spheres
-    touch (FlexibleStepper).  Rows are recorded at every step's start state;
-    omega is the aggregate's angular velocity (rad/s), n1 its longest
-    principal semi-axis direction (eq 14), sign kept continuous in time.
+    touch (FlexibleStepper).  orientation: a quaternion (x, y, z, w) applied to the
+    aggregate about its centre of mass first (None: as given).  Rows are recorded at
+    every step's start state; omega is the aggregate's angular velocity (rad/s), n1 its
+    longest principal semi-axis direction (eq 14), sign kept continuous in time.
+    Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {sorted(MODES)}, got {mode!r}")
+    if not (np.isfinite(strain) and strain > 0):
+        raise ValueError(f"strain must be > 0, got {strain}")
     m = MODES[mode]
     t0 = time.perf_counter()
+    if orientation is not None:
+        agg = Aggregate(place_aggregate(agg, Rotation.from_quat(orientation)), agg.radius, agg.metadata)
     a = _check_radius(cfg, agg)
     x0 = np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0)
     scene = m.scene(m.prepare(x0, cfg), a)
@@ -219,4 +239,5 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
         rows.append((t, float(om[0]), float(om[1]), float(om[2]), float(n1[0]), float(n1[1]), float(n1[2]))
                     + extra)
     table = pd.DataFrame(rows, columns=list(SHEAR_COLUMNS + m.columns))
-    return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0)
+    return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0, morphology(agg.centres, a),
+                    cfg.shear_rate)
