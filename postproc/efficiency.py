@@ -44,11 +44,8 @@ Intervals:
   (monomer pairs, section 3.1) the bootstrap interval collapses to a point, and
   this is the primary interval.
 
-Command line::
-
-    python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined exclude|miss|hit]
-                                    [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]
-
+Command line: ``python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined
+exclude|miss|hit] [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]``.
 No ``yade`` import: pure numpy/pandas.
 """
 from __future__ import annotations
