@@ -8,8 +8,8 @@ docstring line that starts with the field name.  Scripts never read
 ``*_from_args`` builders inside ``main(argv)``.
 
 The run options every script shares (:func:`add_run_options`,
-:func:`config_from_args`): ``--shear-rate``, ``--density``, ``--flow``
-(RunConfig), ``--colloid-*`` (ColloidParams: Hamaker constant, radius, z0, E,
+:func:`config_from_args`): ``--shear-rate``, ``--density`` (RunConfig; ``--flow``
+only where a run can use another flow than the simple shear), ``--colloid-*`` (ColloidParams: Hamaker constant, radius, z0, E,
 nu, springs, van der Waals cutoff and retardation, viscosity), ``--hydro-*``
 (HydroModel: SD level, lubrication, cutoffs, minimum gap), ``--step-*``
 (StepControl: scheme, dt, tolerance).  The encounter's start plane and stop
@@ -183,7 +183,7 @@ def stop_from_args(args: argparse.Namespace):
     """(upstream, StopCriteria) of the options added by :func:`add_stop_options`."""
     from .encounter import StopCriteria
 
-    return getattr(args, "__upstream"), dataclass_from_args(StopCriteria, args)
+    return getattr(args, _dest("", "upstream")), dataclass_from_args(StopCriteria, args)
 
 
 def parse_quat(text: str, name: str = "quaternion") -> tuple:
