@@ -1,19 +1,29 @@
-"""Encounter benchmark (make bench-encounter): steps, wall time and error of each time-step setting.
+"""Encounter benchmark (make bench-encounter): speed against error of the time-step settings.
 
-Case 1 (the issue's): a monomer-monomer encounter at x0 = 0.25, y0 = 0.5 (units
-of R_out,i + R_out,j) at Table 1 parameters, from the paper's start (z0 = -5
-(R_i + R_j)) to its outcome.  Case 2: a rigid pair of 10-sphere aggregates
-(ballistic aggregates, seeded) at the same start.
+Cases: rigid pairs of ballistic aggregates (``ballistic(n, seed)``: monomers stuck one by
+one at random points, engines.aggregates.montecarlo.instant_sticking; aggregate i uses
+seed 1, aggregate j seed 2): monomer-monomer, doublet-monomer, 5-5, 10-10, 20-20, 50-50,
+at the paper's Table 1 parameters (RunConfig defaults).
 
-Settings: the paper's fixed Euler step dt = 1e-7 s (run for a shortened
-number of steps; its full step count and wall time are extrapolated), fixed
-Euler at coarser steps (whose errors show the first-order trend), and the
-adaptive Heun scheme at several tolerances.  Errors are against a tightly
-converged adaptive run (tol 1e-7 a, at most 0.05 strain per step): the end
-position of j relative to i (units of R_i + R_j), the minimum gap, the end
-strain and the outcome.
+For each case:
 
-Usage:  bench_encounter.py --out out/bench/encounter.csv [--quick]
+* **the canonical encounter** of the issue (x0 = 0.25, y0 = 0.5, orientations
+  quat_i = (0.1, 0.2, 0.3, 0.927), quat_j = (-0.3, 0.1, 0.5, 0.806)): steps, SD
+  evaluations and wall time of every setting; its wall time is checked against the target;
+* **sampled encounters**: ``--points`` start points (x0, y0 uniform in [0, 1]^2, units of
+  R_out,i + R_out,j) with uniformly random orientations of both aggregates (seed per case),
+  each run with every setting and with the reference; per setting: the fraction of
+  outcomes equal to the reference's, the largest relative min-gap error among encounters
+  both call missed, the largest error in max(y) - y0 (units of a), median steps,
+  evaluations and wall time.  A flip is listed with the reference's min gap (how close
+  to capture the reference passed).
+
+Reference: rk5 at tol 1e-9 a, at most 0.25 strain per step (its own error is shown by the
+"reference check" row of the canonical encounter: rk5 at tol 1e-10 a).  The old default,
+adaptive Heun at tol 1e-4 a (``heun``), is run beside the new default (``default``).
+
+Usage:  bench_encounter.py --out out/bench/encounter.csv [--points 30] [--cases mono-mono,...]
+        [--old-points 30] [--quick]
 """
 from __future__ import annotations
 
@@ -35,10 +45,21 @@ from engines.aggregates.montecarlo import instant_sticking  # noqa: E402
 from engines.config import RunConfig  # noqa: E402
 from engines.dynamics import StepControl  # noqa: E402
 from engines.encounter import EncounterSetup, StartPlacement  # noqa: E402
-from engines.outputs import write_sidecar  # noqa: E402
+from engines.outputs import write_frame, write_sidecar  # noqa: E402
+
+#: (name, n_i, n_j, target wall of the canonical encounter in s (issue 10), "now" at the last commit)
+CASES = (("mono-mono", 1, 1, 0.08, 0.36), ("doublet-mono", 2, 1, 0.3, 2.7), ("5-5", 5, 5, None, 4.7),
+         ("10-10", 10, 10, 1.4, 14.2), ("20-20", 20, 20, 4.0, 12.5), ("50-50", 50, 50, 40.0, 102.0))
+CANONICAL = StartPlacement(x0=0.25, y0=0.5, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806))
+REFERENCE = StepControl(scheme="rk5", tol=1e-9, max_strain_step=0.25)
+REFERENCE_CHECK = StepControl(scheme="rk5", tol=1e-10, max_strain_step=0.25)
+OLD = StepControl(scheme="heun", tol=1e-4)
+#: targets on the sampled encounters (issue 10)
+AGREE_MIN, GAP_ERR_MAX, YDEV_ERR_MAX = 0.98, 0.01, 0.01
 
 
 def ballistic(n: int, a: float, seed: int):
+    """A ballistic aggregate of n spheres of radius a (seeded)."""
     rng = np.random.default_rng(seed)
     mono = builtin_aggregate("monomer", a)
     agg = mono
@@ -47,88 +68,133 @@ def ballistic(n: int, a: float, seed: int):
     return agg
 
 
-def run_case(name, agg_i, agg_j, setup, base: RunConfig, settings, fixed_short_steps):
-    from engines.yade.runs import run_encounter  # adapter: imports yade
-    from yade import O
+def sampled_starts(n_points: int, seed: int):
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n_points):
+        x0, y0 = rng.uniform(0.0, 1.0, 2)
+        qi, qj = Rotation.random(2, random_state=rng).as_quat()
+        out.append(StartPlacement(x0=float(x0), y0=float(max(y0, 0.02)), quat_i=tuple(qi), quat_j=tuple(qj)))
+    return out
 
-    rows = []
-    ref_cfg = dataclasses.replace(base, control=StepControl(scheme="heun", dt=1e-4, tol=1e-7,
-                                                            max_strain_step=0.05))
-    ref = run_encounter(agg_i, agg_j, setup, ref_cfg, trajectory=True)
-    r_sum = ref.r_out_i + ref.r_out_j
-    end_ref = ref.trajectory[["x_m", "y_m", "z_m"]].to_numpy()[-1]
 
-    def record(label, ctl, run, steps=None, wall=None, extrapolated=False):
-        o = run.outcome
-        end = run.trajectory[["x_m", "y_m", "z_m"]].to_numpy()[-1]
-        rows.append(dict(
-            case=name, setting=label, scheme=ctl.scheme, dt_s=ctl.dt if ctl.scheme == "euler" else None,
-            tol=ctl.tol if ctl.scheme == "heun" else None, max_strain_step=ctl.max_strain_step,
-            outcome=o.outcome, outcome_ref=ref.outcome.outcome,
-            steps=steps if steps is not None else o.steps, evaluations=o.evaluations,
-            wall_s=wall if wall is not None else o.wall_s, extrapolated=extrapolated,
-            strain_end=o.strain_end, strain_end_ref=ref.outcome.strain_end,
-            err_end_pos=None if extrapolated else float(np.linalg.norm(end - end_ref) / r_sum),
-            min_gap_m=o.min_gap_m, min_gap_ref_m=ref.outcome.min_gap_m,
-            err_min_gap_m=None if extrapolated else abs(o.min_gap_m - ref.outcome.min_gap_m),
-        ))
-        print(f"{name:10s} {label:22s} steps={rows[-1]['steps']:>10} wall={rows[-1]['wall_s']:9.3f}s "
-              f"err_pos={rows[-1]['err_end_pos']} outcome={o.outcome}", flush=True)
+def run_one(agg_i, agg_j, start, cfg):
+    from engines.yade.runs import run_encounter
+    r = run_encounter(agg_i, agg_j, EncounterSetup(start), cfg)
+    o = r.outcome
+    return dict(outcome=o.outcome, steps=o.steps, evaluations=o.evaluations, wall_s=o.wall_s,
+                min_gap_m=o.min_gap_m, max_y_dev=o.max_y_dev, strain_end=o.strain_end)
 
-    record("reference", ref_cfg.control, ref)
-    for label, ctl in settings:
-        cfg = dataclasses.replace(base, control=ctl)
-        run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=True)
-        record(label, ctl, run)
-    # the paper's fixed 1e-7 s: a shortened run, extrapolated to the reference duration
-    ctl = StepControl(scheme="euler", dt=1e-7, dt_min=1e-12)
-    cfg = dataclasses.replace(base, control=ctl)
-    short = dataclasses.replace(setup, stop=dataclasses.replace(
-        setup.stop, max_strain=fixed_short_steps * 1e-7 * base.shear_rate))
-    t0 = time.perf_counter()
-    run = run_encounter(agg_i, agg_j, short, cfg, trajectory=True)
-    per_step = (time.perf_counter() - t0) / max(run.outcome.steps, 1)
-    n_full = int(round(ref.outcome.t_end_s / 1e-7))
-    record("euler dt=1e-7 (extrap.)", ctl, run, steps=n_full, wall=per_step * n_full, extrapolated=True)
-    O.reset()
-    return rows, r_sum
+
+def summarise(rows, a: float):
+    import pandas as pd
+    df = pd.DataFrame(rows)
+    out = []
+    for (case, setting), g in df[df.kind == "sampled"].groupby(["case", "setting"], sort=False):
+        agree = (g.outcome == g.outcome_ref)
+        both_missed = (g.outcome == "missed") & (g.outcome_ref == "missed")
+        gap_err = (np.abs(g.min_gap_m - g.min_gap_ref_m) / g.min_gap_ref_m)[both_missed]
+        ydev_err = np.abs(g.max_y_dev - g.max_y_dev_ref)[both_missed | (agree & (g.outcome == "aggregated"))]
+        flips = g[~agree]
+        out.append(dict(case=case, setting=setting, points=len(g), agree=float(agree.mean()),
+                        flips=";".join(f"{r.outcome_ref}->{r.outcome}@gap_ref={r.min_gap_ref_m / a:.3g}a"
+                                       for r in flips.itertuples()),
+                        max_rel_min_gap_err=float(gap_err.max()) if len(gap_err) else np.nan,
+                        max_ydev_err_a=float(ydev_err.max()) if len(ydev_err) else np.nan,
+                        median_steps=float(g.steps.median()), median_evaluations=float(g.evaluations.median()),
+                        median_wall_s=float(g.wall_s.median()), total_wall_s=float(g.wall_s.sum())))
+    return pd.DataFrame(out)
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="out/bench/encounter.csv")
-    p.add_argument("--quick", action="store_true", help="fewer settings (smoke test)")
+    p.add_argument("--points", type=int, default=30, help="sampled start points per case (default 30)")
+    p.add_argument("--old-points", type=int, default=None,
+                   help="sampled points that also run the old heun setting (default: all; the "
+                        "canonical encounter always runs it)")
+    p.add_argument("--cases", default=",".join(c[0] for c in CASES), help="comma-separated case names")
+    p.add_argument("--quick", action="store_true", help="smoke test: mono-mono, 2 points, no reference check")
     args = p.parse_args(argv)
-    import pandas as pd
-
+    names = ["mono-mono"] if args.quick else [c for c in args.cases.split(",") if c]
+    unknown = set(names) - {c[0] for c in CASES}
+    if unknown:
+        p.error(f"unknown cases {sorted(unknown)}; known: {[c[0] for c in CASES]}")
+    n_points = 2 if args.quick else args.points
+    old_points = n_points if args.old_points is None else min(args.old_points, n_points)
     base = RunConfig()
     a = base.radius
-    setup = EncounterSetup(StartPlacement(x0=0.25, y0=0.5))
-    heun = [(f"heun tol={t:g}", StepControl(scheme="heun", dt=1e-3, tol=t, max_strain_step=m))
-            for t, m in ([(1e-3, 1.0), (1e-4, 1.0)] if args.quick else
-                         [(3e-3, 1.0), (1e-3, 1.0), (3e-4, 1.0), (1e-4, 1.0), (1e-5, 1.0), (1e-6, 0.2)])]
-    euler = [] if args.quick else [(f"euler dt={d:g}", StepControl(scheme="euler", dt=d, dt_min=1e-12))
-                                   for d in (1e-3, 1e-4)]
-    rows, _ = run_case("mono-mono", builtin_aggregate("monomer", a), builtin_aggregate("monomer", a), setup,
-                       base, heun + euler, 200 if args.quick else 2000)
-    if not args.quick:
-        ai, aj = ballistic(10, a, 1), ballistic(10, a, 2)
-        setup10 = dataclasses.replace(setup, start=dataclasses.replace(
-            setup.start, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806)))
-        r2, _ = run_case("10-10", ai, aj, setup10, base, heun[1:5], 200)
-        rows += r2
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    settings = [("default", base.control), ("heun", OLD)]
+    rows, targets = [], []
+    t_start = time.perf_counter()
+    for k, (name, ni, nj, target, now) in enumerate(CASES):
+        if name not in names:
+            continue
+        ai, aj = ballistic(ni, a, 1), ballistic(nj, a, 2)
+        # warm-up (correction tables, first-call costs) outside the timings
+        run_one(ai, aj, dataclasses.replace(CANONICAL, upstream=1.5), base)
+        ref = run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=REFERENCE))
+        canon = [("reference", REFERENCE, ref)]
+        if not args.quick:
+            canon.append(("reference check", REFERENCE_CHECK,
+                          run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=REFERENCE_CHECK))))
+        for label, ctl in settings:
+            canon.append((label, ctl, run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=ctl))))
+        for label, ctl, r in canon:
+            rows.append(dict(case=name, kind="canonical", point=-1, setting=label, **r,
+                             outcome_ref=ref["outcome"], min_gap_ref_m=ref["min_gap_m"],
+                             max_y_dev_ref=ref["max_y_dev"]))
+            print(f"{name:12s} canonical {label:16s} {r['outcome']:12s} steps={r['steps']:6d} "
+                  f"evals={r['evaluations']:6d} wall={r['wall_s']:8.3f}s min_gap={r['min_gap_m'] / a:.6g}a "
+                  f"ydev={r['max_y_dev']:.5f}a", flush=True)
+        wall_default = next(r["wall_s"] for label, _, r in canon if label == "default")
+        targets.append(dict(case=name, now_s=now, target_s=target, default_s=wall_default,
+                            met=None if target is None else bool(wall_default <= target)))
+        for i, start in enumerate(sampled_starts(n_points, 100 + k)):
+            ref = run_one(ai, aj, start, dataclasses.replace(base, control=REFERENCE))
+            for label, ctl in settings:
+                if label == "heun" and i >= old_points:
+                    continue
+                r = run_one(ai, aj, start, dataclasses.replace(base, control=ctl))
+                rows.append(dict(case=name, kind="sampled", point=i, setting=label, **r, outcome_ref=ref["outcome"],
+                                 min_gap_ref_m=ref["min_gap_m"], max_y_dev_ref=ref["max_y_dev"],
+                                 x0=start.x0, y0=start.y0))
+            print(f"{name:12s} point {i:3d} ref={ref['outcome']:12s} "
+                  + " ".join(f"{r['setting']}={r['outcome']}" for r in rows[-2:] if r["point"] == i), flush=True)
+    import pandas as pd
     df = pd.DataFrame(rows)
-    df.to_csv(args.out, index=False)
+    summary = summarise(rows, a)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    write_frame(args.out, df)
+    root = os.path.splitext(args.out)[0]
+    write_frame(root + "_summary.csv", summary)
+    tg = pd.DataFrame(targets)
+    write_frame(root + "_targets.csv", tg)
     meta = dict(script="bench/bench_encounter.py", version=__version__, config=base.to_dict(),
-                setup=dataclasses.asdict(setup), date=time.strftime("%Y-%m-%d %H:%M:%S"),
-                machine=dict(nproc=os.cpu_count(), python=platform.python_version(),
-                             numpy=np.__version__, load=os.getloadavg()),
-                reference="heun tol=1e-7 a, max 0.05 strain per step",
-                errors="err_end_pos: |r_end - r_end_ref| / (R_i + R_j); err_min_gap_m: |min gap - ref| (m)")
-    write_sidecar(args.out, meta)
-    cols = ["case", "setting", "outcome", "steps", "wall_s", "err_end_pos", "err_min_gap_m", "strain_end"]
-    print(df[cols].to_string(index=False))
+                canonical=dataclasses.asdict(CANONICAL), points=n_points, old_points=old_points,
+                reference=dataclasses.asdict(REFERENCE), reference_check=dataclasses.asdict(REFERENCE_CHECK),
+                old=dataclasses.asdict(OLD), seeds=dict(aggregate_i=1, aggregate_j=2, points="100 + case index"),
+                date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
+                machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
+                             load_at_end=os.getloadavg()))
+    for path in (args.out, root + "_summary.csv", root + "_targets.csv"):
+        write_sidecar(path, meta)
+    print()
+    print(summary.drop(columns=["flips"]).to_string(index=False))
+    for r in summary.itertuples():
+        if r.flips:
+            print(f"flips {r.case} {r.setting}: {r.flips}")
+    print("\nTargets (canonical encounter, default settings, one BLAS thread):")
+    for t in targets:
+        verdict = "-" if t["met"] is None else ("MET" if t["met"] else "NOT MET")
+        print(f"  {t['case']:12s} now {t['now_s']:7.2f} s  target {t['target_s'] if t['target_s'] else '-':>5}  "
+              f"default {t['default_s']:8.3f} s  {verdict}")
+    for r in summary[summary.setting == "default"].itertuples():
+        ok = r.agree >= AGREE_MIN and not (r.max_rel_min_gap_err > GAP_ERR_MAX) and not (r.max_ydev_err_a > YDEV_ERR_MAX)
+        print(f"  {r.case:12s} sampled: agree {r.agree:.3f} (>= {AGREE_MIN}), min-gap err {r.max_rel_min_gap_err:.2e} "
+              f"(<= {GAP_ERR_MAX}), ydev err {r.max_ydev_err_a:.2e} a (<= {YDEV_ERR_MAX}), "
+              f"{r.points} points (>= 30: {'yes' if r.points >= 30 else 'no'})  {'MET' if ok else 'NOT MET'}")
     return 0
 
 

@@ -27,7 +27,7 @@ Units: SI (m, s) unless stated.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -134,6 +134,25 @@ class EncounterSetup:
         return self.stop.strain_limit(self.start)
 
 
+def _golden_min(f: Callable, a: float, b: float, tol: float) -> float:
+    """min of f on [a, b] by golden-section search (f unimodal there); the smallest value seen."""
+    r = 0.5 * (np.sqrt(5.0) - 1.0)
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = f(c), f(d)
+    best = min(fc, fd)
+    while b - a > tol:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = f(d)
+        best = min(best, fc, fd)
+    return float(best)
+
+
 def quaternion_columns(quat_i, quat_j) -> dict:
     """The orientation columns of an encounter's record: qi_x, qi_y, qi_z, qi_w, qj_x, ..., qj_w."""
     return {f"q{b}_{c}": q[k] for b, q in (("i", quat_i), ("j", quat_j)) for k, c in enumerate("xyzw")}
@@ -200,6 +219,61 @@ class EncounterMonitor:
         elif self.shear_rate * t >= self.strain_limit or steps >= stop.max_steps:
             self.outcome = "undetermined"
         return self.outcome
+
+    def scan(self, pose: Callable, t0: float, dt: float, samples: int = 4) -> Optional[float]:
+        """Look inside one step [t0, t0 + dt] (s) for the first stop event; returns its tau or None.
+
+        ``pose(tau) -> (rel, gap)``: j's centre relative to i's (m) and the smallest gap (m) at
+        t0 + tau, from the step's dense output.  The step is sampled at ``samples`` interior
+        points; the min gap and max y seen there update the running extremes (an interior
+        minimum of the gap is refined by golden-section search).  An event (contact, the miss
+        plane, the strain limit) between two samples is bracketed by bisection; the returned
+        tau is the bracket's end where the criterion holds, so a step cut there ends exactly
+        at the event (to ~1e-9 of the step).
+        """
+        stop = self.setup.stop
+        t_lim = self.strain_limit / self.shear_rate if self.shear_rate > 0 else np.inf
+
+        def g(tau):   # the most negative of the event functions, and the pose
+            rel, gap = pose(tau)
+            return min(gap - stop.contact_gap, stop.miss_factor * self.r_sum - rel[2],
+                       t_lim - (t0 + tau)), rel, gap
+
+        taus = dt * np.arange(1, samples + 1) / samples
+        seen = [(0.0,) + tuple(pose(0.0))[::-1]]          # (tau, gap, rel)
+        lo, hit = 0.0, None
+        for tau in taus:
+            val, rel, gap = g(tau)
+            seen.append((tau, gap, rel))
+            if val <= 0:
+                hit = tau
+                break
+            lo = tau
+        if hit is not None:
+            hi = hit
+            for _ in range(60):
+                if hi - lo <= 1e-9 * dt:
+                    break
+                mid = 0.5 * (lo + hi)
+                val, rel, gap = g(mid)
+                if val <= 0:
+                    hi = mid
+                    seen.append((mid, gap, rel))
+                else:
+                    lo = mid
+                    seen.append((mid, gap, rel))
+            seen = [p for p in seen if p[0] <= hi]
+        gaps = np.array([p[1] for p in seen])
+        k = int(np.argmin(gaps))
+        end = hi if hit is not None else dt
+        taus_seen = sorted(p[0] for p in seen)
+        if 0.0 < seen[k][0] < end:
+            i = taus_seen.index(seen[k][0])
+            a, b = taus_seen[i - 1], taus_seen[min(i + 1, len(taus_seen) - 1)]
+            self.min_gap = min(self.min_gap, _golden_min(lambda tau: pose(tau)[1], a, b, 1e-6 * dt))
+        self.min_gap = min(self.min_gap, float(gaps.min()))
+        self.max_y = max(self.max_y, max(float(p[2][1]) for p in seen))
+        return hit if hit is None else hi
 
     def max_y_dev(self) -> float:
         """max(y_j - y_i) - y0, units of a."""

@@ -1,4 +1,4 @@
-"""One step controller for inertialess (Stokesian) dynamics: fixed Euler or adaptive Heun.
+"""One step controller for inertialess (Stokesian) dynamics: embedded RK, adaptive Heun, fixed Euler.
 
 Pure kernel (no ``yade``).  Physics: with negligible inertia (the paper's
 eq 3) the velocities of a configuration follow from force balance, so the
@@ -9,6 +9,10 @@ function; this module decides the steps, once for every system.
 
 Schemes (:class:`StepControl`):
 
+* ``"rk5"``, ``"rk3"``: embedded Runge-Kutta pairs (Dormand-Prince 5(4), Bogacki-Shampine
+  3(2)) on the rotation group, with dense output and an error measure on the relative pose
+  of the bodies (:mod:`engines.dynamics.rk`); systems without implicit terms (rigid
+  bodies).  ``"auto"`` (default) picks rk5 for those and heun for the others.
 * ``"euler"``: X_{n+1} = X_n + dt V(X_n) with the fixed step ``dt``; the
   paper's scheme (dt = 1e-7 s).
 * ``"heun"``: explicit trapezoidal rule (second order).  Predictor
@@ -51,7 +55,7 @@ import numpy as np
 __all__ = ["StepControl", "StepError", "Step", "Integration", "System", "advance", "integrate", "SCHEMES",
            "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
 
-SCHEMES = ("heun", "euler")
+SCHEMES = ("auto", "rk3", "rk5", "heun", "euler")
 
 #: step-size control constants of the Heun controller (see the module docstring)
 SAFETY = 0.9
@@ -68,32 +72,57 @@ class StepError(RuntimeError):
 class StepControl:
     """Time-step control.
 
-    scheme:   "heun" (adaptive, 2nd order) or "euler" (fixed, the paper's scheme).
-    dt:       the initial (heun) or fixed (euler) step, s.  Paper: 1e-7 s.
-    tol:      heun: local error tolerance per step, units of the sphere radius a.
+    scheme:   "rk3" (adaptive Bogacki-Shampine 3(2) on the rotation group, dense output; rigid
+              bodies), "rk5" (Dormand-Prince 5(4), likewise), "heun" (adaptive, 2nd order; any
+              system, the implicit bonds of flexible aggregates included), "euler" (fixed, the
+              paper's scheme), or "auto" (default): rk5 for systems without implicit terms (rigid
+              bodies), heun otherwise (flexible aggregates).  bench/bench_encounter.py measures
+              the choice.
+    dt:       the initial (adaptive) or fixed (euler) step, s.  Paper: 1e-7 s.
+    tol:      adaptive schemes: local error tolerance per step, units of the sphere radius a.
     dt_min:   smallest step (s) the controller may take before raising StepError.
     max_strain_step: largest step in strain units (dt_max = this / shear rate).
     gap_fraction: largest fraction of the smallest inter-body gap one predictor may close.
+    gap_scale, max_loosen: rk schemes: the tolerance at a smallest inter-body gap g is
+        tol min(max_loosen, max(1, g / (gap_scale a))) (engines.dynamics.rk); max_loosen = 1
+        keeps it fixed.
     """
 
-    scheme: str = field(default="heun", metadata={"choices": SCHEMES})
+    scheme: str = field(default="auto", metadata={"choices": SCHEMES})
     dt: float = 1e-3
     tol: float = 1e-4
     dt_min: float = 1e-12
     max_strain_step: float = 1.0
     gap_fraction: float = 0.5
+    gap_scale: float = 1.0
+    max_loosen: float = 1.0
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be 'heun' or 'euler', got {self.scheme!r}")
-        for name in ("dt", "tol", "dt_min", "max_strain_step", "gap_fraction"):
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
+        for name in ("dt", "tol", "dt_min", "max_strain_step", "gap_fraction", "gap_scale", "max_loosen"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"StepControl.{name} must be a positive number, got {v}")
+        if self.max_loosen < 1:
+            raise ValueError(f"StepControl.max_loosen must be >= 1, got {self.max_loosen}")
         if self.gap_fraction >= 1:
             raise ValueError(f"StepControl.gap_fraction must be < 1, got {self.gap_fraction}")
         if self.dt_min > self.dt:
             raise ValueError(f"StepControl.dt_min ({self.dt_min}) exceeds dt ({self.dt})")
+
+    def resolved(self, implicit: bool) -> str:
+        """The scheme used for a system (``implicit``: its velocities depend on the step).
+
+        "auto" -> "heun" for implicit systems, "rk5" otherwise; an rk scheme for an implicit
+        system is refused (the explicit pairs cannot take the stiff bonds' implicit terms).
+        """
+        if self.scheme == "auto":
+            return "heun" if implicit else "rk5"
+        if implicit and self.scheme.startswith("rk"):
+            raise ValueError(f"scheme {self.scheme!r} needs velocities that do not depend on the step; "
+                             f"the flexible (implicit-bond) system takes 'heun' or 'euler'")
+        return self.scheme
 
     def max_step(self, rate: float) -> float:
         """dt_max = max_strain_step / rate (s); inf for a fluid at rest."""
@@ -133,7 +162,10 @@ class Step(Generic[V]):
 
     err: the error estimate (units of a; 0 for euler); dt_next: the proposal for the next step;
     rejected: trial steps rejected before this one; evaluations: velocity evaluations it took;
-    start: the system's velocities at the step's start state (forces, gaps, contact update ...).
+    start: the system's velocities at the step's start state (forces, gaps, contact update ...);
+    dense: rk schemes, the step's dense output (``rk.Dense``; None otherwise);
+    end, end_state: rk schemes, the velocities at the new state and the new state itself (the
+    first stage of the next step: FSAL); None otherwise; ratio: rk schemes, err / tol_eff.
     """
 
     dt: float
@@ -144,12 +176,24 @@ class Step(Generic[V]):
     rejected: int
     evaluations: int
     start: Any
+    dense: Any = None
+    end: Any = None
+    end_state: Any = None
+    ratio: Optional[float] = None
 
 
-def advance(system: System, state, proposal: float) -> Step:
-    """Take one accepted step of ``system`` from ``state``; ``proposal`` is the step to try first (s)."""
+def advance(system: System, state, proposal: float, previous: Optional[Step] = None) -> Step:
+    """Take one accepted step of ``system`` from ``state``; ``proposal`` is the step to try first (s).
+
+    ``previous``: rk schemes, the step taken before (its last stage is reused when it ended at
+    ``state``; its error ratio enters the step-size control); ignored by the other schemes.
+    """
     c = system.control
-    if c.scheme == "euler":
+    scheme = c.resolved(system.implicit)
+    if scheme in ("rk3", "rk5"):
+        from .rk import TABLEAUX, rk_advance
+        return rk_advance(system, state, proposal, TABLEAUX[scheme], previous=previous)
+    if scheme == "euler":
         v = system.velocities(state, c.dt)
         return Step(c.dt, v.U, v.Om, 0.0, c.dt, 0, 1, v)
     dt = min(proposal, system.dt_max)
@@ -200,13 +244,20 @@ def integrate(system: System, state, t_end: float, callback: Optional[Callable] 
               max_steps: int = 10_000_000) -> Integration:
     """Pure driver (no YADE): advance ``state`` to ``t_end`` (s) with the system's move function.
 
+    rk schemes end exactly at ``t_end`` (the last step is cut along its dense output); the others
+    stop at the first step boundary at or beyond it.
+
     ``callback(t, state, step)`` runs after every accepted step (``step`` describes the step just
     taken from the old state, ``state`` is the new one); it may return True to stop early.
     """
     t, steps, rejected, evaluations = 0.0, 0, 0, 0
     proposal = system.control.dt
+    step = None
     while t < t_end * (1 - 1e-12) and steps < max_steps:
-        step = advance(system, state, proposal)
+        step = advance(system, state, proposal, step)
+        if step.dense is not None and t + step.dt > t_end:   # rk: end exactly at t_end (dense output)
+            from .rk import truncated
+            step = truncated(step, system, state, t_end - t)
         state = system.move(state, step.start, step.U, step.Om, step.dt)
         proposal = step.dt_next
         t += step.dt

@@ -15,6 +15,13 @@ Colloidal forces act along the line of centres between spheres of
 *different* bodies (a :class:`PairLaw`, e.g. :class:`engines.colloids.UnbondedLaw`;
 inside a rigid body they cancel by Newton's third law).
 
+Solves: at level FTS with lubrication and N > 2 spheres the stepper keeps an
+``engines.hydrodynamics.bodies.RigidBodyHydro`` of its bodies (intra-body pair
+corrections computed once in each body's frame and rotated; same equations as
+``mobility_solve``, equal to it up to round-off); it is rebuilt whenever the shape of
+a body changes (checked at every solve), and used for two one-sphere bodies too (the
+closed-form two-sphere resistance).  Otherwise ``mobility_solve``.
+
 Units: SI throughout (m, s, N).
 """
 from __future__ import annotations
@@ -28,6 +35,7 @@ from scipy.spatial import cKDTree
 from ..colloids.laws import pair_forces
 from ..flows import LinearFlow
 from ..hydrodynamics import HydroModel, mobility_solve
+from ..hydrodynamics import bodies as body_hydro
 from .control import StepControl, StepError
 
 __all__ = ["RigidStepper", "RigidVelocities", "PairLaw", "move_rigid", "rotvec_matrix"]
@@ -114,6 +122,17 @@ class RigidStepper:
         object.__setattr__(self, "_inv", inv)
         object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
+        object.__setattr__(self, "_cache", {})
+
+    def _body_hydro(self, x: np.ndarray):
+        """The RigidBodyHydro of these bodies for dimensionless centres x, or None (mobility_solve)."""
+        if not body_hydro.supports(self.hydro) or (x.shape[0] <= 2 and self.n_bodies != x.shape[0]) \
+                or x.shape[0] < 2:
+            return None
+        h = self._cache.get("hydro")
+        if h is None:
+            h = self._cache["hydro"] = body_hydro.RigidBodyHydro(x, self._inv, self.hydro)
+        return h
 
     # -- one configuration -------------------------------------------------
     def inter_body_pairs(self, x: np.ndarray, reach: float):
@@ -155,12 +174,23 @@ class RigidStepper:
             pairs, h, d = self.inter_body_pairs(x, law.reach)
             if pairs.size:
                 F = pair_forces(F, pairs, law.force(h), d)
-        res = mobility_solve(x, self.radius, self.viscosity, flow=self.flow, forces=F,
-                             bodies=self._inv, model=self.hydro)
-        U, Om = res.body_velocities, res.body_angular_velocities
+        a, mu = self.radius, self.viscosity
+        hyd = self._body_hydro(x / a)
+        if hyd is not None:
+            try:
+                sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
+            except body_hydro.ShapeChanged:   # other bodies than the cached ones: rebuild the cache
+                hyd = self._cache["hydro"] = body_hydro.RigidBodyHydro(x / a, self._inv, self.hydro)
+                sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
+            U = (sol.U + self.flow.velocity(sol.centres)) * a
+            Om = sol.Om + self.flow.angular_velocity
+            centres, residual = sol.centres * a, sol.residual
+        else:
+            res = mobility_solve(x, a, mu, flow=self.flow, forces=F, bodies=self._inv, model=self.hydro)
+            U, Om, centres, residual = res.body_velocities, res.body_angular_velocities, res.body_centres, res.residual
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(Om))):
             raise StepError("hydrodynamic solve returned non-finite velocities")
-        return RigidVelocities(U, Om, res.body_centres, self.min_inter_gap(x), res.residual, F)
+        return RigidVelocities(U, Om, centres, self.min_inter_gap(x), residual, F)
 
     # -- the controller's interface ------------------------------------------
     def move(self, x: np.ndarray, start: RigidVelocities, U: np.ndarray, Om: np.ndarray, dt: float) -> np.ndarray:

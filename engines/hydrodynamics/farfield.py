@@ -223,6 +223,77 @@ def _fill_rows(x, i0, i1, lv, views):
                     se[:, :, p, :, q] = es
 
 
+#: up to this many spheres :func:`grand_mobility` builds the pair blocks as (P, 11, 11)
+#: arrays (few numpy calls: small N is dominated by per-call overhead); beyond it the chunked
+#: structure-of-arrays builder :func:`_assemble` (memory-friendly for large N)
+PAIRWISE_MAX_N = 8
+
+_CROSS = np.zeros((3, 3, 3))   # [e]x_ac = sum_b _CROSS[a, b, c] e_b  (= eps_abc)
+for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _CROSS[_a, _b, _c], _CROSS[_a, _c, _b] = 1.0, -1.0
+
+
+def _assemble_pairwise(x: np.ndarray, lv: levels.Level) -> np.ndarray:
+    """M_inf of one configuration x (N,3) at level ``lv`` from (P, 11, 11) pair blocks (same formulae
+    as :func:`_fill_rows`, module docstring; identical to :func:`_assemble` up to round-off; the
+    levels F and FT are the sub-blocks of FTS, so they nest exactly)."""
+    n = x.shape[0]
+    k = lv.unknowns
+    kt = lv.ft_unknowns
+    M = np.zeros((k * n, k * n))
+    nft = kt * n
+    ft = _split(M[:nft, :nft], (n, kt, n, kt))
+    ii = np.arange(n)
+    ft[ii, 0:3, ii, 0:3] = _I3 / (6.0 * _PI)
+    if lv.has_rotation:
+        ft[ii, 3:6, ii, 3:6] = _I3 / (8.0 * _PI)
+    if lv.has_stresslet:
+        _split(M[nft:, nft:], (n, 5, n, 5))[ii, :, ii, :] = np.eye(5) * (3.0 / (20.0 * _PI))
+    if n < 2:
+        return M
+    i, j = np.nonzero(~np.eye(n, dtype=bool))           # receiver i, source j, all ordered pairs
+    r = x[j] - x[i]
+    rho2 = np.einsum("pa,pa->p", r, r)
+    if np.any(rho2 == 0.0):
+        raise ValueError("two sphere centres coincide")
+    inv = 1.0 / np.sqrt(rho2)
+    e = r * inv[:, None]
+    inv2 = inv * inv
+    inv3 = inv2 * inv
+    inv4 = inv2 * inv2
+    inv5 = inv4 * inv
+    c8 = 1.0 / (8.0 * _PI)
+    ee = e[:, :, None] * e[:, None, :]
+    X = np.einsum("abc,pb->pac", _CROSS, e)              # [e]x
+    blk = np.empty((i.size, 11, 11))
+    blk[:, 0:3, 0:3] = (c8 * (inv - 2.0 * inv3))[:, None, None] * ee + (c8 * (inv + (2.0 / 3.0) * inv3))[:, None, None] * _I3
+    w = (c8 * inv2)[:, None, None] * X
+    blk[:, 3:6, 0:3] = w                                # Om_i <- F_j
+    blk[:, 0:3, 3:6] = w                                # U_i <- L_j
+    blk[:, 3:6, 3:6] = ((3.0 / (16.0 * _PI)) * inv3)[:, None, None] * ee - ((1.0 / (16.0 * _PI)) * inv3)[:, None, None] * _I3
+    V = np.einsum("qab,pb->pqa", _B, e)                  # V^(q) = B^(q) e
+    D = np.einsum("pqa,pa->pq", V, e)                    # D_q = e B^(q) e
+    g1 = (3.0 * c8) * inv2 - inv4 / _PI
+    g2x2 = (2.0 / (5.0 * _PI)) * inv4
+    EF = (g1[:, None] * D)[:, :, None] * e[:, None, :] + g2x2[:, None, None] * V
+    EL = (-(3.0 / (8.0 * _PI)) * inv3)[:, None, None] * np.cross(e[:, None, :], V)
+    blk[:, 6:, 0:3] = EF
+    blk[:, 6:, 3:6] = EL
+    blk[:, 0:3, 6:] = -np.swapaxes(EF, 1, 2)             # US = -EF^T
+    blk[:, 3:6, 6:] = np.swapaxes(EL, 1, 2)              # OS = EL^T
+    m1 = -(15.0 / (8.0 * _PI)) * inv3 + (21.0 / (4.0 * _PI)) * inv5
+    m2x2 = (3.0 / (4.0 * _PI)) * inv3 - (3.0 / _PI) * inv5
+    m3 = (3.0 / (10.0 * _PI)) * inv5
+    blk[:, 6:, 6:] = (m1[:, None, None] * D[:, :, None] * D[:, None, :] + m2x2[:, None, None] * (V @ np.swapaxes(V, 1, 2))
+                      + m3[:, None, None] * np.eye(5))
+    ft[i, :, j, :] = blk[:, :kt, :kt]
+    if lv.has_stresslet:
+        _split(M[nft:, nft:], (n, 5, n, 5))[i, :, j, :] = blk[:, 6:, 6:]
+        _split(M[nft:, :nft], (n, 5, n, 6))[i, :, j, :] = blk[:, 6:, :6]
+        _split(M[:nft, nft:], (n, 6, n, 5))[i, :, j, :] = blk[:, :6, 6:]
+    return M
+
+
 def _lincomb(coef: np.ndarray, comps):
     """sum_b coef[b] * comps[b] over the non-zero coefficients (comps: list of arrays)."""
     out = None
@@ -274,6 +345,8 @@ def grand_mobility(x: np.ndarray, level: str = "FTS") -> np.ndarray:
     """
     lv = levels.level(level)
     x = _as_positions(x)
+    if x.shape[0] <= PAIRWISE_MAX_N:
+        return _assemble_pairwise(x, lv)
     return _assemble(x[None], lv)[0]
 
 

@@ -27,6 +27,7 @@ from yade import O
 from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
 
 from ..dynamics import Step, advance
+from ..dynamics.rk import truncated
 from .scene import Scene
 
 __all__ = ["StokesianEngine", "install_engine"]
@@ -36,12 +37,19 @@ class StokesianEngine:
     """Per-step engine: colloidal forces + SD mobility -> unit velocities and O.dt.
 
     scene: the Scene; system: RigidStepper or FlexibleStepper (engines.dynamics).
-    After each call: ``last`` (the Step taken), ``steps``, ``rejected``, ``evaluations`` (totals).
+    locate: optional ``locate(state, step) -> tau | None``, called for steps with dense output
+    (rk schemes): a tau cuts the step there (an event inside the step, e.g.
+    ``EncounterMonitor.scan``).
+    After each call: ``last`` (the Step taken), ``last_state`` (the state it started from),
+    ``steps``, ``rejected``, ``evaluations`` (totals).  The last step goes back to the controller
+    (rk schemes: its last stage is the next step's first when the scene is where it ended).
     """
 
-    def __init__(self, scene: Scene, system):
+    def __init__(self, scene: Scene, system, locate=None):
         self.scene = scene
         self.system = system
+        self.locate = locate
+        self.last_state = None
         self.last: Step | None = None
         self.steps = 0
         self.rejected = 0
@@ -51,8 +59,15 @@ class StokesianEngine:
         scene, system = self.scene, self.system
         x = scene.positions()
         R = scene.orientations() if system.uses_orientations else None
-        proposal = system.control.dt if self.last is None else self.last.dt_next
-        step = advance(system, system.observe(x, R, self.last), proposal)
+        last = self.last
+        proposal = system.control.dt if last is None else last.dt_next
+        state = system.observe(x, R, last)
+        step = advance(system, state, proposal, last)
+        if self.locate is not None and step.dense is not None:
+            tau = self.locate(state, step)
+            if tau is not None:
+                step = truncated(step, system, state, tau)
+        self.last_state = state
         start = step.start
         scene.push(start.sphere_forces, start.sphere_torques)
         scene.set_velocities(step.U, step.Om)

@@ -22,6 +22,7 @@ from ..colloids import UnbondedLaw
 from ..config import RunConfig
 from ..dynamics import MODES as SYSTEMS
 from ..dynamics import FlexibleStepper, RigidStepper, aggregate_angular_velocity, to_bond_equilibrium
+from ..dynamics.rk import positions_at
 from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup, place_pair
 from ..outputs import write_frame, write_sidecar
 from . import engine as yade_engine
@@ -88,10 +89,19 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     scene = build_rigid_scene([xi, xj], a)
     stepper = RigidStepper(a, cfg.viscosity, cfg.flow, scene.body_of_sphere,
                            UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
-    engine = yade_engine.StokesianEngine(scene, stepper)
+    mon = EncounterMonitor(setup, r_sum, a, cfg.shear_rate)
+    body = stepper._inv
+
+    def locate(state, step):   # the stop events inside an rk step, from its dense output
+        def pose(tau):
+            x = positions_at(step, stepper, state, tau)
+            rel = x[body == 1].mean(axis=0) - x[body == 0].mean(axis=0)
+            return rel, stepper.min_inter_gap(x)
+        return mon.scan(pose, float(O.time), step.dt)
+
+    engine = yade_engine.StokesianEngine(scene, stepper, locate=locate)
     yade_engine.install_engine(engine)
     O.dt = cfg.control.dt
-    mon = EncounterMonitor(setup, r_sum, a, cfg.shear_rate)
     rows = [] if trajectory else None
 
     def observe(t, steps):

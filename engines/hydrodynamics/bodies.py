@@ -1,0 +1,316 @@
+"""Rigid-body Stokesian Dynamics with the intra-body parts cached in each body's frame.
+
+Pure kernel (no ``yade``), dimensionless (a = mu = 1, ARCHITECTURE.md).  Same
+equations as :func:`engines.hydrodynamics.mobility_solve` with bodies (the
+paper's eqs 2-3; Durlofsky, Brady & Bossis 1987, DBB eq 2.17), reorganised for
+repeated solves of the same rigid bodies:
+
+    K (W - W_inf) = Sigma^T (F_ext + [R w]_F),   K = Sigma^T R_FU Sigma,
+    w = [V'_inf; e_inf],  R = M_inf^-1 + C_intra + C_inter,
+
+with Sigma the sphere-to-body kinematics (J_i = [[I, -[r_i]x], [0, I]]),
+V'_inf = (E_inf r_i, 0) the part of the undisturbed motion that is not rigid, and
+C the pair (lubrication) corrections R2B_exact - R2B_inf (``lubrication``).
+
+* **Intra-body pair corrections** (C_intra: pairs inside one body, most of the
+  lubricated pairs of an aggregate, touching members at ``HydroModel.rigid_min_gap``)
+  do not change as the body moves: their projections K_b = Sigma_b^T C_b Sigma_b
+  (6 x 6) and G_b (6 x 5, the map e_inf -> Sigma_b^T [C_b w(e_inf)]_F) are computed
+  once in the body's frame (its reference configuration) and rotated,
+  K_b -> T K_b T^T, G_b -> T G_b D(Q)^T, T = diag(Q, Q), D the induced rotation of
+  5-vectors (``lubrication.rotation_5``).  The rotation Q of each body is recovered
+  from the sphere centres (Kabsch: the proper rotation taking the reference
+  configuration onto the current one; exact for rigid motions).
+* **Inter-body pair corrections** are evaluated per solve for the pairs of
+  different bodies closer than the cutoff (few).
+* **Far field**: one Cholesky factorisation P M_inf P^T = L L^T of the permuted
+  grand mobility (P = [S; FT], as ``resistance.ft_system``), then
+  Sigma^T [M_inf^-1]_FF Sigma = Y^T Y with Y = L22^-1 Sigma (one triangular solve
+  with 6B right-hand sides instead of the 6N x 6N inverse), and [M_inf^-1 w]_F by
+  two triangular solves.
+
+Identical to ``mobility_solve`` up to round-off (tested to 1e-10 relative), level FTS
+with lubrication only (other levels: ``mobility_solve``).  Stresslets are not
+formed (the rigid dynamics does not need them).  Validity as ``mobility_solve``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.linalg import lapack
+
+from . import farfield
+from .basis import BASIS
+from .lubrication import pair_correction_blocks, rotation_5
+from .resistance import HydroModel, OverlapError, _two_sphere_resistance
+
+__all__ = ["RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
+
+
+class ShapeChanged(ValueError):
+    """The centres given to :meth:`RigidBodyHydro.solve` are not a rigid motion of its reference."""
+
+
+def supports(model: HydroModel) -> bool:
+    """Whether :class:`RigidBodyHydro` implements ``model`` (level FTS with lubrication)."""
+    return model.level == "FTS" and bool(model.lubrication)
+
+
+def _cross(r: np.ndarray) -> np.ndarray:
+    X = np.zeros(r.shape[:-1] + (3, 3))
+    X[..., 0, 1], X[..., 0, 2] = -r[..., 2], r[..., 1]
+    X[..., 1, 0], X[..., 1, 2] = r[..., 2], -r[..., 0]
+    X[..., 2, 0], X[..., 2, 1] = -r[..., 1], r[..., 0]
+    return X
+
+
+def _kinematics(r: np.ndarray) -> np.ndarray:
+    """(..., 6, 6) J = [[I, -[r]x], [0, I]]: body motion (U, Omega) -> sphere motion at offset r."""
+    J = np.zeros(r.shape[:-1] + (6, 6))
+    J[..., :3, :3] = np.eye(3)
+    J[..., 3:, 3:] = np.eye(3)
+    J[..., :3, 3:] = -_cross(r)
+    return J
+
+
+def kabsch_rotations(ref: np.ndarray, cur: np.ndarray, inv: np.ndarray, n_bodies: int) -> np.ndarray:
+    """(B, 3, 3) proper rotations Q_b minimising sum |Q_b ref_i - cur_i|^2 over the spheres of body b.
+
+    ref, cur: (N, 3) offsets from each sphere's body centre.  Exact (to round-off) when cur is a
+    rigid rotation of ref.  For a one-sphere or collinear body the rotation about its axis is
+    arbitrary; everything cached for such a body is axisymmetric about that axis.
+    """
+    H = np.zeros((n_bodies, 3, 3))
+    np.add.at(H, inv, ref[:, :, None] * cur[:, None, :])
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(np.swapaxes(Vt, 1, 2) @ np.swapaxes(U, 1, 2)))
+    d[d == 0] = 1.0
+    D = np.zeros((n_bodies, 3, 3))
+    D[:, 0, 0] = D[:, 1, 1] = 1.0
+    D[:, 2, 2] = d
+    return np.swapaxes(Vt, 1, 2) @ D @ np.swapaxes(U, 1, 2)
+
+
+def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.ndarray, bj: np.ndarray,
+                   E: np.ndarray, e5: np.ndarray, n_bodies: int):
+    """Rigid projections of pair corrections: (K (B,6,B,6), rhs (B,6)).
+
+    blocks (P,22,22) in the two-sphere layout [U1, Om1, U2, Om2 | e1, e2]; pairs (P,2) sphere
+    indices; r (N,3) offsets from the body centres; bi, bj (P,) body numbers of the pair's
+    spheres; E (3,3) and e5 (5,) the strain rate.  K = sum J^T C_FF J, rhs = sum J^T [C w]_F with
+    w = (E r_1, 0, E r_2, 0 | e5, e5).
+    """
+    P = pairs.shape[0]
+    J = np.zeros((P, 12, 12))
+    J[:, :6, :6] = _kinematics(r[pairs[:, 0]])
+    J[:, 6:, 6:] = _kinematics(r[pairs[:, 1]])
+    C = blocks[:, :12, :12]
+    Kp = np.swapaxes(J, 1, 2) @ C @ J                      # (P, 12, 12)
+    w = np.zeros((P, 22))
+    w[:, 0:3] = r[pairs[:, 0]] @ E.T
+    w[:, 6:9] = r[pairs[:, 1]] @ E.T
+    w[:, 12:17] = e5
+    w[:, 17:22] = e5
+    f = np.einsum("pab,pb->pa", blocks[:, :12, :], w)        # (P, 12)
+    fb = np.einsum("pba,pb->pa", J, f)                      # J^T f
+    B = n_bodies
+    K = np.zeros((B * B, 6, 6))
+    for (sa, ba), (sb, bb) in (((slice(0, 6), bi), (slice(0, 6), bi)), ((slice(0, 6), bi), (slice(6, 12), bj)),
+                               ((slice(6, 12), bj), (slice(0, 6), bi)), ((slice(6, 12), bj), (slice(6, 12), bj))):
+        np.add.at(K, ba * B + bb, Kp[:, sa, sb])
+    rhs = np.zeros((B, 6))
+    np.add.at(rhs, bi, fb[:, :6])
+    np.add.at(rhs, bj, fb[:, 6:])
+    return K.reshape(B, B, 6, 6).transpose(0, 2, 1, 3), rhs
+
+
+def _pair_blocks(x: np.ndarray, pairs: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    rv = x[pairs[:, 1]] - x[pairs[:, 0]]
+    s = np.linalg.norm(rv, axis=1)
+    return pair_correction_blocks(np.maximum(s, 2.0 + floor), rv / s[:, None], "FTS")
+
+
+@dataclass(frozen=True)
+class BodySolution:
+    """Body velocities from :meth:`RigidBodyHydro.solve` (dimensionless).
+
+    U (B,3) at the body centres (B,3), Om (B,3); residual: ||K y - b|| / ||b|| of the 6B x 6B solve;
+    n_inter_pairs: lubricated pairs between bodies.
+    """
+
+    U: np.ndarray
+    Om: np.ndarray
+    centres: np.ndarray
+    residual: float
+    n_inter_pairs: int
+
+
+class RigidBodyHydro:
+    """Repeated SD solves of fixed rigid bodies of equal spheres (module docstring).
+
+    x_ref (N,3): a reference configuration (units of a; it defines each body's frame);
+    bodies (N,): body id of each sphere (any integers; bodies numbered by sorted id);
+    model: a HydroModel with ``supports(model)``.  Intra-body pairs closer than the
+    lubrication cutoff get their corrections once here (``model.rigid_min_gap`` floor).
+    """
+
+    def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, model: HydroModel):
+        if not supports(model):
+            raise ValueError("RigidBodyHydro implements level FTS with lubrication only")
+        x = np.asarray(x_ref, dtype=float)
+        self.model = model
+        _, inv = np.unique(np.asarray(bodies), return_inverse=True)
+        self.inv = inv
+        self.n = x.shape[0]
+        self.n_bodies = B = int(inv.max()) + 1
+        self.counts = np.bincount(inv, minlength=B).astype(float)
+        self.ref = x - self._centres(x)[inv]
+        same = inv[:, None] == inv[None, :]
+        iu, ju = np.triu_indices(self.n, 1)
+        d = np.linalg.norm(x[iu] - x[ju], axis=1)
+        keep = same[iu, ju] & (d - 2.0 < model.lubrication_cutoff)
+        self.intra_pairs = np.stack([iu[keep], ju[keep]], axis=1)
+        self.inter_mask = ~same[iu, ju]
+        self.iu, self.ju = iu, ju
+        # body-frame projections of the intra-body corrections: K_b and G_b (e5 -> rhs, linear)
+        self.K_intra = np.zeros((B, 6, 6))
+        self.G_intra = np.zeros((B, 6, 5))
+        p = self.intra_pairs
+        if p.size:
+            blocks = _pair_blocks(x, p, np.full(p.shape[0], model.rigid_min_gap))
+            bi = inv[p[:, 0]]
+            K, _ = _project_pairs(blocks, p, self.ref, bi, bi, np.zeros((3, 3)), np.zeros(5), B)
+            self.K_intra = K[np.arange(B), :, np.arange(B), :]
+            for m in range(5):
+                e5 = np.eye(5)[m]
+                _, rhs = _project_pairs(blocks, p, self.ref, bi, bi, BASIS[m], e5, B)
+                self.G_intra[:, :, m] = rhs
+        # index of sphere i's FT unknowns in the 6N block; Sigma's rows
+        self._ft = 6 * np.arange(self.n)[:, None] + np.arange(6)
+
+    #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
+    SHAPE_TOL = 1e-8
+
+    def _pose(self, x: np.ndarray):
+        """(centres, offsets, rotations, largest deviation from a rigid motion of the reference)."""
+        Xb = self._centres(x)
+        r = x - Xb[self.inv]
+        Q = kabsch_rotations(self.ref, r, self.inv, self.n_bodies)
+        dev = float(np.abs(np.einsum("nij,nj->ni", Q[self.inv], self.ref) - r).max())
+        return Xb, r, Q, dev
+
+    def matches(self, x: np.ndarray) -> bool:
+        """Whether centres x (N,3) are a rigid motion of the reference (every sphere within SHAPE_TOL a)."""
+        x = np.asarray(x, dtype=float)
+        return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
+
+    def _centres(self, x: np.ndarray) -> np.ndarray:
+        c = np.zeros((self.n_bodies, 3))
+        np.add.at(c, self.inv, x)
+        return c / self.counts[:, None]
+
+    def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
+        """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N,3).
+
+        E (3,3): the strain rate of the undisturbed flow (its vorticity and uniform part do
+        not enter W - W_inf); forces (N,3): external force on each sphere (torque-free spheres).
+        Raises OverlapError for spheres of different bodies overlapping beyond
+        ``model.overlap_tol``, :class:`ShapeChanged` when x is not a rigid motion of the reference.
+        """
+        model = self.model
+        n, B, inv = self.n, self.n_bodies, self.inv
+        if n == 2 and B == 2:
+            return self._two_spheres(x, E, forces)
+        Xb, r, Q, dev = self._pose(x)
+        if dev > self.SHAPE_TOL:
+            raise ShapeChanged(f"a body moved {dev:.3g} a away from a rigid motion of its reference shape")
+        e5 = np.einsum("mij,ij->m", BASIS, E)
+        # --- inter-body pairs: overlap check and lubrication
+        rv = x[self.ju] - x[self.iu]
+        s = np.sqrt(np.einsum("pk,pk->p", rv, rv))
+        inter = self.inter_mask & (s - 2.0 < model.lubrication_cutoff)
+        if np.any(inter):
+            k = np.flatnonzero(inter)
+            worst = k[np.argmin(s[k])]
+            if s[worst] < 2.0 - model.overlap_tol:
+                i, j = self.iu[worst], self.ju[worst]
+                raise OverlapError(f"spheres {i} and {j} overlap by {2.0 - s[worst]:.3g} a (centre distance "
+                                   f"{s[worst]:.6g} a); tolerated overlap is {model.overlap_tol:g} a")
+        pairs = np.stack([self.iu[inter], self.ju[inter]], axis=1)
+        # --- far field: Cholesky of the permuted grand mobility
+        M = farfield.grand_mobility(x, "FTS")
+        n5, n6 = 5 * n, 6 * n
+        Ap = np.empty_like(M)
+        Ap[:n5, :n5] = M[n6:, n6:]
+        Ap[:n5, n5:] = M[n6:, :n6]
+        Ap[n5:, n5:] = M[:n6, :n6]
+        c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")
+        J = _kinematics(r)                                     # (N, 6, 6)
+        Sigma = np.zeros((n6, 6 * B))
+        cols = 6 * inv[:, None] + np.arange(6)
+        Sigma[self._ft[:, :, None], cols[:, None, :]] = J
+        Y = sla.solve_triangular(c[n5:, n5:], Sigma, lower=True, check_finite=False)
+        K = Y.T @ Y
+        # [M_inf^-1 w]_F with w = [V'_inf; e_inf] (permuted order [S; FT])
+        wp = np.empty(11 * n)
+        wp[:n5] = np.tile(e5, n)
+        Vp = np.zeros((n, 6))
+        Vp[:, :3] = r @ E.T
+        wp[n5:] = Vp.ravel()
+        z, info = lapack.dpotrs(c, wp, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
+        load = z[n5:].reshape(n, 6).copy()
+        load[:, :3] += forces
+        b = np.einsum("nka,nk->na", J, load)
+        rhs = np.zeros((B, 6))
+        np.add.at(rhs, inv, b)
+        # --- intra-body corrections, rotated from the body frames
+        T = np.zeros((B, 6, 6))
+        T[:, :3, :3] = Q
+        T[:, 3:, 3:] = Q
+        Kbb = T @ self.K_intra @ np.swapaxes(T, 1, 2)
+        e_body = np.einsum("bnm,n->bm", rotation_5(Q), e5)    # D(Q)^T e5
+        rhs += np.einsum("bij,bj->bi", T, np.einsum("bjm,bm->bj", self.G_intra, e_body))
+        K4 = K.reshape(B, 6, B, 6)
+        K4[np.arange(B), :, np.arange(B), :] += Kbb
+        # --- inter-body corrections
+        if pairs.size:
+            blocks = _pair_blocks(x, pairs, np.full(pairs.shape[0], model.min_gap))
+            Kp, rp = _project_pairs(blocks, pairs, r, inv[pairs[:, 0]], inv[pairs[:, 1]], E, e5, B)
+            K4 += Kp
+            rhs += rp
+        Kf = K4.reshape(6 * B, 6 * B)
+        Kf = 0.5 * (Kf + Kf.T)
+        bf = rhs.ravel()
+        try:
+            y = sla.cho_solve(sla.cho_factor(Kf, lower=False, check_finite=False), bf, check_finite=False)
+        except np.linalg.LinAlgError:
+            y = sla.lu_solve(sla.lu_factor(Kf, check_finite=False), bf, check_finite=False)
+        nb = np.linalg.norm(bf)
+        res = float(np.linalg.norm(Kf @ y - bf) / nb) if nb > 0 else 0.0
+        W = y.reshape(B, 6)
+        return BodySolution(W[:, :3], W[:, 3:], Xb, res, int(pairs.shape[0]))
+
+    def _two_spheres(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
+        """Two one-sphere bodies: R is the closed-form two-sphere resistance (no far-field inversion,
+        ``resistance._two_sphere_resistance``; equal to the general path, DBB eq 2.17 for N = 2)."""
+        if self.inv[0] == self.inv[1]:
+            raise AssertionError("two spheres in two bodies expected")
+        order = np.argsort(self.inv)
+        xs = x[order]
+        R = _two_sphere_resistance(xs, self.model, np.arange(2)).matrix
+        e5 = np.einsum("mij,ij->m", BASIS, E)
+        b = R[:12, 12:] @ np.tile(e5, 2)
+        b[[0, 1, 2, 6, 7, 8]] += np.asarray(forces, dtype=float)[order].ravel()
+        K = R[:12, :12]
+        y = sla.cho_solve(sla.cho_factor(K, lower=False, check_finite=False), b, check_finite=False)
+        nb = np.linalg.norm(b)
+        res = float(np.linalg.norm(K @ y - b) / nb) if nb > 0 else 0.0
+        W = y.reshape(2, 6)
+        return BodySolution(W[:, :3], W[:, 3:], xs, res, 1 if np.linalg.norm(xs[1] - xs[0]) - 2.0
+                            < self.model.lubrication_cutoff else 0)

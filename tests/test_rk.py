@@ -1,0 +1,275 @@
+"""Embedded Runge-Kutta on the rotation group (engines.dynamics.rk), the cached rigid-body SD
+(engines.hydrodynamics.bodies) and the event scan of an encounter step (EncounterMonitor.scan)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from engines.dynamics import RigidStepper, StepControl, integrate, move_rigid
+from engines.dynamics.rk import BS3, DP5, dexpinv, positions_at
+from engines.encounter import EncounterMonitor, EncounterSetup, StartPlacement, StopCriteria
+from engines.flows import SimpleShear
+from engines.hydrodynamics import HydroModel, mobility_solve
+from engines.hydrodynamics.bodies import RigidBodyHydro, kabsch_rotations
+from engines.hydrodynamics.resistance import OverlapError
+
+
+def _skew(w):
+    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+
+
+# ----------------------------------------------------------------------------- dexp^-1
+def test_dexpinv_is_the_rotation_vector_rate():
+    """For Q(t) = exp([theta(t)]x) along a known curve, dexpinv(theta, omega) = d theta/dt with
+    [omega]x = dQ/dt Q^T (spatial angular velocity), at small and large |theta| (up to ~3)."""
+    def theta(t):
+        return np.array([0.3 + 1.2 * t, -0.5 * t ** 2, 0.8 * np.sin(t)])
+
+    def dtheta(t):
+        return np.array([1.2, -t, 0.8 * np.cos(t)])
+
+    for t in (1e-6, 0.2, 1.0, 1.7):
+        h = 1e-6
+        Q = expm(_skew(theta(t)))
+        dQ = (expm(_skew(theta(t + h))) - expm(_skew(theta(t - h)))) / (2 * h)
+        W = dQ @ Q.T
+        w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+        got = dexpinv(theta(t)[None], w[None])[0]
+        np.testing.assert_allclose(got, dtheta(t), atol=1e-7)
+
+
+def test_dexpinv_small_angle_branch_is_continuous():
+    w = np.array([[0.3, -1.0, 0.7]])
+    d = np.array([0.6, 0.0, 0.8])
+    a = dexpinv((0.99999e-4 * d)[None], w)
+    b = dexpinv((1.00001e-4 * d)[None], w)
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- a toy rigid system
+@dataclass(frozen=True)
+class _Vel:
+    U: np.ndarray
+    Om: np.ndarray
+    centres: np.ndarray
+    min_gap: float = np.inf
+    sphere_forces: np.ndarray = None
+    sphere_torques: None = None
+
+
+@dataclass(frozen=True)
+class _Toy:
+    """One rigid body (two points) with U = A X (linear: exact solution expm(A t) X0) and an
+    orientation-dependent angular velocity Omega = w0 + c (Q e_z) x e_x (a smooth nonlinear ODE on
+    SO(3)); radius 1, rate 1."""
+
+    control: StepControl = field(default_factory=StepControl)
+    radius: float = 1.0
+    implicit: bool = False
+    A: np.ndarray = field(default_factory=lambda: np.array([[0.0, 0.4, 0.0], [-0.4, 0.0, 0.0], [0.0, 0.1, 0.0]]))
+
+    @property
+    def dt_max(self):
+        return self.control.max_step(1.0)
+
+    def velocities(self, x, dt=0.0):
+        c = x.mean(axis=0)
+        axis = (x[1] - x[0]) / np.linalg.norm(x[1] - x[0])
+        Om = np.array([0.5, 0.0, 0.2]) + 0.7 * np.cross(axis, [1.0, 0.0, 0.0])
+        return _Vel((self.A @ c)[None], Om[None], c[None])
+
+    def move(self, x, start, U, Om, dt):
+        return move_rigid(x, np.zeros(2, int), start.centres, U, Om, dt)
+
+    def lever(self, x, start):
+        return np.array([2.0])
+
+    def admissible(self, x, start, trial):
+        return True
+
+
+X0 = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]) + np.array([1.0, 0.5, 0.0])
+
+
+def _fixed(scheme, h, T=2.0):
+    toy = _Toy(StepControl(scheme=scheme, dt=h, tol=1e6, max_strain_step=h))
+    return integrate(toy, X0, T)
+
+
+@pytest.mark.parametrize("scheme,order", [("rk3", 3), ("rk5", 5)])
+def test_rk_converges_at_its_order_on_the_rotation_group(scheme, order):
+    """Fixed steps (tol huge, dt_max = h): the global error of the translation (exact: expm(A t))
+    and of the orientation (against a fine run) falls like h^order."""
+    ref = _fixed(scheme, 1e-3).state
+    errs = []
+    for h in (0.1, 0.05):
+        run = _fixed(scheme, h)
+        errs.append(np.abs(run.state - ref).max())
+    rate = np.log2(errs[0] / errs[1])
+    assert order - 0.6 < rate < order + 0.8, (errs, rate)
+    # translation against the exact solution
+    toy = _Toy()
+    c_exact = expm(toy.A * 2.0) @ X0.mean(axis=0)
+    np.testing.assert_allclose(_fixed(scheme, 0.02).state.mean(axis=0), c_exact, atol=1e-6)
+
+
+def test_rigid_motion_is_exact_and_fsal_saves_an_evaluation():
+    """Steps are exact rigid motions (the body's two points stay 2 apart), and an accepted rk5 step
+    without rejection costs 6 evaluations (7 stages, the first reused), rk3 3 (4 stages)."""
+    for scheme, per_step in (("rk5", 6), ("rk3", 3)):
+        run = _fixed(scheme, 0.1, T=1.0)
+        assert abs(np.linalg.norm(run.state[1] - run.state[0]) - 2.0) < 1e-12
+        assert run.evaluations == 1 + per_step * run.steps
+
+
+def test_adaptive_rk_meets_its_tolerance():
+    """The adaptive pair's global error is of the order of its tolerance (10 steps' worth at most)."""
+    ref = _fixed("rk5", 1e-3).state
+    for tol in (1e-5, 1e-7):
+        run = integrate(_Toy(StepControl(scheme="rk5", tol=tol)), X0, 2.0)
+        assert np.abs(run.state - ref).max() < 10 * tol * run.steps
+
+
+def test_dense_output_is_third_order():
+    """The cubic Hermite dense output inside one step: error vs an exact sub-step falls like h^4."""
+    from engines.dynamics import advance
+    errs = []
+    for h in (0.2, 0.1):
+        toy = _Toy(StepControl(scheme="rk5", dt=h, tol=1e6, max_strain_step=h))
+        step = advance(toy, X0, h)
+        mid = positions_at(step, toy, X0, 0.5 * h)
+        fine = integrate(_Toy(StepControl(scheme="rk5", dt=h / 50, tol=1e6, max_strain_step=h / 50)),
+                         X0, 0.5 * h).state
+        errs.append(np.abs(mid - fine).max())
+    assert np.log2(errs[0] / errs[1]) > 3.4, errs
+
+
+def test_tableaux_are_consistent():
+    for t in (BS3, DP5):
+        assert abs(sum(t.b) - 1) < 1e-14 and abs(sum(t.b_low) - 1) < 1e-14
+        assert np.allclose(t.a[-1], t.b[:-1])       # FSAL: the last stage is the new state
+
+
+def test_rk_refused_for_implicit_systems():
+    with pytest.raises(ValueError, match="flexible"):
+        StepControl(scheme="rk5").resolved(implicit=True)
+    assert StepControl().resolved(implicit=True) == "heun"
+    assert StepControl().resolved(implicit=False) in ("rk3", "rk5")
+
+
+# ----------------------------------------------------------------------------- rigid-body SD
+def _two_bodies(rng, n1, n2, gap):
+    def blob(n):
+        x = [np.zeros(3)]
+        while len(x) < n:
+            d = rng.normal(size=3)
+            cand = x[rng.integers(len(x))] + 2.0 * d / np.linalg.norm(d)
+            if all(np.linalg.norm(cand - y) >= 2.0 - 1e-12 for y in x):
+                x.append(cand)
+        x = np.array(x)
+        return x - x.mean(axis=0)
+    a, b = blob(n1), blob(n2)
+    ra = np.linalg.norm(a, axis=1).max() + 1
+    rb = np.linalg.norm(b, axis=1).max() + 1
+    b = b + np.array([0.3, 0.2, ra + rb + 5.0])
+    # move b down until the smallest gap is `gap`
+    d = np.linalg.norm(a[:, None] - b[None], axis=-1).min() - 2.0
+    b = b - np.array([0.0, 0.0, d - gap])
+    while np.linalg.norm(a[:, None] - b[None], axis=-1).min() - 2.0 < gap * 0.999:
+        b = b + np.array([0.0, 0.0, 0.01 * gap])
+    return np.vstack([a, b]), np.r_[np.zeros(n1, int), np.ones(n2, int)]
+
+
+@pytest.mark.parametrize("n1,n2,gap", [(1, 1, 0.5), (2, 1, 0.05), (5, 4, 1.0), (6, 6, 0.01), (7, 3, 4.0)])
+def test_rigid_body_hydro_equals_mobility_solve(n1, n2, gap):
+    """Same body velocities as mobility_solve (the reference path) for rotated, displaced bodies."""
+    rng = np.random.default_rng(n1 * 10 + n2)
+    x, body = _two_bodies(rng, n1, n2, gap)
+    hyd = RigidBodyHydro(x, body, HydroModel())
+    flow = SimpleShear(1.0)
+    # a rigid motion of the whole configuration: the intra-body data must rotate with it
+    Q = expm(_skew(rng.normal(size=3)))
+    y = x @ Q.T + rng.normal(size=3)
+    F = rng.normal(size=y.shape)
+    assert hyd.matches(y)
+    sol = hyd.solve(y, flow.strain_rate, F)
+    ref = mobility_solve(y, 1.0, 1.0, flow=flow, forces=F, bodies=body)
+    U = ref.body_velocities - flow.velocity(ref.body_centres)
+    Om = ref.body_angular_velocities - flow.angular_velocity
+    scale = max(np.abs(U).max(), np.abs(Om).max())
+    np.testing.assert_allclose(sol.U, U, atol=1e-8 * scale)
+    np.testing.assert_allclose(sol.Om, Om, atol=1e-8 * scale)
+
+
+def test_rigid_body_hydro_refuses_overlap_and_detects_a_changed_body():
+    rng = np.random.default_rng(3)
+    x, body = _two_bodies(rng, 3, 3, 0.2)
+    hyd = RigidBodyHydro(x, body, HydroModel())
+    bad = x.copy()
+    bad[3:] -= np.array([0.0, 0.0, 0.3])           # 0.1 a overlap between the bodies
+    with pytest.raises(OverlapError, match="overlap"):
+        hyd.solve(bad, SimpleShear(1.0).strain_rate, np.zeros_like(x))
+    bent = x.copy()
+    bent[0] += 0.01                                 # body 0 is no longer the same shape
+    assert not hyd.matches(bent)
+
+
+def test_kabsch_recovers_rotations():
+    rng = np.random.default_rng(5)
+    ref = rng.normal(size=(8, 3))
+    inv = np.r_[np.zeros(4, int), np.ones(4, int)]
+    ref -= np.vstack([ref[:4].mean(0)] * 4 + [ref[4:].mean(0)] * 4)
+    Qs = [expm(_skew(rng.normal(size=3) * 2)) for _ in range(2)]
+    cur = np.vstack([ref[:4] @ Qs[0].T, ref[4:] @ Qs[1].T])
+    Q = kabsch_rotations(ref, cur, inv, 2)
+    for b in range(2):
+        np.testing.assert_allclose(Q[b], Qs[b], atol=1e-12)
+
+
+def test_rigid_stepper_uses_the_cached_solver_and_agrees():
+    """A RigidStepper's velocities (cached body solver) equal mobility_solve's at level FTS."""
+    rng = np.random.default_rng(11)
+    x, body = _two_bodies(rng, 4, 4, 0.3)
+    a, mu = 1e-6, 1e-3
+    st = RigidStepper(a, mu, SimpleShear(10.0), body, None, HydroModel(), StepControl())
+    v = st.velocities(x * a)
+    ref = mobility_solve(x * a, a, mu, flow=SimpleShear(10.0), bodies=body)
+    assert "hydro" in st._cache
+    np.testing.assert_allclose(v.U, ref.body_velocities, atol=1e-8 * np.abs(ref.body_velocities).max())
+    np.testing.assert_allclose(v.Om, ref.body_angular_velocities, atol=1e-8 * np.abs(ref.body_angular_velocities).max())
+
+
+# ----------------------------------------------------------------------------- event scan
+def _monitor(contact=0.25, miss=2.0):
+    setup = EncounterSetup(StartPlacement(x0=0.0, y0=0.5, upstream=5.0),
+                           StopCriteria(contact_gap=contact, miss_factor=miss, max_strain=1e6))
+    return EncounterMonitor(setup, r_sum=1.0, radius=1.0, shear_rate=1.0)
+
+
+def test_scan_locates_contact_inside_a_step():
+    mon = _monitor()
+    pose = lambda tau: (np.array([0.0, 0.5, -1.0]), 1.0 - tau)   # noqa: E731  gap 1 - tau
+    tau = mon.scan(pose, 0.0, 1.0)
+    assert tau is not None and 0.75 <= tau <= 0.75 + 1e-8
+    assert pose(tau)[1] <= 0.25
+
+
+def test_scan_locates_the_miss_plane_and_nothing_when_no_event():
+    mon = _monitor()
+    pose = lambda tau: (np.array([0.0, 0.5, 3.0 * tau]), 5.0)     # noqa: E731  z crosses 2 at 2/3
+    tau = mon.scan(pose, 0.0, 1.0)
+    assert abs(tau - 2.0 / 3.0) < 1e-8 and pose(tau)[0][2] > 2.0
+    mon = _monitor()
+    assert mon.scan(lambda tau: (np.array([0.0, 0.5, -3.0]), 5.0), 0.0, 1.0) is None
+
+
+def test_scan_refines_an_interior_minimum_gap_and_max_y():
+    """A grazing pass inside one step: the min gap between samples is found (golden section)."""
+    mon = _monitor()
+    pose = lambda tau: (np.array([0.0, 0.5 + tau, -1.0]), 0.5 + (tau - 0.37) ** 2)   # noqa: E731
+    assert mon.scan(pose, 0.0, 1.0) is None
+    assert abs(mon.min_gap - 0.5) < 1e-10
+    assert abs(mon.max_y - 1.5) < 1e-12
