@@ -62,6 +62,16 @@ from scipy.linalg import lapack  # noqa: E402
 
 from engines.flows import Quiescent, SimpleShear  # noqa: E402
 from engines.hydrodynamics import HydroModel, mobility_solve  # noqa: E402
+
+#: the pair-correction range the solver targets were set with (hard cut at gap 2 a).  The default
+#: HydroModel since 0.5 corrects up to gap 7 a with a taper (continuous two-sphere mobilities,
+#: within 1e-4 of exact); for compact free-sphere clusters that is several times the pairs.
+BENCH_CUTOFF = dict(lubrication_cutoff=2.0, lubrication_taper=0.0)
+
+
+def bench_model(level, lubrication) -> HydroModel:
+    """The HydroModel of every timed solve: ``level``, ``lubrication`` and BENCH_CUTOFF."""
+    return HydroModel(level, bool(lubrication), **BENCH_CUTOFF)
 from engines.hydrodynamics import farfield, lubrication, resistance, solve  # noqa: E402
 from engines.outputs import write_sidecar  # noqa: E402
 
@@ -187,12 +197,12 @@ def loads(n, rng):
     return F, T
 
 
-def reference_solve(*args):
-    """mobility_solve(*args) through the reference path: slices of the full grand resistance."""
+def reference_solve(*args, **kw):
+    """mobility_solve(*args, **kw) through the reference path: slices of the full grand resistance."""
     saved = solve.FT_SYSTEM_METHOD
     solve.FT_SYSTEM_METHOD = "full"
     try:
-        return mobility_solve(*args)
+        return mobility_solve(*args, **kw)
     finally:
         solve.FT_SYSTEM_METHOD = saved
 
@@ -225,15 +235,15 @@ def bench_n(n, seed, budget_s, with_errors, log):
             for lv in LEVELS:   # reference: FTS + lubrication (reference path), loads of this level
                 key = torques(lv) is None
                 if key not in refs:
-                    rf = reference_solve(X, A, MU, Quiescent(), F, torques(lv), bod, "FTS", True)
-                    rs = reference_solve(X, A, MU, shear, None, None, bod, "FTS", True)
+                    rf = reference_solve(X, A, MU, Quiescent(), F, torques(lv), bod, model=bench_model("FTS", True))
+                    rs = reference_solve(X, A, MU, shear, None, None, bod, model=bench_model("FTS", True))
                     refs[key] = (rf, rs)
         for level in LEVELS:
             for lub in (True, False):
                 Tq = torques(level)
 
                 def call():
-                    return mobility_solve(X, A, MU, shear, F, Tq, bod, level, lub)
+                    return mobility_solve(X, A, MU, shear, F, Tq, bod, model=bench_model(level, lub))
 
                 t_med, t_best, k, r = timeit(call, budget_s)
                 row = dict(n=n, level=level, lubrication=int(lub), path=path,
@@ -244,8 +254,8 @@ def bench_n(n, seed, budget_s, with_errors, log):
                            residual=r.residual, factorisation=r.factorisation)
                 if with_errors:
                     rf, rs = refs[Tq is None]
-                    ff = mobility_solve(X, A, MU, Quiescent(), F, Tq, bod, level, lub)
-                    fs = mobility_solve(X, A, MU, shear, None, None, bod, level, lub)
+                    ff = mobility_solve(X, A, MU, Quiescent(), F, Tq, bod, model=bench_model(level, lub))
+                    fs = mobility_solve(X, A, MU, shear, None, None, bod, model=bench_model(level, lub))
                     ev_f = rel_err(ff.velocities, rf.velocities)
                     ea_f = rel_err(ff.angular_velocities, rf.angular_velocities)
                     ev_s = rel_err(fs.velocities, rs.velocities)
@@ -265,7 +275,7 @@ def breakdown(n, seed, reps=3):
     """Stage times (s, median of reps) of one FTS + lubrication free-sphere solve."""
     rng = np.random.default_rng(seed + n)
     x = compact_aggregate(n, rng)
-    model = HydroModel("FTS", True)
+    model = bench_model("FTS", True)
     F, T = loads(n, rng)
     st: dict = {}
 
@@ -309,7 +319,7 @@ def breakdown(n, seed, reps=3):
         _ = R[k6:, k6:] @ np.tile(np.ones(5), n) - R[k6:, :k6] @ y
         t13 = time.perf_counter(); rec("stresslets", t13 - t12)
     xs = x * A
-    t_tot, _, _, _ = timeit(lambda: mobility_solve(xs, A, MU, SimpleShear(GAMMA), F, T, None, "FTS", True),
+    t_tot, _, _, _ = timeit(lambda: mobility_solve(xs, A, MU, SimpleShear(GAMMA), F, T, None, model=bench_model("FTS", True)),
                             1.0, min_rep=reps, max_rep=reps)
     out = {k: float(np.median(v)) for k, v in st.items()}
     out["sum_of_stages"] = float(sum(out.values()))
@@ -388,7 +398,7 @@ def main(argv=None):
     # warm-up: the first call per level builds the spline tables
     xw = compact_aggregate(4, np.random.default_rng(0)) * A
     for lv in LEVELS:
-        mobility_solve(xw, A, MU, SimpleShear(GAMMA), None, None, None, lv, True)
+        mobility_solve(xw, A, MU, SimpleShear(GAMMA), None, None, None, model=bench_model(lv, True))
 
     thr = blas_threads()
     rows, geometry = [], {}

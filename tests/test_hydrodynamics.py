@@ -203,7 +203,9 @@ def test_two_sphere_fast_path_equals_general_assembly(level, s):
     fast = grand_resistance(x, m).matrix
     R = np.linalg.inv(farfield.grand_mobility(x, level))
     if s - 2 < m.lubrication_cutoff:
+        from engines.hydrodynamics.resistance import correction_weight
         bl = pair_correction_blocks(np.array([max(s, 2 + m.min_gap)]), d[None], level, direct=True)
+        bl = bl * correction_weight(s - 2.0, m)
         _scatter_pairs(R, bl, np.array([[0, 1]]), 2, level)
     np.testing.assert_allclose(fast, R, rtol=0, atol=1e-8 * np.abs(R).max())
 
@@ -368,3 +370,49 @@ def test_pair_drag_adds_relative_resistance():
     # the drag resists only relative motion: a shear flow across the pair is still followed
     r2 = mobility_solve(x, A, MU, flow=SimpleShear(GAMMA), level="FT", pair_drag=(np.array([[0, 1]]), C))
     np.testing.assert_allclose(r2.velocities, SimpleShear(GAMMA).velocity(x), atol=1e-12)
+
+
+def _relative_mobilities(gap, model):
+    """G, H: relative mobility of two spheres along / across their line of centres (a = mu = 1)."""
+    from engines.hydrodynamics.resistance import _two_sphere_resistance
+    x = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 2.0 + gap]])
+    M = np.linalg.inv(_two_sphere_resistance(x, model, None).matrix[:12, :12])
+    out = []
+    for d in (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])):
+        F = np.zeros(12)
+        F[6:9], F[0:3] = d, -d
+        v = M @ F
+        out.append((v[6:9] - v[0:3]) @ d)
+    return np.array(out)
+
+
+def test_two_sphere_mobilities_continuous_and_close_to_exact_at_every_separation():
+    """Default model: G and H within 1e-4 (relative) of the exact two-sphere values (the corrections
+    applied at every gap) from contact to far away, and no jump anywhere (the taper)."""
+    exact_model = HydroModel(lubrication_cutoff=1e3, lubrication_taper=0.0)
+    model = HydroModel()
+    gaps = np.r_[np.geomspace(1e-3, 1.0, 10), np.linspace(1.0, 14.0, 261)]
+    got = np.array([_relative_mobilities(h, model) for h in gaps])
+    exact = np.array([_relative_mobilities(h, exact_model) for h in gaps])
+    assert np.abs(got / exact - 1).max() < 1e-4
+    # continuity: over a step of 1e-6 a the mobilities change by ~1e-6 relative at most
+    for h in (model.lubrication_cutoff - model.lubrication_taper, model.lubrication_cutoff, 2.0):
+        a, b = _relative_mobilities(h - 1e-6, model), _relative_mobilities(h + 1e-6, model)
+        assert np.abs(b / a - 1).max() < 1e-5
+    # the old hard cut at gap 2 jumps by ~0.26 % in G: the test above would catch it
+    hard = HydroModel(lubrication_cutoff=2.0, lubrication_taper=0.0)
+    jump = _relative_mobilities(2.0 + 1e-9, hard) / _relative_mobilities(2.0 - 1e-9, hard) - 1
+    assert abs(jump[0]) > 1e-3
+
+
+def test_correction_weight_is_a_c2_smoothstep():
+    from engines.hydrodynamics.resistance import correction_weight
+    m = HydroModel(lubrication_cutoff=7.0, lubrication_taper=2.0)
+    assert correction_weight(np.array([0.0, 5.0]), m).tolist() == [1.0, 1.0]
+    assert correction_weight(np.array([7.0, 9.0]), m).tolist() == [0.0, 0.0]
+    assert abs(correction_weight(np.array([6.0]), m)[0] - 0.5) < 1e-15
+    h = np.array([5.0, 7.0])
+    d1 = (correction_weight(h + 1e-6, m) - correction_weight(h - 1e-6, m)) / 2e-6
+    assert np.abs(d1).max() < 1e-5
+    with pytest.raises(ValueError, match="taper"):
+        HydroModel(lubrication_cutoff=2.0, lubrication_taper=3.0)

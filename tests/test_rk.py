@@ -273,3 +273,19 @@ def test_scan_refines_an_interior_minimum_gap_and_max_y():
     assert mon.scan(pose, 0.0, 1.0) is None
     assert abs(mon.min_gap - 0.5) < 1e-10
     assert abs(mon.max_y - 1.5) < 1e-12
+
+
+def test_kabsch_of_a_collinear_body_is_canonical_and_smooth():
+    """A rod's rotation about its own axis is not fixed by its centres: the returned rotation maps
+    the axis correctly and changes by round-off only when the centres change by round-off."""
+    rng = np.random.default_rng(8)
+    ref = np.array([[0.0, 0.0, -2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 2.0]])
+    Qtrue = expm(_skew(rng.normal(size=3)))
+    cur = ref @ Qtrue.T
+    inv = np.zeros(3, int)
+    Q = kabsch_rotations(ref, cur, inv, 1)[0]
+    np.testing.assert_allclose(ref @ Q.T, cur, atol=1e-12)
+    Q2 = kabsch_rotations(ref, cur + 1e-15 * rng.normal(size=cur.shape), inv, 1)[0]
+    assert np.abs(Q2 - Q).max() < 1e-12
+    one = kabsch_rotations(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, int), 1)[0]
+    np.testing.assert_array_equal(one, np.eye(3))

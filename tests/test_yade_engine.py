@@ -103,11 +103,13 @@ def test_rigid_rod_jeffery_period_does_not_drift():
     assert drift < 5e-3, (periods, drift)
 
 
-@pytest.mark.parametrize("mode", ["rigid", "flexible"])
-def test_yade_moves_bodies_as_the_pure_driver(mode):
+@pytest.mark.parametrize("mode,scheme", [("rigid", "heun"), ("rigid", "rk5"), ("flexible", "auto")])
+def test_yade_moves_bodies_as_the_pure_driver(mode, scheme):
     """The adapter adds no physics: 25 YADE steps of the engine (NewtonIntegrator moving DOF-blocked
     clumps or spheres) and 25 steps of the pure driver (the system's own move) give the same
-    sphere centres (to 1e-10 a: round-off of the quaternion vs matrix rotation) and the same steps.
+    sphere centres (to 1e-10 a: round-off of the quaternion vs matrix rotation) and the same steps
+    (heun: to 1e-9; rk5: to 1e-6, its steps are set by error ratios ~1e-6 at the strain-step cap,
+    whose round-off enters the PI controller's power law).
 
     Rigid: a monomer passing a tumbling doublet with every inter-body gap well inside the
     lubrication cutoff (0.3-0.8 a), so that no pair crosses the cutoff, where the mobilities jump
@@ -125,7 +127,7 @@ def test_yade_moves_bodies_as_the_pure_driver(mode):
         xj = 2.35 * A * (n / np.linalg.norm(n))[None] * np.sign(n[1])     # gaps 0.55 a to both spheres
         scene = yade_scene.build_rigid_scene([xi, xj], A)
         system = RigidStepper(A, MU, SimpleShear(GAMMA), scene.body_of_sphere, UnbondedLaw(CFG.colloids),
-                              HydroModel(), CFG.control)
+                              HydroModel(), dataclasses.replace(CFG.control, scheme=scheme))
         state0 = np.vstack([xi, xj])
     else:
         x0 = tilt.apply(builtin_aggregate("rod:3", A).centres) * (2 * A + CFG.colloids.equilibrium_gap) / (2 * A)
@@ -142,7 +144,7 @@ def test_yade_moves_bodies_as_the_pure_driver(mode):
     run = integrate(system, state0, t_end=np.inf, max_steps=n_steps,
                     callback=lambda t, state, step: pure_dts.append(step.dt))
     x_pure = run.state if mode == "rigid" else run.state.x
-    np.testing.assert_allclose(dts, pure_dts, rtol=1e-9)
+    np.testing.assert_allclose(dts, pure_dts, rtol=1e-6 if scheme == "rk5" else 1e-9)
     np.testing.assert_allclose(scene.positions(), x_pure, rtol=0, atol=1e-10 * A)
     assert abs(O.time - run.t) <= 1e-12 * run.t
 

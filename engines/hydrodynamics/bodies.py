@@ -44,7 +44,7 @@ from scipy.linalg import lapack
 from . import farfield
 from .basis import BASIS
 from .lubrication import pair_correction_blocks, rotation_5
-from .resistance import HydroModel, OverlapError, _two_sphere_resistance
+from .resistance import HydroModel, OverlapError, _two_sphere_resistance, correction_weight
 
 __all__ = ["RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
 
@@ -79,18 +79,38 @@ def kabsch_rotations(ref: np.ndarray, cur: np.ndarray, inv: np.ndarray, n_bodies
     """(B, 3, 3) proper rotations Q_b minimising sum |Q_b ref_i - cur_i|^2 over the spheres of body b.
 
     ref, cur: (N, 3) offsets from each sphere's body centre.  Exact (to round-off) when cur is a
-    rigid rotation of ref.  For a one-sphere or collinear body the rotation about its axis is
-    arbitrary; everything cached for such a body is axisymmetric about that axis.
+    rigid rotation of ref.  The rotation about the axis of a collinear body (and any rotation of a
+    one-sphere body) is not fixed by the centres; everything cached for such a body is
+    axisymmetric, and a canonical choice is returned so that the result is a smooth function of
+    the centres (round-off in, round-off out): the smallest rotation taking the reference axis
+    onto the current one (the identity for one sphere).
     """
     H = np.zeros((n_bodies, 3, 3))
     np.add.at(H, inv, ref[:, :, None] * cur[:, None, :])
-    U, _, Vt = np.linalg.svd(H)
+    U, S, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(np.swapaxes(Vt, 1, 2) @ np.swapaxes(U, 1, 2)))
     d[d == 0] = 1.0
     D = np.zeros((n_bodies, 3, 3))
     D[:, 0, 0] = D[:, 1, 1] = 1.0
     D[:, 2, 2] = d
-    return np.swapaxes(Vt, 1, 2) @ D @ np.swapaxes(U, 1, 2)
+    Q = np.swapaxes(Vt, 1, 2) @ D @ np.swapaxes(U, 1, 2)
+    degenerate = S[:, 1] <= 1e-9 * S[:, 0]
+    if np.any(degenerate):
+        for b in np.flatnonzero(degenerate):        # few bodies; not a loop over pairs
+            Q[b] = np.eye(3) if S[b, 0] == 0 else _smallest_rotation(U[b, :, 0], Vt[b, 0])
+    return Q
+
+
+def _smallest_rotation(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The rotation by the smallest angle taking the unit vector u onto the unit vector v."""
+    k = np.cross(u, v)
+    c = float(u @ v)
+    if c < -1 + 1e-12:                              # antiparallel: half turn about a fixed normal
+        n = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+        n /= np.linalg.norm(n)
+        return 2.0 * np.outer(n, n) - np.eye(3)
+    K = _cross(k)
+    return np.eye(3) + K + K @ K / (1.0 + c)
 
 
 def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.ndarray, bj: np.ndarray,
@@ -126,10 +146,13 @@ def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.
     return K.reshape(B, B, 6, 6).transpose(0, 2, 1, 3), rhs
 
 
-def _pair_blocks(x: np.ndarray, pairs: np.ndarray, floor: np.ndarray) -> np.ndarray:
+def _pair_blocks(x: np.ndarray, pairs: np.ndarray, floor: float, model: HydroModel) -> np.ndarray:
+    """Weighted pair corrections (``resistance.correction_weight``) at gaps regularised to ``floor``."""
     rv = x[pairs[:, 1]] - x[pairs[:, 0]]
     s = np.linalg.norm(rv, axis=1)
-    return pair_correction_blocks(np.maximum(s, 2.0 + floor), rv / s[:, None], "FTS")
+    blocks = pair_correction_blocks(np.maximum(s, 2.0 + floor), rv / s[:, None], "FTS")
+    blocks *= correction_weight(s - 2.0, model)[:, None, None]
+    return blocks
 
 
 @dataclass(frozen=True)
@@ -179,7 +202,7 @@ class RigidBodyHydro:
         self.G_intra = np.zeros((B, 6, 5))
         p = self.intra_pairs
         if p.size:
-            blocks = _pair_blocks(x, p, np.full(p.shape[0], model.rigid_min_gap))
+            blocks = _pair_blocks(x, p, model.rigid_min_gap, model)
             bi = inv[p[:, 0]]
             K, _ = _project_pairs(blocks, p, self.ref, bi, bi, np.zeros((3, 3)), np.zeros(5), B)
             self.K_intra = K[np.arange(B), :, np.arange(B), :]
@@ -280,7 +303,7 @@ class RigidBodyHydro:
         K4[np.arange(B), :, np.arange(B), :] += Kbb
         # --- inter-body corrections
         if pairs.size:
-            blocks = _pair_blocks(x, pairs, np.full(pairs.shape[0], model.min_gap))
+            blocks = _pair_blocks(x, pairs, model.min_gap, model)
             Kp, rp = _project_pairs(blocks, pairs, r, inv[pairs[:, 0]], inv[pairs[:, 1]], E, e5, B)
             K4 += Kp
             rhs += rp

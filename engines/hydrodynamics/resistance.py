@@ -17,7 +17,13 @@ Durlofsky, Brady & Bossis 1987 (the paper's ref [3]; the paper's eq 2):
   double counting of the far field.  For N = 2 the result equals ``R2B_exact``
   exactly.  This module decides which pairs get them and adds them into R.
 * Pairs get the correction when their gap h = r - 2 is below
-  ``HydroModel.lubrication_cutoff`` (units of a).
+  ``HydroModel.lubrication_cutoff`` (units of a), weighted by :func:`correction_weight`:
+  1 up to ``cutoff - taper``, then a C2 smoothstep to 0 at the cutoff, so the two-sphere
+  mobilities are continuous in the separation.  Defaults (cutoff 7, taper 2): the
+  correction is whole up to h = 5 and the far field alone beyond h = 7; the largest error
+  of the two-sphere mobilities against the exact ones is 7e-5 (relative, the relative
+  mobility G along the line of centres at h = 5; 1.5e-5 at h = 7), where a hard cut at
+  h = 2 left a 0.26 % jump (tests/test_hydrodynamics.py).
 * What each level (F, FT, FTS) resolves, and the matrix layout: ``levels``.
 
 Near contact (documented regularisation, not a silent clamp): the exact
@@ -51,6 +57,7 @@ __all__ = [
     "ft_system",
     "grand_resistance",
     "check_overlap",
+    "correction_weight",
 ]
 
 
@@ -64,9 +71,13 @@ class HydroModel:
 
     level:              "F", "FT" or "FTS" (DBB 1987 section 2).
     lubrication:        add the exact two-sphere corrections (R2B_exact - R2B_inf).
-    lubrication_cutoff: gap h below which a pair gets the correction.  The
-                        correction decays like s^-4 or faster, so 2 (s < 4) is
-                        accurate to ~1e-3 of the pair terms; see bench/bench_hydro.py.
+    lubrication_cutoff: gap h below which a pair gets the correction (weighted, see
+                        ``lubrication_taper``).  Default 7: beyond it the far field alone is
+                        within 1.5e-5 of the exact two-sphere mobilities (the correction
+                        decays like s^-4 or faster).
+    lubrication_taper:  width of the gap interval below the cutoff over which the correction
+                        is faded out smoothly (C2 smoothstep); 0 = a hard cut (the model up to
+                        version 0.4 was cutoff 2, taper 0: a 0.26 % jump in G at h = 2).
     min_gap:            gaps below this are evaluated at this gap (the 1/h
                         singularity is regularised here).  Default 1e-8 is the
                         floor of the validated two-sphere functions.
@@ -81,7 +92,8 @@ class HydroModel:
 
     level: str = field(default="FTS", metadata={"choices": tuple(LEVELS)})
     lubrication: bool = True
-    lubrication_cutoff: float = 2.0
+    lubrication_cutoff: float = 7.0
+    lubrication_taper: float = 2.0
     min_gap: float = 1e-8
     overlap_tol: float = 0.01
     rigid_min_gap: float = 1e-6
@@ -92,6 +104,9 @@ class HydroModel:
             raise ValueError(f"lubrication must be a bool, got {self.lubrication!r}")
         if not (np.isfinite(self.lubrication_cutoff) and self.lubrication_cutoff > 0):
             raise ValueError(f"lubrication_cutoff must be > 0 (units of a), got {self.lubrication_cutoff}")
+        if not (np.isfinite(self.lubrication_taper) and 0 <= self.lubrication_taper <= self.lubrication_cutoff):
+            raise ValueError(f"lubrication_taper must be in [0, lubrication_cutoff] (units of a), got "
+                             f"{self.lubrication_taper}")
         if not (np.isfinite(self.min_gap) and 1e-8 <= self.min_gap < 0.1):
             raise ValueError(
                 f"min_gap must be in [1e-8, 0.1) (units of a; 1e-8 is the validated floor of the "
@@ -112,6 +127,18 @@ class GrandResistance:
     pairs: np.ndarray  # (P, 2) lubricated pairs (i < j)
     gaps: np.ndarray  # (P,) their true gaps (units of a), before regularisation
     n_regularised: int  # pairs evaluated at min_gap
+
+
+def correction_weight(h: np.ndarray, model: HydroModel) -> np.ndarray:
+    """Weight of the pair correction at true gaps h (units of a): 1 for h <= cutoff - taper, the C2
+    smoothstep 1 - (10 t^3 - 15 t^4 + 6 t^5), t = (h - cutoff + taper) / taper, up to the cutoff,
+    0 beyond it."""
+    h = np.asarray(h, dtype=float)
+    c, w = model.lubrication_cutoff, model.lubrication_taper
+    if w == 0:
+        return np.where(h < c, 1.0, 0.0)
+    t = np.clip((h - (c - w)) / w, 0.0, 1.0)
+    return 1.0 - t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
 
 
 def check_overlap(x: np.ndarray, model: HydroModel) -> float:
@@ -186,6 +213,7 @@ def _lubricated_pairs(x: np.ndarray, model: HydroModel, bodies):
             s_eff = np.maximum(r, 2.0 + floor)
             n_reg = int(np.count_nonzero(gaps < floor))
             blocks = pair_correction_blocks(s_eff, rvec / r[:, None], model.level)
+            blocks *= correction_weight(gaps, model)[:, None, None]
     return pairs, gaps, n_reg, blocks
 
 
@@ -214,8 +242,8 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
         if bodies is not None and np.asarray(bodies)[0] == np.asarray(bodies)[1]:
             floor = model.rigid_min_gap
         s_eff = np.array([max(r, 2.0 + floor)])
-        sc = sc + (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
-                   else correction_scalars_direct(s_eff, lvl))
+        sc = sc + correction_weight(gap, model) * (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
+                                                   else correction_scalars_direct(s_eff, lvl))
         pairs = np.array([[0, 1]], dtype=np.intp)
         gaps = np.array([gap])
         n_reg = int(gap < floor)
