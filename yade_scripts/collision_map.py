@@ -11,7 +11,8 @@ Grid, orientations, columns, resume and the table format: engines/studies/collis
 Table mode: row options override the command line's; each pair goes to OUT-DIR/<pair_id>.csv;
 all rows are validated before any work starts; one worker pool serves all pairs.
 Exit status: 0 all encounters ran, 3 some ended in outcome 'error' (the CSV is still written),
-1 incomplete, 2 bad input, 130 interrupted.
+1 incomplete, 2 bad input, 130 interrupted (Ctrl-C), 143 / 129 terminated (SIGTERM / SIGHUP).
+Killed in any way (SIGKILL included), the campaign leaves no worker behind: run it again to resume.
 """
 import os
 import sys
@@ -22,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.campaign import CampaignError, CampaignOptions  # noqa: E402
+from engines.campaign import CampaignError, CampaignOptions, Terminated, terminate_as_interrupt  # noqa: E402
 from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, stop_from_args, yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402
@@ -86,16 +87,18 @@ def main(argv=None) -> int:
     argv = yade_argv(argv)
     args = parser.parse_args(argv)
     try:
-        top = spec_from_args(args)
-        rows, origins = table_specs(parser, argv, args) if args.table else ([top], None)
-        res = cm.run_maps([spec for spec, _ in rows], [opts for _, opts in rows], origins, pool_options=top[1])
+        with terminate_as_interrupt():
+            top = spec_from_args(args)
+            rows, origins = table_specs(parser, argv, args) if args.table else ([top], None)
+            res = cm.run_maps([spec for spec, _ in rows], [opts for _, opts in rows], origins, pool_options=top[1])
     except (InputError, CampaignError) as exc:
         print(f"collision_map.py: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("collision_map.py: interrupted; finished encounters are in the .journal file: "
+    except KeyboardInterrupt as exc:
+        how = f"terminated ({exc})" if isinstance(exc, Terminated) else "interrupted"
+        print(f"collision_map.py: {how}; finished encounters are in the .journal file: "
               "run the same command again to resume", file=sys.stderr)
-        return 130
+        return 128 + exc.signum if isinstance(exc, Terminated) else 130
     if res.n_errors:
         print(f"collision_map.py: {res.n_errors} encounter(s) ended in outcome 'error' "
               f"(messages in the .journal and .json files; --retry-errors reruns them)", file=sys.stderr)

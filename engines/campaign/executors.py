@@ -4,24 +4,92 @@ Pure module (no ``yade``).  :class:`ExecutorPool` owns the ``concurrent.futures`
 one or several campaigns and can replace a broken process pool:
 
 * ``"local"``: a ProcessPoolExecutor with the 'fork' start method (workers inherit the parent's
-  modules and ``sys.path`` and import ``yade`` once, on their first task), one per core by default;
+  modules and ``sys.path`` and import ``yade`` once, on their first task), one per core by default.
+  The workers die with their parent (:func:`die_with_parent`: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``
+  plus a parent-pid watchdog), so a campaign killed by any signal, SIGKILL included, leaves no
+  orphan; an interrupted campaign (Ctrl-C, SIGTERM under :func:`terminate_as_interrupt`) kills
+  its workers instead of waiting for their encounters;
 * ``"mpi"``: mpi4py.futures (``mpiexec -n K python -m mpi4py.futures script.py``: rank 0 runs
   the campaign, K - 1 ranks are workers);
 * ``"serial"``: each task runs at submit time in this process (debugging, tests, one core).
+
+MPI: the worker ranks are not children of rank 0 but of ``mpiexec``; when rank 0 dies
+(SIGKILL included) Open MPI's ``mpiexec`` ends the whole job, and a SIGTERM/SIGINT sent to
+``mpiexec`` (what a batch system does) is forwarded to every rank (tests/test_kill.py).
 """
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
+import signal
+import threading
+import time
 from concurrent.futures import Executor, Future
 from concurrent.futures.process import ProcessPoolExecutor
 from typing import Optional
 
 from .journal import CampaignError
 
-__all__ = ["EXECUTORS", "ExecutorPool", "available_cores"]
+__all__ = ["EXECUTORS", "ExecutorPool", "available_cores", "die_with_parent", "terminate_as_interrupt",
+           "Terminated"]
 
 EXECUTORS = ("local", "mpi", "serial")
+_PR_SET_PDEATHSIG = 1          # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int, poll_s: float = 1.0) -> None:
+    """Make this (worker) process die when ``parent_pid`` does: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``
+    on Linux, and on every system a daemon thread that exits the process once its parent changes
+    (the fallback, and the cover for the race of a parent that died before the prctl)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):     # pragma: no cover  (not Linux)
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _local_worker_init(parent_pid: int) -> None:
+    """Initializer of the local workers: default SIGTERM/SIGHUP (the parent may have turned them into
+    exceptions, see :func:`terminate_as_interrupt`), and die with the parent."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+    die_with_parent(parent_pid)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP received under :func:`terminate_as_interrupt` (``signum``: which)."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"signal {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt():
+    """Within the block SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt) in the
+    main thread, so a campaign stopped by a batch system or a closed terminal ends like Ctrl-C:
+    journal closed, workers killed.  The previous handlers are restored on exit.  For scripts
+    (a library call never installs signal handlers behind its caller's back)."""
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 
@@ -92,7 +160,8 @@ class ExecutorPool:
                 self._ex, self._n = _SerialExecutor(), 1
             elif self.kind == "local":
                 n = max(1, min(self.jobs, int(n_tasks)))
-                self._ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
+                self._ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"),
+                                               initializer=_local_worker_init, initargs=(os.getpid(),))
                 self._n = n
             else:
                 from mpi4py.futures import MPIPoolExecutor
@@ -109,7 +178,13 @@ class ExecutorPool:
             self._ex = None
 
     def close(self, cancel: bool = False) -> None:
+        """Shut the executor down; ``cancel`` (an interrupted campaign): drop the queued tasks and
+        kill the local workers rather than wait for the tasks they are running."""
         if self._ex is not None:
+            if cancel:
+                for proc in list((getattr(self._ex, "_processes", None) or {}).values()):
+                    with contextlib.suppress(OSError, ValueError):
+                        proc.kill()
             self._ex.shutdown(wait=True, cancel_futures=cancel)
             self._ex = None
 

@@ -13,7 +13,11 @@ Pure module (no ``yade``).
   is dropped and truncated away.  A journal whose fingerprint differs from the current
   parameters is refused (:class:`CampaignError`) unless ``restart=True`` (then it is moved to
   ``<out>.journal.old``).  The journal is locked (``flock``) while a campaign runs, so two
-  campaigns cannot write it.
+  campaigns cannot write it.  A forked child (a local worker) closes its copy of the journal's
+  descriptor at fork, so only the campaign process holds the lock.  A lock whose holder is gone
+  but that inherited descriptors still hold (orphans of a killed campaign, e.g. of an older
+  version) is taken over, with a message: those processes (found in ``/proc``, same user) are
+  killed first.
 * Determinism of random inputs: :func:`task_rng` derives a generator from ``(seed, *ids)``
   through ``numpy.random.SeedSequence`` (spawn key = ids), never from execution order.
 """
@@ -24,8 +28,10 @@ import fcntl
 import hashlib
 import json
 import os
+import signal
 import sys
 import time
+import weakref
 from typing import Optional
 
 import numpy as np
@@ -122,21 +128,117 @@ def read_journal(path: str) -> tuple[Optional[dict], list[dict], int]:
     return header, entries, good_end
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"     # a zombie is gone
+    except OSError:
+        pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
+
+
+def _flock_holders(st: os.stat_result) -> tuple[Optional[int], list]:
+    """(pid that took the flock on the file ``st``, pids of this user's processes whose descriptors
+    hold it) from /proc/*/fdinfo; (None, []) where /proc cannot tell."""
+    owner, holders = None, []
+    try:
+        pids = [int(d) for d in os.listdir("/proc") if d.isdigit()]
+    except OSError:
+        return None, []
+    for pid in pids:
+        if pid == os.getpid():
+            continue
+        fd_dir = f"/proc/{pid}/fd"
+        try:
+            fds = os.listdir(fd_dir)
+        except OSError:
+            continue            # another user's process, or gone
+        for fd in fds:
+            try:
+                s = os.stat(os.path.join(fd_dir, fd))
+                if (s.st_dev, s.st_ino) != (st.st_dev, st.st_ino):
+                    continue
+                with open(f"/proc/{pid}/fdinfo/{fd}") as fh:
+                    locks = [ln.split() for ln in fh if ln.startswith("lock:") and "FLOCK" in ln]
+            except OSError:
+                continue
+            if locks:
+                owner = int(locks[0][5])
+                holders.append(pid)
+    return owner, sorted(set(holders))
+
+
+def _take_over_stale_lock(fh, path: str) -> Optional[str]:
+    """Take the lock on ``fh`` if its holder is gone (killing the orphans that still hold it);
+    returns None when taken, else why not (for the error message)."""
+    owner, holders = _flock_holders(os.fstat(fh.fileno()))
+    if owner is None:
+        return "another campaign is writing it (its holder is not visible here: another machine?)"
+    if _pid_alive(owner):
+        return f"another campaign (pid {owner}) is writing it"
+    print(f"[campaign] {path}: the campaign that locked it (pid {owner}) is gone; ending the orphan "
+          f"processes that still hold the lock (pids {holders}) and taking it over", file=sys.stderr, flush=True)
+    for pid in holders:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    t_end = time.monotonic() + 10.0
+    while True:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return None
+        except OSError:
+            if time.monotonic() > t_end:
+                return f"the orphans of pid {owner} (pids {holders}) still hold it"
+            time.sleep(0.05)
+
+
+_OPEN_JOURNALS: "weakref.WeakSet[Journal]" = weakref.WeakSet()
+
+
+def _drop_journals_in_child() -> None:
+    """At fork, in the child: close the copies of the open journals' descriptors without unlocking
+    (the lock belongs to the parent), so a worker never holds a journal lock."""
+    for j in list(_OPEN_JOURNALS):
+        fh, j._fh = j._fh, None
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError:
+                pass
+
+
+os.register_at_fork(after_in_child=_drop_journals_in_child)
+
+
 class Journal:
-    """Append-only record of finished tasks (one JSON line each, flushed and fsync'ed)."""
+    """Append-only record of finished tasks (one JSON line each, flushed and fsync'ed).
+
+    ``fresh``: the journal was started afresh (new, or moved aside by ``restart``)."""
 
     def __init__(self, path: str, meta: dict, restart: bool = False):
         self.path = os.fspath(path)
         self.meta = meta
         self.fp = fingerprint(meta)
+        self.fresh = False
         d = os.path.dirname(os.path.abspath(self.path))
         os.makedirs(d, exist_ok=True)
         self._fh = open(self.path, "a+b")
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            self._fh.close()
-            raise CampaignError(f"{self.path} is locked: another campaign is writing it") from None
+            why = _take_over_stale_lock(self._fh, self.path)
+            if why is not None:
+                self._fh.close()
+                raise CampaignError(f"{self.path} is locked: {why}") from None
+        _OPEN_JOURNALS.add(self)
         try:
             self.entries = self._load(restart)
         except BaseException:
@@ -166,6 +268,7 @@ class Journal:
             self._fh.truncate(good_end)      # drop a torn last line
             os.fsync(self._fh.fileno())
         if header is None:
+            self.fresh = True
             self._fh.truncate(0)
             self._write({"journal": _JOURNAL_MAGIC, "format": JOURNAL_FORMAT, "fingerprint": self.fp,
                          "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "meta": self.meta})
@@ -189,6 +292,7 @@ class Journal:
         return e
 
     def close(self) -> None:
+        _OPEN_JOURNALS.discard(self)
         if self._fh is not None and not self._fh.closed:
             try:
                 fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)

@@ -16,10 +16,15 @@ Pure module (no ``yade``): the YADE work is the task *function* the caller suppl
   rewritten atomically from the journal, rows sorted by key, floats written with ``repr``
   (exact round trip): the same tasks give the same CSV whatever the completion order or
   worker count.  An interrupted campaign leaves the CSV untouched (the journal holds the
-  partial state).
+  partial state).  A CSV found beside a journal that starts afresh (a new journal, or one moved
+  aside by ``restart``) belongs to other parameters: it is moved aside with its sidecar
+  (``<out>.old``, ``<out>.old.json``) before any task runs, so an old CSV never sits beside the
+  sidecar of a new campaign.  :attr:`CampaignResult.csv_sha256` identifies the CSV written, for
+  the sidecar (readers check that the CSV is the one the sidecar describes).
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import sys
@@ -31,7 +36,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import write_csv_rows
+from ..outputs import sidecar_path, write_csv_rows
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
 
@@ -146,6 +151,27 @@ class CampaignResult:
     wall_s: float
     rows: list = field(default_factory=list, repr=False)
     error_messages: dict = field(default_factory=dict, repr=False)
+    csv_sha256: Optional[str] = None
+
+
+def _file_sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _move_stale_csv(out_csv: str, label: str) -> None:
+    """Move a CSV (and its sidecar) left by other parameters to ``<out>.old`` (+ ``.old.json``)."""
+    out_csv = os.fspath(out_csv)
+    if not os.path.exists(out_csv):
+        return
+    os.replace(out_csv, out_csv + ".old")
+    if os.path.exists(sidecar_path(out_csv)):
+        os.replace(sidecar_path(out_csv), sidecar_path(out_csv + ".old"))
+    print(f"[{label}] {out_csv} was not written by this journal: moved it to {out_csv}.old",
+          file=sys.stderr, flush=True)
 
 
 def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns: Sequence[str],
@@ -153,7 +179,8 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
                  options: CampaignOptions = CampaignOptions(),
                  pool: Optional[ExecutorPool] = None,
                  on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None,
-                 on_start: Optional[Callable[[int, int], None]] = None) -> CampaignResult:
+                 on_start: Optional[Callable[[int, int], None]] = None,
+                 redo: Optional[Callable[[Any], bool]] = None) -> CampaignResult:
     """Run every task not yet in the journal of ``out_csv``; write the CSV when all are finished.
 
     tasks: objects with a unique string ``key`` (dataclasses or dicts).
@@ -163,6 +190,9 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
     pool: an :class:`ExecutorPool` to share between campaigns (else one is made from options).
     on_row(task, row, error): called in this process after each task is journalled.
     on_start(total, skipped): called once the journal is accepted, before any task runs.
+    redo(task): True for a task journalled as finished (status ok) that must run again for an
+        output it did not write then (e.g. a trajectory asked for later); its new row replaces
+        the journalled one.
     """
     t_start = time.monotonic()
     tasks = list(tasks)
@@ -174,13 +204,18 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
     jpath = journal_path(out_csv)
     journal = Journal(jpath, meta, restart=options.restart)
     try:
-        def finished(k):
+        if journal.fresh:
+            _move_stale_csv(out_csv, options.label)
+
+        def finished(k, t):
             e = journal.entries.get(k)
             if e is None or e.get("digest") != digests[k]:
                 return False
-            return not (options.retry_errors and e.get("status") == "error")
+            if e.get("status") == "error":
+                return not options.retry_errors
+            return redo is None or not redo(t)
 
-        pending = [t for k, t in zip(keys, tasks) if not finished(k)]
+        pending = [t for k, t in zip(keys, tasks) if not finished(k, t)]
         skipped = len(tasks) - len(pending)
         if on_start is not None:
             on_start(len(tasks), skipped)
@@ -217,14 +252,16 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
         complete = len(entries) == len(tasks)
         rows = [e["row"] for e in entries]
         errs = {e["key"]: e.get("error") for e in entries if e.get("status") == "error"}
+        csv_sha = None
         if complete:
             write_csv_rows(out_csv, columns, rows)
+            csv_sha = _file_sha256(out_csv)
         if not options.quiet:
             print(f"[{options.label}] finished: {len(rows)}/{len(tasks)} tasks, {len(errs)} errors"
                   + (f" -> {out_csv}" if complete else " (incomplete: CSV not written)"),
                   file=sys.stderr, flush=True)
         return CampaignResult(os.fspath(out_csv), jpath, len(tasks), skipped, len(pending), len(errs),
-                              complete, time.monotonic() - t_start, rows, errs)
+                              complete, time.monotonic() - t_start, rows, errs, csv_sha)
     finally:
         journal.close()
 

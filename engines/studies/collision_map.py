@@ -19,7 +19,11 @@ with the extra rows last; ``FILE.csv.json`` records every parameter and the
 status; ``FILE.csv.journal`` is the resume record (a killed run started again
 with the same options reruns nothing already finished; different physics with
 the same output is refused unless restart).  Trajectories (optional):
-``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``.
+``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``; asked for
+on a campaign that already ran (some or all encounters journalled without one), the encounters
+whose trajectory file is missing run again (deterministic: the same rows apart from ``wall_s``).
+The sidecar of a complete map records ``n_rows`` and ``csv_sha256`` (the CSV it describes:
+``postproc.efficiency`` refuses a CSV that is not complete or does not match its sidecar).
 
 Table of pairs (:func:`read_table`): a whitespace table, first line a header
 (``i j [options]``), then one pair per line ``i j [--opt value ...]``.
@@ -398,12 +402,18 @@ def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool)
         if pp.job.traj_dir:
             os.makedirs(pp.job.traj_dir, exist_ok=True)
 
+    traj_dir = pp.job.traj_dir
+
+    def missing_trajectory(task) -> bool:    # asked for trajectories of encounters journalled without
+        return not os.path.exists(os.path.join(traj_dir, trajectory_name(task)))
+
     res = run_campaign(pp.tasks, pp.job, pp.out_csv, COLUMNS, pp.meta, pp.job.error_row, options, pool,
-                       on_start=on_start)
+                       on_start=on_start, redo=missing_trajectory if traj_dir else None)
     counts = {}
     for r in res.rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
-    side.update(status="complete" if res.complete else "incomplete", outcome_counts=counts,
+    side.update(status="complete" if res.complete else "incomplete", outcome_counts=counts, n_rows=len(res.rows),
+                csv_sha256=res.csv_sha256,
                 n_errors=res.errors, ran_this_session=res.ran, skipped_from_journal=res.skipped,
                 errors=[{"key": k, "message": (m or "").splitlines()[0] if m else ""}
                         for k, m in sorted(res.error_messages.items())],
