@@ -44,8 +44,26 @@ Intervals:
   (monomer pairs, section 3.1) the bootstrap interval collapses to a point, and
   this is the primary interval.
 
+The primary interval also contains every value the undecided runs allow: it is widened to
+the bracket miss..hit where that is wider (an all-undetermined campaign gives [0, 3/2], never
+a point).
+
+What is read (:func:`load_campaign`, refused with :class:`CampaignFileError`, one line naming
+the file, otherwise):
+
+* a CSV with rows, its sidecar ``FILE.csv.json`` saying ``status: complete`` and matching it
+  (the CSV's checksum and row count where the sidecar records them, grid_n, pair, upstream);
+* a complete grid: every node with the same number of repetitions, no duplicated
+  (ix, iy, rep) row.
+
+``allow_partial`` (``--allow-partial``) reads a campaign that is not complete or does not match
+its sidecar, and an incomplete grid, on purpose; ``allow_duplicates`` (``--allow-duplicates``)
+reads duplicated rows as extra repetitions.  Either is stated in every result (``caveats``)
+and on its first output line.
+
 Command line: ``python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined
-exclude|miss|hit] [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]``.
+exclude|miss|hit] [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]
+[--allow-partial] [--allow-duplicates]``; a file that cannot be read: one line, exit status 2.
 No ``yade`` import: pure numpy/pandas.
 """
 from __future__ import annotations
@@ -53,6 +71,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import glob as _glob
+import hashlib
 import json
 import os
 import sys
@@ -66,9 +85,11 @@ from engines.outputs import atomic_write_text, json_default
 from engines.studies.collision_map import OUTCOMES
 
 __all__ = [
-    "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "EfficiencyResult",
+    "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "CampaignFileError", "EfficiencyResult",
+    "grid_caveats", "sidecar_caveats",
     "load_campaign", "load_campaigns", "expand_paths", "node_weights", "alpha_from_weights",
-    "collision_efficiency", "format_result", "add_campaign_arguments", "parse_campaign_cli", "main",
+    "collision_efficiency", "format_result", "add_campaign_arguments", "parse_campaign_cli", "load_cli_campaigns",
+    "PARTIAL_LABEL", "main",
 ]
 
 #: outcomes that decide nothing: bracketed by the ``undetermined`` policy
@@ -78,8 +99,8 @@ UNDETERMINED_POLICIES = ("exclude", "miss", "hit")
 #: Columns a campaign CSV must have (the rest of the documented columns are optional here).
 REQUIRED_COLUMNS = ("grid_n", "ix", "iy", "outcome")
 
-_INT_COLUMNS = ("grid_n", "ix", "iy", "rep", "steps")
-_FLOAT_COLUMNS = ("x0", "y0", "upstream", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
+_INT_COLUMNS = ("grid_n", "ix", "iy", "rep")
+_FLOAT_COLUMNS = ("x0", "y0", "upstream", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
                   "r_out_i_m", "r_out_j_m", "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w")
 
 
@@ -96,12 +117,15 @@ class Campaign:
     extra: rows outside the grid (``ix < 0``: the deflection runs of
         ``collision_map.py --extra-y0``, x0 = 0, y0 beyond the grid); they never
         enter eq 11 but feed the deflection law (Fig 4b).
+    caveats: what was accepted on purpose (``allow_partial``, ``allow_duplicates``); empty for a
+        complete campaign that matches its sidecar.
     """
 
     df: pd.DataFrame
     meta: dict
     path: str
     extra: pd.DataFrame = None
+    caveats: List[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.extra is None:
@@ -139,46 +163,162 @@ def expand_paths(paths: Union[str, os.PathLike, Iterable]) -> List[str]:
     return out
 
 
-def _read_sidecar(path: str) -> dict:
+class CampaignFileError(ValueError):
+    """A file that is not a readable, complete campaign (the message names the file, one line)."""
+
+
+_PARTIAL_HINT = "--allow-partial (allow_partial) reads it anyway, labelled partial"
+
+
+def _read_sidecar(path: str) -> Optional[dict]:
     side = str(path) + ".json"
-    if os.path.exists(side):
-        with open(side) as fh:
-            return json.load(fh)
-    return {}
+    if not os.path.exists(side):
+        return None
+    try:
+        with open(side, encoding="utf-8") as fh:
+            meta = json.load(fh)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CampaignFileError(f"{side}: unreadable sidecar: {exc}") from None
+    if not isinstance(meta, dict):
+        raise CampaignFileError(f"{side}: the sidecar is not a JSON object")
+    return meta
 
 
-def load_campaign(path: Union[str, os.PathLike]) -> Campaign:
-    """Read one campaign CSV + its sidecar ``path + '.json'``; checks the columns and outcomes."""
-    path = str(path)
-    df = pd.read_csv(path, dtype={"pair_id": str, "i": str, "j": str, "outcome": str})
+def _read_rows(path: str) -> pd.DataFrame:
+    if os.path.isdir(path):
+        raise CampaignFileError(f"{path}: is a directory, not a campaign CSV")
+    if not os.path.exists(path):
+        raise CampaignFileError(f"{path}: no such file")
+    if os.path.getsize(path) == 0:
+        raise CampaignFileError(f"{path}: empty file, not a campaign CSV")
+    try:
+        df = pd.read_csv(path, dtype={"pair_id": str, "i": str, "j": str, "outcome": str})
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CampaignFileError(f"{path}: not a readable CSV ({msg})") from None
     if "strain" not in df.columns and "strain_end" in df.columns:
         df = df.rename(columns={"strain_end": "strain"})
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
-        raise ValueError(f"{path}: missing columns {missing}")
-    df["outcome"] = df["outcome"].str.strip().str.lower()
+        raise CampaignFileError(f"{path}: missing columns {missing} (is it a collision-map CSV?)")
+    if len(df) == 0:
+        raise CampaignFileError(f"{path}: no rows (a header only): the campaign wrote nothing yet")
+    df["outcome"] = df["outcome"].astype(str).str.strip().str.lower()
     bad = sorted(set(df["outcome"]) - set(OUTCOMES))
     if bad:
-        raise ValueError(f"{path}: unknown outcomes {bad} (expected {OUTCOMES})")
+        raise CampaignFileError(f"{path}: unknown outcomes {bad} (expected {OUTCOMES})")
     for c in _INT_COLUMNS:
         if c in df.columns:
-            df[c] = df[c].astype(int)
+            v = pd.to_numeric(df[c], errors="coerce")
+            if v.isna().any() or (v != np.round(v)).any():
+                raise CampaignFileError(f"{path}: column {c!r} has empty or non-integer cells")
+            df[c] = v.astype(int)
     for c in _FLOAT_COLUMNS:
         if c in df.columns:
             df[c] = pd.to_numeric(df[c], errors="coerce")
+    return df
+
+
+def _sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sidecar_caveats(path: str, df: pd.DataFrame, meta: Optional[dict]) -> List[str]:
+    """Why the CSV ``path`` (all its rows ``df``) is not a complete campaign matching its sidecar
+    ``meta`` (empty: it is).  Checked where the sidecar records them: status, the CSV's sha256,
+    the row count, grid_n, pair_id, i, j and upstream."""
+    if meta is None:
+        return [f"no sidecar {path}.json: cannot tell whether the campaign is complete"]
+    out = []
+    status = meta.get("status")
+    if status != "complete":
+        out.append(f"its sidecar says status {status!r}, not 'complete' (an unfinished or restarted campaign)")
+    sha = meta.get("csv_sha256")
+    if sha and sha != _sha256(path):
+        out.append("the CSV is not the one its sidecar describes (checksum differs)")
+    n_rows = meta.get("n_rows", meta.get("n_tasks"))
+    if n_rows is not None and int(n_rows) != len(df):
+        out.append(f"{len(df)} rows, its sidecar records {int(n_rows)}")
+    for k in ("grid_n", "pair_id", "i", "j", "upstream"):
+        if k in meta and k in df.columns and meta[k] is not None:
+            vals = pd.unique(df.loc[df["ix"] >= 0, k] if k == "grid_n" else df[k])
+            same = (np.allclose(vals.astype(float), float(meta[k]), rtol=1e-12, atol=0)
+                    if isinstance(meta[k], (int, float)) else all(str(v) == str(meta[k]) for v in vals))
+            if not same:
+                out.append(f"column {k} = {sorted(map(str, vals))[:3]} differs from its sidecar's {meta[k]!r}")
+    return out
+
+
+def grid_caveats(df: pd.DataFrame, allow_partial: bool = False, allow_duplicates: bool = False,
+                 reps: Optional[int] = None, where: str = "campaign") -> List[str]:
+    """Check the grid rows (ix >= 0) of a campaign: duplicated (ix, iy, rep) rows and an incomplete
+    grid (a node without runs, or nodes with different numbers of repetitions; ``reps``: the
+    number expected, e.g. the sidecar's) are errors (:class:`CampaignFileError`, prefixed by
+    ``where``) unless allowed; returns what was allowed (for the labels)."""
+    df = df[df["ix"] >= 0]
+    n = _grid_n(df)
+    out = []
+    if "rep" in df.columns:
+        dup = df.duplicated(["ix", "iy", "rep"], keep=False)
+        if dup.any():
+            first = df.loc[dup, ["ix", "iy", "rep"]].iloc[0].tolist()
+            what = (f"{int(dup.sum())} rows share their (ix, iy, rep) with another, e.g. {tuple(first)} "
+                    f"(concatenated or repeated campaigns?)")
+            if not allow_duplicates:
+                raise CampaignFileError(f"{where}: {what}; --allow-duplicates (allow_duplicates) reads them "
+                                        f"as extra repetitions")
+            out.append(what + ": read as extra repetitions (allow_duplicates)")
+    per_node = df.groupby(["ix", "iy"]).size()
+    expect = int(reps) if reps else int(per_node.max())
+    problems = []
+    if len(per_node) < n * n:
+        problems.append(f"{len(per_node)} of {n * n} grid nodes have runs")
+    if (per_node != expect).any() and not (allow_duplicates and (per_node >= expect).all()):
+        problems.append(f"repetitions per node range {int(per_node.min())}..{int(per_node.max())}, "
+                        f"expected {expect}")
+    if problems:
+        what = "incomplete grid: " + ", ".join(problems)
+        if not allow_partial:
+            raise CampaignFileError(f"{where}: {what}; {_PARTIAL_HINT}")
+        out.append(what + " (allow_partial)")
+    return out
+
+
+def load_campaign(path: Union[str, os.PathLike], allow_partial: bool = False,
+                  allow_duplicates: bool = False) -> Campaign:
+    """Read one campaign CSV + its sidecar ``path + '.json'`` and check it (module docstring);
+    :class:`CampaignFileError` (one line naming the file) for anything that is not a readable,
+    complete campaign matching its sidecar, unless allowed."""
+    path = str(path)
+    df = _read_rows(path)
+    meta = _read_sidecar(path)
+    caveats = sidecar_caveats(path, df, meta)
+    if caveats and not allow_partial:
+        raise CampaignFileError(f"{path}: " + "; ".join(caveats) + f"; {_PARTIAL_HINT}")
+    caveats = [c + " (allow_partial)" for c in caveats]
     if "rep" not in df.columns:
         df["rep"] = df.groupby(["ix", "iy"]).cumcount()
-    meta = _read_sidecar(path)
     off_grid = df["ix"] < 0
     extra = df[off_grid].reset_index(drop=True)
     df = df[~off_grid].reset_index(drop=True)
-    _grid_n(df)  # validates
-    return Campaign(df=df, meta=meta, path=path, extra=extra)
+    if len(df) == 0:
+        raise CampaignFileError(f"{path}: no grid rows (only ix = -1 extra runs)")
+    try:
+        caveats += grid_caveats(df, allow_partial, allow_duplicates, (meta or {}).get("reps"), where=path)
+    except CampaignFileError:
+        raise
+    except ValueError as exc:       # _grid_n
+        raise CampaignFileError(f"{path}: {exc}") from None
+    return Campaign(df=df, meta=meta or {}, path=path, extra=extra, caveats=caveats)
 
 
-def load_campaigns(paths) -> List[Campaign]:
+def load_campaigns(paths, allow_partial: bool = False, allow_duplicates: bool = False) -> List[Campaign]:
     """``load_campaign`` for each file of ``expand_paths(paths)``."""
-    return [load_campaign(p) for p in expand_paths(paths)]
+    return [load_campaign(p, allow_partial, allow_duplicates) for p in expand_paths(paths)]
 
 
 def _grid_n(df: pd.DataFrame) -> int:
@@ -287,7 +427,10 @@ class EfficiencyResult:
     n_runs, counts (per outcome), n_undetermined, n_error, grid_n, n_nodes, n_nodes_with_data,
     n_nodes_no_weight (nodes whose omega is undefined, counted as 0), reps_min, reps_max,
     hit_on_grid_edge (a cell with omega > 0 touches x = 1 or y = 1: the grid may be too
-    small), undetermined (policy), level, n_boot, seed, notes (method, in words).
+    small), undetermined (policy), level, n_boot, seed, notes (method, in words),
+    ci_widened_to_undecided (the primary interval was widened to the miss..hit bracket),
+    caveats (what was read on purpose although the campaign is partial or has duplicated
+    rows: such a result is labelled wherever it is printed).
     """
 
     alpha: float
@@ -318,6 +461,8 @@ class EfficiencyResult:
     seed: Optional[int]
     notes: List[str] = field(default_factory=list)
     source: Optional[str] = None
+    ci_widened_to_undecided: bool = False
+    caveats: List[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -354,12 +499,16 @@ def _bootstrap(df: pd.DataFrame, n: int, undetermined: str, n_boot: int, seed, l
 
 
 def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000,
-                         seed: Optional[int] = 0, level: float = 0.95) -> EfficiencyResult:
+                         seed: Optional[int] = 0, level: float = 0.95, allow_partial: bool = False,
+                         allow_duplicates: bool = False) -> EfficiencyResult:
     """Collision efficiency alpha_ij, eq 11, of one campaign (Campaign or DataFrame).
 
     undetermined: "exclude" (default; out of the node's denominator), "miss" or "hit".
     n_boot: bootstrap resamples over repetitions (0 switches the bootstrap off);
     seed: of the bootstrap; level: of the intervals (0.95).
+    allow_partial, allow_duplicates: for a DataFrame, accept an incomplete grid / duplicated
+    (ix, iy, rep) rows (:func:`grid_caveats`; a Campaign was checked by :func:`load_campaign`
+    and carries its caveats).
     """
     _check_policy(undetermined)
     if not 0.0 < level < 1.0:
@@ -367,6 +516,10 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
     df = _as_df(data)
     if len(df) == 0:
         raise ValueError("empty campaign")
+    if isinstance(data, Campaign):
+        caveats = list(data.caveats)
+    else:
+        caveats = grid_caveats(df, allow_partial, allow_duplicates, where="campaign DataFrame")
     n = _grid_n(df)
     w = node_weights(df, undetermined)
     alpha = alpha_from_weights(w["omega"], w["y_c"], n)
@@ -411,6 +564,16 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
         lo, hi = b_lo, b_hi
     else:
         lo, hi = g_lo, g_hi
+    widened = a_miss < lo or a_hit > hi        # every value the undecided runs allow
+    if widened:
+        lo, hi = min(lo, a_miss), max(hi, a_hit)
+        notes.append(f"interval widened to contain the undecided bracket miss..hit "
+                     f"[{a_miss:.4f}, {a_hit:.4f}]")
+    if counts["aggregated"] + counts["missed"] == 0:
+        notes.append("WARNING: no encounter was decided (all undetermined or error): alpha is not "
+                     "determined by this campaign")
+    for c in caveats:
+        notes.append("CAVEAT: " + c)
     return EfficiencyResult(
         alpha=alpha, ci_low=lo, ci_high=hi, interval=interval,
         bootstrap_low=b_lo, bootstrap_high=b_hi, grid_low=g_lo, grid_high=g_hi,
@@ -421,18 +584,25 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
         reps_min=reps_min, reps_max=reps_max, hit_on_grid_edge=edge, undetermined=undetermined,
         level=level, n_boot=int(n_boot), seed=seed, notes=notes,
         source=data.path if isinstance(data, Campaign) else None,
+        ci_widened_to_undecided=widened, caveats=caveats,
     )
 
 
+PARTIAL_LABEL = "  [PARTIAL campaign, read on purpose: see CAVEAT]"
+
+
 def format_result(r: EfficiencyResult) -> str:
-    """Human-readable lines; the first is ``alpha = 0.xxxx``."""
+    """Human-readable lines; the first is ``alpha = 0.xxxx`` (followed by :data:`PARTIAL_LABEL` when the
+    result has caveats)."""
     pct = f"{100 * r.level:g} %"
     if r.interval == "bootstrap":
         what = (f"bootstrap {pct} over repetitions, {r.n_boot} resamples, seed {r.seed}")
     else:
         what = f"grid discretisation, boundary-cell bound, {r.n_boundary_cells} boundary cells"
+    if r.ci_widened_to_undecided:
+        what += "; widened to the undecided bracket"
     lines = [
-        f"alpha = {r.alpha:.4f}",
+        f"alpha = {r.alpha:.4f}" + (PARTIAL_LABEL if r.caveats else ""),
         f"  interval = [{r.ci_low:.4f}, {r.ci_high:.4f}] ({what})",
     ]
     if r.interval == "bootstrap":
@@ -446,7 +616,7 @@ def format_result(r: EfficiencyResult) -> str:
                  + f" (n_runs={r.n_runs}, grid {r.grid_n}x{r.grid_n}, reps/node {r.reps_min}"
                  + (f"..{r.reps_max}" if r.reps_max != r.reps_min else "") + ")")
     for note in r.notes:
-        if note.startswith("WARNING") or "without a defined omega" in note:
+        if note.startswith(("WARNING", "CAVEAT")) or "without a defined omega" in note:
             lines.append("  " + note)
     return "\n".join(lines)
 
@@ -459,6 +629,20 @@ def add_campaign_arguments(p: argparse.ArgumentParser, n_boot: int = 2000) -> No
                    help="treatment of undetermined (and error) runs in omega (default: exclude)")
     p.add_argument("--n-boot", type=int, default=n_boot, help=f"bootstrap resamples (default {n_boot}; 0: off)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    p.add_argument("--allow-partial", action="store_true",
+                   help="read a campaign that is not complete or does not match its sidecar, or an incomplete "
+                        "grid, on purpose (results labelled PARTIAL)")
+    p.add_argument("--allow-duplicates", action="store_true",
+                   help="read duplicated (ix, iy, rep) rows as extra repetitions (results labelled)")
+
+
+def load_cli_campaigns(prog: str, args, files: Sequence[str]) -> Optional[List[Campaign]]:
+    """The campaigns of a post-processing command line, or None after a one-line error on stderr."""
+    try:
+        return [load_campaign(f, args.allow_partial, args.allow_duplicates) for f in files]
+    except CampaignFileError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return None
 
 
 def parse_campaign_cli(parser: argparse.ArgumentParser, argv: Optional[Sequence[str]]):
@@ -467,7 +651,8 @@ def parse_campaign_cli(parser: argparse.ArgumentParser, argv: Optional[Sequence[
     args = parser.parse_args(argv)
     files = expand_paths(args.files)
     if not files:
-        print("no campaign files", file=sys.stderr)
+        prog = parser.prog.split()[-1].rsplit(".", 1)[-1]        # efficiency, figures
+        print(f"{prog}: error: no campaign files match {' '.join(args.files)!r}", file=sys.stderr)
     return args, files
 
 
@@ -484,13 +669,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args, files = parse_campaign_cli(build_parser(), argv)
     if not files:
         return 2
+    camps = load_cli_campaigns("efficiency", args, files)
+    if camps is None:
+        return 2
     results = []
-    for k, f in enumerate(files):
-        r = collision_efficiency(load_campaign(f), undetermined=args.undetermined,
+    for k, c in enumerate(camps):
+        r = collision_efficiency(c, undetermined=args.undetermined,
                                  n_boot=args.n_boot, seed=args.seed, level=args.level)
         if k:
             print()
-        print(f)
+        print(c.path)
         print(format_result(r))
         results.append(r.to_dict())
     if args.json:

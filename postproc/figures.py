@@ -42,7 +42,7 @@ from scipy import stats  # noqa: E402
 from engines.outputs import atomic_write_text, write_sidecar  # noqa: E402
 
 from .efficiency import (Campaign, add_campaign_arguments, collision_efficiency, expand_paths,  # noqa: E402
-                         load_campaign, node_weights, parse_campaign_cli)
+                         load_campaign, load_cli_campaigns, node_weights, parse_campaign_cli)
 
 __all__ = ["FigureOutput", "Trajectory", "PowerLawFit", "load_trajectories", "is_monomer_pair",
            "collision_map_figure", "trajectories_figure", "deflection_table", "fit_power_law",
@@ -112,11 +112,13 @@ def collision_map_figure(campaign: Campaign, png: str, undetermined: str = "excl
     ax.set_aspect("equal")
     ax.set_xlabel(r"$x / (R_{out,i} + R_{out,j})$")
     ax.set_ylabel(r"$y / (R_{out,i} + R_{out,j})$")
-    res = collision_efficiency(df, undetermined=undetermined, n_boot=n_boot, seed=seed)
+    res = collision_efficiency(campaign, undetermined=undetermined, n_boot=n_boot, seed=seed)
     pair = str(df["pair_id"].iloc[0]) if "pair_id" in df.columns else os.path.basename(campaign.path)
     title = pair
     if show_alpha:
         title += f"\n$\\alpha$ = {res.alpha:.3f} [{res.ci_low:.3f}, {res.ci_high:.3f}] ({res.interval})"
+        if res.caveats:
+            title += " PARTIAL"
     ax.set_title(title, fontsize=9)
     params = {
         "figure": "collision map (Fig 3)",
@@ -413,8 +415,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args, files = parse_campaign_cli(build_parser(), argv)
     if not files:
         return 2
+    camps = load_cli_campaigns("figures", args, files)
+    if camps is None:
+        return 2
     os.makedirs(args.out, exist_ok=True)
-    camps = [load_campaign(f) for f in files]
     for c in camps:
         stem = os.path.splitext(os.path.basename(c.path))[0]
         o = collision_map_figure(c, os.path.join(args.out, f"{stem}_map.png"),

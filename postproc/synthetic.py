@@ -91,12 +91,14 @@ def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,
 
 
 def write_campaign(path: str, df: pd.DataFrame, meta: Optional[dict] = None) -> str:
-    """Write ``path`` and its sidecar ``path + '.json'``; returns path."""
+    """Write ``path`` and its sidecar ``path + '.json'`` (``status`` "complete" and ``n_rows``
+    unless ``meta`` says otherwise); returns path."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     df.to_csv(path, index=False)
     if meta is None:
         meta = default_meta(int(df["grid_n"].iloc[0]), int(df["rep"].max()) + 1,
                             float(df["upstream"].iloc[0]))
+    meta = {"status": "complete", "n_rows": len(df), **meta}
     write_sidecar(path, meta)
     return path
 

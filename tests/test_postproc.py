@@ -76,7 +76,7 @@ def test_node_weights_full_grid_and_centres():
     assert row["x_c"] == pytest.approx(1.5 / 4) and row["y_c"] == pytest.approx(2.5 / 4)
     empty = w[(w["ix"] == 3) & (w["iy"] == 3)].iloc[0]
     assert empty["n_runs"] == 0 and np.isnan(empty["omega"]) and not empty["has_data"]
-    assert eff.collision_efficiency(df, n_boot=0).n_nodes_no_weight == 1
+    assert eff.collision_efficiency(df, n_boot=0, allow_partial=True).n_nodes_no_weight == 1
 
 
 # --------------------------------------------------------------------------- undetermined
