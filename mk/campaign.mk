@@ -1,5 +1,6 @@
 # Collision maps (paper sec 2.3): one pair, or every pair of a table.  Resumable: a killed
 # run started again with the same options reruns nothing already finished (OUT/.../*.csv.journal).
+# The script creates its output folders once its inputs are valid (a bad option leaves nothing).
 #
 #   make map I=monomer J=rod:3 [GRID_N=20] [REPS=4] [SEED=0] [ARGS="--extra-y0 1.5,2"]
 #        -> $(OUT)/map/<pair_id>.csv (+ .json sidecar, .journal)
@@ -31,12 +32,10 @@ map: setup
 	@if [ -z "$(I)" ] || [ -z "$(J)" ]; then \
 	  echo "usage: make map I=<aggregate i> J=<aggregate j> [GRID_N=20] [REPS=4] [JOBS=K] [EXECUTOR=local|mpi|serial] [ARGS=...]" >&2; \
 	  echo "       aggregates: monomer, doublet, rod:N, tetrahedron, or an aggregate CSV file" >&2; exit 2; fi
-	@mkdir -p $(OUT)/map
 	$(CAMPAIGN_CMD) --i '$(I)' --j '$(J)' --out-dir $(OUT)/map $(CAMPAIGN_OPTS)
 
 campaign: setup
 	@if [ -z "$(TABLE)" ]; then \
 	  echo "usage: make campaign TABLE=<pairs table> [JOBS=K] [EXECUTOR=local|mpi|serial] [ARGS=...]" >&2; \
 	  echo "       table: a header line 'i j options', then one 'i j [--opt value ...]' per line" >&2; exit 2; fi
-	@mkdir -p $(OUT)/campaign
 	$(CAMPAIGN_CMD) --table '$(TABLE)' --out-dir $(OUT)/campaign $(CAMPAIGN_OPTS)

@@ -1,6 +1,7 @@
 """Tests of engines.campaign (resume, determinism, errors, executors), engines.studies.collision_map and
 yade_scripts/collision_map.py."""
 import csv
+import hashlib
 import json
 import os
 import shutil
@@ -15,6 +16,7 @@ import pytest
 
 from engines.campaign import (CampaignError, CampaignOptions, Journal, Progress, journal_path, read_journal,
                               run_campaign, task_rng)
+from engines.outputs import write_sidecar
 from engines.studies import collision_map as cm
 from engines.studies.collision_map import encounter_grid
 from fakes import FAKE_COLUMNS, FakeJob, fake_error_row, fake_tasks
@@ -147,6 +149,51 @@ def test_foreign_parameters_refused_then_restart(tmp_path):
     assert r.ran == 4 and os.path.exists(journal_path(out) + ".old")
 
 
+class _InterruptAt:
+    """Task function: a FakeJob row, KeyboardInterrupt (Ctrl-C) at the given task key."""
+
+    def __init__(self, key, seed=1):
+        self.key, self.job = key, FakeJob(seed=seed)
+
+    def __call__(self, task):
+        if task.key == self.key:
+            raise KeyboardInterrupt
+        return self.job(task)
+
+
+def test_restart_moves_the_old_csv_aside_with_the_journal(tmp_path):
+    """Issue 11 item 4: a restarted campaign (other parameters) interrupted before it finishes leaves
+    no old CSV beside its new journal; the old CSV and its sidecar are kept as .old."""
+    out = tmp_path / "r.csv"
+    tasks = fake_tasks(2, 1)
+    run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    write_sidecar(str(out), {"status": "complete", "gamma": 10})
+    old_csv = out.read_text()
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(tasks, _InterruptAt("g0001.0000.000"), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
+                     fake_error_row, opts(executor="serial", restart=True))
+    assert not out.exists()
+    assert (tmp_path / "r.csv.old").read_text() == old_csv
+    assert json.load(open(tmp_path / "r.csv.old.json"))["gamma"] == 10
+    assert os.path.exists(journal_path(out) + ".old")
+    r = run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2}, fake_error_row,
+                     opts(executor="serial"))
+    assert r.complete and r.skipped == 2 and r.csv_sha256 == hashlib.sha256(out.read_bytes()).hexdigest()
+
+
+def test_redo_reruns_journalled_tasks_missing_an_output(tmp_path):
+    """Issue 11 item 14 (generic part): outputs asked for after the tasks ran (trajectories) make
+    those tasks run again, with the same rows; tasks with the output are not rerun."""
+    out, count = tmp_path / "o.csv", tmp_path / "count.txt"
+    tasks = fake_tasks(2, 1)
+    run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    before = read_csv(out)
+    r = run_campaign(tasks, FakeJob(seed=1, count_file=str(count)), out, FAKE_COLUMNS, META, fake_error_row,
+                     opts(executor="serial"), redo=lambda t: t.ix == 1)
+    assert (r.skipped, r.ran) == (2, 2) and sorted(lines(count)) == ["g0001.0000.000", "g0001.0001.000"]
+    assert read_csv(out) == before
+
+
 def test_journal_is_locked_while_open(tmp_path):
     jp = str(tmp_path / "x.csv.journal")
     j = Journal(jp, META)
@@ -277,21 +324,38 @@ def cli(*args, timeout=120):
     return subprocess.run([PY, SCRIPT, *args], env=ENV, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-def test_cli_refuses_bad_inputs_before_any_work(tmp_path):
-    out = tmp_path / "bad.csv"
-    r = cli("--i", "monomer", "--j", str(tmp_path / "missing.csv"), "--out", str(out))
-    assert r.returncode == 2 and "neither a builtin" in r.stderr
-    broken = tmp_path / "broken.csv"
-    broken.write_text("x,y,z,radius\n0,0,0,5e-7\n2e-7,0,0,5e-7\n")      # overlapping spheres
-    r = cli("--i", "monomer", "--j", str(broken), "--out", str(out))
-    assert r.returncode == 2 and "overlap" in r.stderr
-    table = tmp_path / "pairs.txt"
-    table.write_text("i j options\nmonomer monomer\nmonomer nosuch:agg --reps 2\n")
-    r = cli("--table", str(table), "--out-dir", str(tmp_path / "camp"))
-    assert r.returncode == 2 and "pairs.txt:3" in r.stderr
-    r = cli("--i", "monomer", "--j", "monomer", "--grid-n", "0", "--out", str(out))
-    assert r.returncode == 2
-    assert not out.exists() and not os.path.exists(journal_path(out)) and not (tmp_path / "camp").exists()
+#: (description, argv of collision_map.py, expected message): run in a folder holding broken.csv
+#: (overlapping spheres) and pairs.txt (a bad row 3); nothing may be written (collected for the docs)
+BAD_INPUTS = [
+    ("aggregate file that does not exist", ["--j", "missing.csv", "--out", "bad.csv"], "neither a builtin"),
+    ("aggregate with overlapping spheres", ["--j", "broken.csv", "--out", "bad.csv"], "overlap"),
+    ("bad row in a table of pairs", ["--table", "pairs.txt", "--out-dir", "camp"], "pairs.txt:3"),
+    ("grid of 0 nodes", ["--grid-n", "0", "--out", "bad.csv"], "--grid-n must be >= 1, got 0"),
+    ("extra run beyond the grid's range", ["--extra-y0", "2e6", "--out", "bad.csv"],
+     "--extra-y0 values must be in (0, 1e6) (units of R_out,i + R_out,j), got [2000000.0]"),
+    ("negative progress interval", ["--progress-interval", "-1", "--out-dir", "camp"],
+     "progress_interval_s must be >= 0, got -1.0"),
+    ("no output", ["--grid-n", "2"], "--out FILE.csv or --out-dir DIR is required"),
+]
+
+
+@pytest.mark.parametrize("what, argv, message", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
+def test_cli_refuses_bad_inputs_before_any_work(tmp_path, what, argv, message):
+    (tmp_path / "broken.csv").write_text("x,y,z,radius\n0,0,0,5e-7\n2e-7,0,0,5e-7\n")
+    (tmp_path / "pairs.txt").write_text("i j options\nmonomer monomer\nmonomer nosuch:agg --reps 2\n")
+    before = sorted(os.listdir(tmp_path))
+    r = subprocess.run([PY, SCRIPT, *argv], env=ENV, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert r.stderr.startswith("collision_map.py: error: ") and len(r.stderr.strip().splitlines()) == 1
+    assert sorted(os.listdir(tmp_path)) == before            # no CSV, journal or folder left behind
+
+
+def test_make_map_with_a_bad_option_leaves_no_folder(tmp_path):
+    """Issue 11 item 14: the script validates and creates its output folder, not make."""
+    r = subprocess.run(["make", "-s", "--no-print-directory", "map", "I=monomer", "J=monomer", f"OUT={tmp_path}",
+                        "ARGS=--progress-interval -1"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "progress_interval_s must be >= 0" in r.stderr
+    assert os.listdir(tmp_path) == []
 
 
 def test_columns_and_outcomes_have_one_definition():
@@ -370,6 +434,9 @@ def test_cli_tiny_real_campaign(tmp_path):
     for k in ("seed", "grid_n", "reps", "upstream", "version", "config", "model", "status", "columns"):
         assert k in side, k
     assert side["reps"] == 1 and side["grid_n"] == 2 and side["status"] == "complete"
+    assert side["n_rows"] == 4 and side["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
+    from postproc import efficiency
+    assert efficiency.load_campaign(out).caveats == []
     assert side["model"]["sd_level"] == side["config"]["hydro"]["level"]
     assert "vdw_cutoff_m" in side["model"] and "retardation" in side["model"]
     traj = sorted(os.listdir(str(out) + ".traj"))
@@ -384,6 +451,25 @@ def test_cli_tiny_real_campaign(tmp_path):
     r3 = cli("--i", "monomer", "--j", "monomer", "--grid-n", "2", "--out", str(out), "--shear-rate", "20")
     assert r3.returncode == 2 and "different parameters" in r3.stderr
     assert open(str(out) + ".json").read() == side_text and read_csv(out) == before   # refused: untouched
+
+
+@pytest.mark.yade
+def test_cli_trajectories_asked_for_after_the_campaign(tmp_path):
+    """Issue 11 item 14: --trajectories on a finished map runs the encounters again (same rows) and
+    writes their trajectories, rather than nothing under a sidecar that names the folder."""
+    if not _yade_works():
+        pytest.skip("engines.yade.runs cannot be imported here (yade missing)")
+    out = tmp_path / "t.csv"
+    base = ("--i", "monomer", "--j", "monomer", "--grid-n", "2", "--out", str(out), "--jobs", "2")
+    assert cli(*base).returncode == 0
+    before = read_csv(out)
+    r = cli(*base, "--trajectories", timeout=300)
+    assert r.returncode == 0 and "4 to run" in r.stderr, r.stderr
+    traj = str(out) + ".traj"
+    assert sorted(os.listdir(traj)) == ["ix0_iy0_rep0.csv", "ix0_iy1_rep0.csv", "ix1_iy0_rep0.csv", "ix1_iy1_rep0.csv"]
+    assert read_csv(out) == before and json.load(open(str(out) + ".json"))["trajectories"] == traj
+    r = cli(*base, "--trajectories")
+    assert r.returncode == 0 and "4 already" in r.stderr
 
 
 @pytest.mark.yade
