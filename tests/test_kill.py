@@ -6,6 +6,7 @@ Fake campaigns (tests/fakes.py, no physics) for the executors; the real collisio
 """
 import csv
 import fcntl
+import importlib.util
 import json
 import os
 import random
@@ -176,13 +177,7 @@ def test_lock_of_a_running_campaign_names_it(tmp_path):
 # ---------------------------------------------------------------------------- MPI executor
 
 def _mpi_ok():
-    if shutil.which("mpiexec") is None:
-        return False
-    try:
-        import mpi4py  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return shutil.which("mpiexec") is not None and importlib.util.find_spec("mpi4py") is not None
 
 
 @pytest.mark.skipif(not _mpi_ok(), reason="mpiexec (openmpi-bin) or mpi4py is not installed")
