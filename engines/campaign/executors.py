@@ -80,10 +80,14 @@ def terminate_as_interrupt():
     """Within the block SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt) in the
     main thread, so a campaign stopped by a batch system or a closed terminal ends like Ctrl-C:
     journal closed, workers killed.  The previous handlers are restored on exit.  For scripts
-    (a library call never installs signal handlers behind its caller's back)."""
+    (a library call never installs signal handlers behind its caller's back).  Outside the main
+    thread it does nothing."""
     def handler(signum, frame):
         raise Terminated(signum)
 
+    if threading.current_thread() is not threading.main_thread():   # signals go to the main thread only
+        yield
+        return
     old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         yield
