@@ -1,0 +1,189 @@
+"""The adaptive stratified estimator of alpha (postproc/estimator.py) on synthetic capture regions
+with known alpha: coverage of its interval, cost against the grid, bracket, retirement, validation.
+
+Synthetic maps (no physics): outcomes are a function of the start point (x0, y0) (units of
+R_out,i + R_out,j) and, for the orientation-dependent map, of j's orientation.  Exact alpha =
+3 int y omega dA over [0, 1]^2.  The grid reference is ``postproc.synthetic`` + ``postproc.efficiency``
+(the same hit probability at the nodes).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from postproc import efficiency as eff
+from postproc import estimator as est
+from postproc import synthetic as syn
+
+
+# --------------------------------------------------------------------------- synthetic maps
+def disk(r):
+    """omega = 1 inside x^2 + y^2 < r^2 (r <= 1): alpha = r^3."""
+    def run(b):
+        return np.where(b.x0 ** 2 + b.y0 ** 2 < r * r, "aggregated", "missed")
+    return run, r ** 3, lambda x, y: (x * x + y * y < r * r).astype(float)
+
+
+def ellipse(a, b):
+    """omega = 1 inside (x/a)^2 + (y/b)^2 < 1 (a, b <= 1): alpha = 3 int y dA = a b^2."""
+    def run(s):
+        return np.where((s.x0 / a) ** 2 + (s.y0 / b) ** 2 < 1, "aggregated", "missed")
+    return run, a * b * b, lambda x, y: ((x / a) ** 2 + (y / b) ** 2 < 1).astype(float)
+
+
+def oriented(r0, eps):
+    """Capture radius r0 (1 + eps (n_z^2 - 1/3)) with n = R(q_j) e_x (an elongated j whose cross
+    section depends on its orientation): alpha = E[r^3] = r0^3 (1 + 3 eps^2 E[w^2] + eps^3 E[w^3]),
+    w = u^2 - 1/3, u uniform on [-1, 1]; omega(rho) = 1 - sqrt(t), t = (rho/r0 - 1)/eps + 1/3."""
+    def run(b):
+        nz = Rotation.from_quat(b.quat_j).apply([1.0, 0.0, 0.0])[:, 2]
+        return np.where(np.hypot(b.x0, b.y0) < r0 * (1 + eps * (nz ** 2 - 1 / 3)), "aggregated", "missed")
+    ew2, ew3 = 1 / 5 - 1 / 9, 1 / 7 - 1 / 5 + 1 / 9 - 1 / 27
+    alpha = r0 ** 3 * (1 + 3 * eps ** 2 * ew2 + eps ** 3 * ew3)
+
+    def p_hit(x, y):
+        t = (np.hypot(x, y) / r0 - 1) / eps + 1 / 3
+        return np.where(t <= 1, 1 - np.sqrt(np.clip(t, 0, 1)), 0.0)
+    return run, alpha, p_hit
+
+
+def covers(r, alpha):
+    return r.ci_low <= alpha <= r.ci_high
+
+
+def grid_reference(p_hit, reps):
+    """The grid's alpha and interval (20 x 20 x reps, as collision_map.py writes it)."""
+    return eff.collision_efficiency(syn.synthetic_campaign(grid_n=20, reps=reps, p_hit=p_hit, seed=1), n_boot=2000)
+
+
+def test_oriented_map_alpha_is_exact():
+    run, alpha, p_hit = oriented(0.6, 0.3)
+    rng = np.random.default_rng(0)
+    n = 400_000
+    x, y = rng.random(n), np.sqrt(rng.random(n))       # density 2y on the square: alpha = 1.5 E[omega]
+    q = Rotation.random(n, random_state=rng).as_quat()
+    b = est.SampleBatch(np.arange(n), 0, x, y, q, q, (), x, y)
+    mc = 1.5 * np.mean(run(b) == "aggregated")
+    assert mc == pytest.approx(alpha, abs=4 * 1.5 * 0.5 / np.sqrt(n))
+    assert 1.5 * np.mean(p_hit(x, y)) == pytest.approx(alpha, abs=4 * 1.5 * 0.5 / np.sqrt(n))
+
+
+# --------------------------------------------------------------------------- coverage and cost
+@pytest.mark.parametrize("shape", ["disk", "ellipse"])
+def test_orientation_free_covers_and_costs_a_third_of_the_grid(shape):
+    # two monomers: the outcome is a function of the start point; 1 encounter per node on the grid
+    run, alpha, p_hit = disk(0.651) if shape == "disk" else ellipse(0.85, 0.55)
+    g = grid_reference(p_hit, reps=1)
+    hw = (g.ci_high - g.ci_low) / 2
+    seeds = 200
+    cover, n_used = 0, []
+    for s in range(seeds):
+        r = est.run_estimator(run, est.EstimatorParams.orientation_free(target_half_width=hw, seed=s))
+        cover += r.ci_low <= alpha <= r.ci_high
+        n_used.append(r.n_encounters)
+        assert r.reached_target
+    # measured (docs/paper_results.md): disk 0.98 coverage, 111 encounters of 400; ellipse 1.00, 103
+    assert cover / seeds >= 0.93
+    assert np.mean(n_used) <= g.n_runs / 3
+
+
+def test_orientation_dependent_covers_at_a_fixed_budget():
+    run, alpha, _ = oriented(0.6, 0.6)
+    seeds = 200
+    cover = sum(covers(est.run_estimator(run, est.EstimatorParams(max_encounters=500, seed=s)), alpha)
+                for s in range(seeds))
+    # measured: 0.97 (conservative: the shrunk variance of strata whose samples all agree)
+    assert cover / seeds >= 0.93
+
+
+def test_orientation_dependent_against_the_grid():
+    # a fuzzy capture boundary (orientation variance everywhere in a band): the estimator reaches
+    # the grid's width with fewer encounters than the grid, but not with a third (recorded in
+    # docs/paper_results.md: about 1350 of 1600 for eps = 0.3)
+    run, alpha, p_hit = oriented(0.6, 0.3)
+    g = grid_reference(p_hit, reps=4)
+    hw = (g.ci_high - g.ci_low) / 2
+    res = [est.run_estimator(run, est.EstimatorParams(target_half_width=hw, seed=s)) for s in range(10)]
+    assert np.mean([r.n_encounters for r in res]) < g.n_runs
+    assert sum(covers(r, alpha) for r in res) >= 8
+
+
+# --------------------------------------------------------------------------- the estimate
+def test_flux_weights_partition_the_square_flux():
+    s = est.initial_strata(7)
+    assert s.weight.sum() == pytest.approx(1.5, abs=1e-12)   # square flux 1/2 over the quarter disc's 1/3
+
+
+def test_all_hit_and_all_miss_are_exact():
+    for outcome, expected in (("aggregated", 1.5), ("missed", 0.0)):
+        r = est.run_estimator(lambda b: [outcome] * len(b), est.EstimatorParams(strata=3, max_encounters=18,
+                                                                                  retire=False))
+        assert r.alpha == pytest.approx(expected, abs=1e-12)
+        assert r.n_encounters == 18
+        assert r.ci_low < r.alpha or expected == 0.0     # a stratum of agreeing samples keeps a variance
+
+
+def test_undetermined_bracket_and_policies():
+    rng = np.random.default_rng(3)
+
+    def run(b):
+        hit = b.x0 ** 2 + b.y0 ** 2 < 0.5
+        und = rng.random(len(b)) < 0.2
+        return np.where(und, "undetermined", np.where(hit, "aggregated", "missed"))
+    res = {pol: est.run_estimator(run, est.EstimatorParams(strata=4, max_encounters=200, undetermined=pol, seed=1))
+           for pol in ("exclude", "miss", "hit")}
+    r = res["exclude"]
+    assert r.counts["undetermined"] > 0
+    assert r.bracket_low <= r.ci_low and r.ci_high <= r.bracket_high
+    assert res["miss"].alpha < r.alpha < res["hit"].alpha
+    # the bracket is computed from the same samples: recompute it from the stored samples
+    again = est.estimate(est.strata_from_records(est.strata_records(r)), r.samples["x0"], r.samples["y0"],
+                         r.samples["outcome"], undetermined="exclude")
+    assert again.alpha == pytest.approx(r.alpha, abs=1e-15)
+    assert (again.bracket_low, again.bracket_high) == pytest.approx((r.bracket_low, r.bracket_high), abs=1e-15)
+
+
+def test_retirement_is_stated_and_bounded():
+    run, alpha, _ = disk(0.4)
+    r = est.run_estimator(run, est.EstimatorParams(max_encounters=400, seed=2))
+    assert r.n_retired > 0
+    assert r.retired_weight > 0 and r.retired_upper > 0
+    assert any(n.startswith("ASSUMPTION") for n in r.notes)
+    st = r.strata
+    assert (st.loc[st["retired"], "n_aggregated"] == 0).all()
+    assert (st.loc[st["retired"], "n"] == 2).all()        # nothing spent on them after the pilot
+    r_off = est.run_estimator(run, est.EstimatorParams(max_encounters=400, seed=2, retire=False))
+    assert r_off.n_retired == 0 and not any(n.startswith("ASSUMPTION") for n in r_off.notes)
+
+
+def test_refinement_spends_on_mixed_strata():
+    run, _, _ = disk(0.651)
+    r = est.run_estimator(run, est.EstimatorParams.orientation_free(max_encounters=300, seed=0))
+    st = r.strata
+    area = (st["x_hi"] - st["x_lo"]) * (st["y_hi"] - st["y_lo"])
+    cut = st["depth"] >= 1
+    assert cut.any()                                  # mixed strata were cut ...
+    density = lambda m: st.loc[m, "n"].sum() / area[m].sum()   # noqa: E731
+    assert density(cut) > 2 * density(~cut & ~st["retired"])    # ... and got the encounters
+
+
+def test_same_seed_same_design_and_result():
+    run, _, _ = oriented(0.6, 0.3)
+    a = est.run_estimator(run, est.EstimatorParams(max_encounters=300, seed=5))
+    b = est.run_estimator(run, est.EstimatorParams(max_encounters=300, seed=5))
+    assert a.alpha == b.alpha and a.n_encounters == b.n_encounters
+    assert a.samples.equals(b.samples)
+
+
+def test_bad_callback_and_params_are_refused():
+    with pytest.raises(ValueError, match="unknown outcomes"):
+        est.run_estimator(lambda b: ["hit"] * len(b), est.EstimatorParams(strata=2, max_encounters=8))
+    with pytest.raises(ValueError, match="returned 1 outcomes"):
+        est.run_estimator(lambda b: ["missed"], est.EstimatorParams(strata=2, max_encounters=8))
+    with pytest.raises(ValueError, match="pilot must be >= 2"):
+        est.EstimatorParams(pilot=1)
+    with pytest.raises(ValueError, match="must cover the pilot"):
+        est.EstimatorParams(strata=10, max_encounters=50)
+    with pytest.raises(ValueError, match="undetermined must be"):
+        est.EstimatorParams(undetermined="ignore")
