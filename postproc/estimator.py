@@ -59,7 +59,7 @@ from scipy.stats import norm
 from engines.studies.collision_map import OUTCOMES
 
 __all__ = ["EstimatorParams", "SampleBatch", "Strata", "EstimatorResult", "flux_weight", "initial_strata",
-           "run_estimator", "estimate", "outcome_codes", "strata_records", "strata_from_records", "ESTIMATOR_NAME"]
+           "run_estimator", "estimate", "outcome_codes", "strata_records", "strata_from_records", "estimate_from_files", "ESTIMATOR_NAME"]
 
 ESTIMATOR_NAME = "adaptive-stratified"
 UNDETERMINED_POLICIES = ("exclude", "miss", "hit")
@@ -523,3 +523,22 @@ def run_estimator(run: Callable[[SampleBatch], Sequence[str]], params: Estimator
         do(add)
     return estimate(strata, xs, ys, _decode(codes), level=p.level, undetermined=p.undetermined,
                     target_half_width=p.target_half_width, n_stages=stage, prior=p.prior)
+
+
+def estimate_from_files(path: str, undetermined: Optional[str] = None) -> EstimatorResult:
+    """The estimate of an adaptive map CSV (``engines.studies.adaptive_map``) from its rows and its
+    sidecar's strata (``path + '.json'``); undetermined: the policy (default: the one it ran with)."""
+    import json
+    import os
+    side = str(path) + ".json"
+    if not os.path.exists(side):
+        raise ValueError(f"{path}: no sidecar {side} (the strata of an adaptive map live there)")
+    with open(side) as fh:
+        meta = json.load(fh)
+    if "strata" not in meta or "estimator" not in meta:
+        raise ValueError(f"{side}: not a complete adaptive map (no strata/estimator record)")
+    df = pd.read_csv(path, dtype={"outcome": str})
+    p = meta["estimator"]
+    return estimate(strata_from_records(meta["strata"]), df["x0"], df["y0"], df["outcome"],
+                    level=float(p["level"]), undetermined=undetermined or p["undetermined"],
+                    target_half_width=p.get("target_half_width"), prior=float(p["prior"]))

@@ -15,6 +15,18 @@ from scipy.spatial.transform import Rotation
 from postproc import efficiency as eff
 from postproc import estimator as est
 from postproc import synthetic as syn
+from engines.studies.collision_map import EncounterJob
+
+
+class DiskJob(EncounterJob):
+    """A fake encounter (no yade): aggregated inside x0^2 + y0^2 < 0.651^2 (see disk())."""
+
+    def __call__(self, task):
+        row = self.base_row(task)
+        hit = task.x0 ** 2 + task.y0 ** 2 < 0.651 ** 2
+        row.update(outcome="aggregated" if hit else "missed", steps=1, strain=1.0, t_end_s=0.1, wall_s=0.0,
+                   min_gap_m=1e-9, max_y_dev=0.0)
+        return row
 
 
 # --------------------------------------------------------------------------- synthetic maps
@@ -187,3 +199,36 @@ def test_bad_callback_and_params_are_refused():
         est.EstimatorParams(strata=10, max_encounters=50)
     with pytest.raises(ValueError, match="undetermined must be"):
         est.EstimatorParams(undetermined="ignore")
+
+
+# --------------------------------------------------------------------------- the encounter adapter
+def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
+    import dataclasses
+
+    from engines.campaign import CampaignOptions
+    from engines.studies import adaptive_map as am
+    from engines.studies.collision_map import MapSpec
+    from postproc.efficiency import load_campaign
+
+    out = str(tmp_path / "m__m.csv")
+    params = est.EstimatorParams.orientation_free(max_encounters=120, seed=4)
+    pp = am.prepare_adaptive(MapSpec(i="monomer", j="monomer", out=out), params)
+    pp = dataclasses.replace(pp, job=DiskJob(**{f.name: getattr(pp.job, f.name)
+                                                for f in dataclasses.fields(pp.job)}))
+    opts = CampaignOptions(executor="serial", quiet=True)
+    r = am.run_adaptive(pp, params, opts)
+    direct = est.run_estimator(disk(0.651)[0], params)        # the same design without the campaign
+    assert r.alpha == direct.alpha and r.n_encounters == direct.n_encounters == 120
+    again = est.estimate_from_files(out)
+    assert again.alpha == r.alpha and (again.ci_low, again.ci_high) == (r.ci_low, r.ci_high)
+    df = __import__("pandas").read_csv(out)
+    assert list(df.columns) == list(am.ADAPTIVE_COLUMNS) and len(df) == 120
+    assert (df["grid_n"] == 0).all()
+    with pytest.raises(ValueError, match="grid_n must be >= 1"):
+        load_campaign(out)                                      # not mistaken for a grid
+    side = __import__("json").load(open(out + ".json"))
+    assert side["status"] == "complete" and side["estimator"]["name"] == est.ESTIMATOR_NAME
+    # resume: a second run replays the design from the journal and runs nothing
+    r2 = am.run_adaptive(pp, params, opts)
+    assert r2.alpha == r.alpha
+    assert __import__("json").load(open(out + ".json"))["ran_this_session"] == 0
