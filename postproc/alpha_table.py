@@ -1,0 +1,283 @@
+"""The alpha table a population balance can use, and a fitted correlation alpha(mass ratio, SA_i, SA_j).
+
+``alpha_table.csv`` (+ JSON sidecar ``alpha_table.csv.json``): one row per pair (:data:`TABLE_COLUMNS`),
+built from each pair's collision-map CSV and sidecar (a grid map, ``postproc.efficiency``, or an
+adaptive map, ``postproc.estimator``) and the aggregates it names (morphology from
+``engines.aggregates.morphology``: SA eq 15, R_out).  ``model_hash`` identifies the physics and
+numerics the efficiency was computed with (the map's RunConfig with the vdW cutoff and the
+retardation law, the stop criteria and the start distance; not the code version): rows with
+different hashes are not one data set, and :func:`fit_correlation` refuses to mix them.
+
+Correlation (``docs/paper_results.md``): with q = max(n_i, n_j)/min(n_i, n_j) (the mass ratio of
+aggregates of equal spheres, >= 1) and s = SA - 1,
+
+    logit alpha = b0 + b1 ln q + b2 (s_i + s_j) + b3 s_i s_j
+
+(symmetric in i and j, as alpha_ij = alpha_ji; alpha in (0, 1)), fitted by weighted least squares
+on alpha with each pair's standard error (interval half-width / z).  It records its residuals and
+the box it was fitted on; :meth:`Correlation.predict` refuses (or warns, on request) outside it.
+Pure pandas/scipy; no ``yade``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import warnings
+from dataclasses import dataclass
+from typing import Dict, Optional, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+from scipy.special import expit, logit
+from scipy.stats import norm
+
+from engines.aggregates import resolve_aggregate
+from engines.aggregates.morphology import morphology
+from engines.campaign import fingerprint
+from engines.outputs import atomic_write_text, json_default, write_frame, write_sidecar
+from engines.studies.collision_map import _agg_digest
+
+from . import efficiency as eff
+from . import estimator as est
+
+__all__ = ["TABLE_COLUMNS", "TERMS", "model_hash", "table_row", "build_table", "write_table", "read_table",
+           "Correlation", "fit_correlation", "OutsideFitRange"]
+
+#: the columns of alpha_table.csv, in order
+TABLE_COLUMNS = ("pair_id", "file_i", "file_j", "n_i", "n_j", "mass_ratio", "sa_i", "sa_j", "r_out_i_m", "r_out_j_m",
+                 "alpha", "alpha_lo", "alpha_hi", "alpha_bracket_lo", "alpha_bracket_hi", "level", "interval",
+                 "encounters", "estimator", "n_undetermined", "n_error", "vdw_cutoff_m", "retardation",
+                 "model_hash", "source_csv")
+
+COLUMN_DOC = {
+    "pair_id": "name of the pair (the map's)", "file_i": "aggregate i (file or builtin name)", "file_j": "aggregate j",
+    "n_i": "primary spheres in i", "n_j": "primary spheres in j", "mass_ratio": "n_i / n_j = m_i / m_j (equal spheres)",
+    "sa_i": "shape anisotropy of i (eq 15)", "sa_j": "shape anisotropy of j (eq 15)",
+    "r_out_i_m": "R_out of i, m", "r_out_j_m": "R_out of j, m",
+    "alpha": "collision efficiency (eq 11)", "alpha_lo": "interval, low end", "alpha_hi": "interval, high end",
+    "alpha_bracket_lo": "low end with undetermined/error runs as misses",
+    "alpha_bracket_hi": "high end with undetermined/error runs as hits",
+    "level": "interval level", "interval": "what the interval is (bootstrap, grid, stratified)",
+    "encounters": "encounters spent", "estimator": "grid (sec 2.3) or adaptive-stratified",
+    "n_undetermined": "undetermined runs", "n_error": "runs that failed", "vdw_cutoff_m": "vdW cutoff, m (None: none)",
+    "retardation": "vdW retardation law", "model_hash": "sha256 (16 hex) of the model parameters (see module doc)",
+    "source_csv": "the collision-map CSV",
+}
+
+#: the terms of the correlation's linear predictor (besides the intercept)
+TERMS = ("ln_q", "sa_sum", "sa_prod")
+
+
+# --------------------------------------------------------------------------- one row
+def model_hash(sidecar: dict) -> str:
+    """sha256 (16 hex digits) of what determines alpha: the RunConfig (vdW cutoff, retardation and every
+    other model and numerical parameter; without the code version), the stop criteria and the start distance."""
+    cfg = {k: v for k, v in dict(sidecar.get("config") or {}).items() if k != "version"}
+    rec = {"config": cfg, **{k: sidecar.get(k) for k in ("contact_gap_m", "miss_factor", "max_strain", "max_steps",
+                                                         "upstream")}}
+    return fingerprint(rec)[:16]
+
+
+def _read_sidecar(path: str) -> dict:
+    side = path + ".json"
+    if not os.path.exists(side):
+        raise ValueError(f"{path}: no sidecar {side}")
+    with open(side) as fh:
+        return json.load(fh)
+
+
+def _morph(spec: str, radius: float, record: Optional[dict], base: str):
+    s = spec if os.path.isabs(spec) or not os.path.exists(os.path.join(base, spec)) else os.path.join(base, spec)
+    agg = resolve_aggregate(s, radius)
+    if record and record.get("sha256") and record["sha256"] != _agg_digest(agg):
+        raise ValueError(f"aggregate {spec!r} differs from the one the map ran with (sha256 mismatch)")
+    m = morphology(agg.centres, radius)
+    return agg.n, m.shape_anisotropy, m.outer_radius
+
+
+def table_row(csv_path: str, undetermined: str = "exclude", n_boot: int = 2000, seed: int = 0,
+              level: float = 0.95) -> dict:
+    """One row of the alpha table from a collision-map CSV (grid or adaptive) and its sidecar; the
+    aggregates are read from the files the sidecar names (relative to the CSV's folder or the
+    working directory) and checked against the map's digests."""
+    csv_path = str(csv_path)
+    side = _read_sidecar(csv_path)
+    col = dict((side.get("config") or {}).get("colloids") or {})
+    radius = side.get("radius_m") or col.get("radius")
+    if not radius:
+        raise ValueError(f"{csv_path}.json: no primary radius (radius_m)")
+    base = os.path.dirname(os.path.abspath(csv_path))
+    n_i, sa_i, r_i = _morph(side["i"], radius, side.get("agg_i"), base)
+    n_j, sa_j, r_j = _morph(side["j"], radius, side.get("agg_j"), base)
+    if "estimator" in side:
+        r = est.estimate_from_files(csv_path, undetermined=undetermined)
+        vals = dict(alpha=r.alpha, alpha_lo=r.ci_low, alpha_hi=r.ci_high, alpha_bracket_lo=r.bracket_low,
+                    alpha_bracket_hi=r.bracket_high, level=r.level, interval="stratified", encounters=r.n_encounters,
+                    estimator=r.estimator, n_undetermined=r.counts["undetermined"], n_error=r.counts["error"])
+    else:
+        r = eff.collision_efficiency(eff.load_campaign(csv_path), undetermined=undetermined, n_boot=n_boot,
+                                     seed=seed, level=level)
+        vals = dict(alpha=r.alpha, alpha_lo=r.ci_low, alpha_hi=r.ci_high,
+                    alpha_bracket_lo=min(r.ci_low, r.alpha_undetermined_miss),
+                    alpha_bracket_hi=max(r.ci_high, r.alpha_undetermined_hit), level=level, interval=r.interval,
+                    encounters=r.n_runs, estimator="grid", n_undetermined=r.n_undetermined, n_error=r.n_error)
+    row = {"pair_id": side.get("pair_id") or os.path.splitext(os.path.basename(csv_path))[0],
+           "file_i": side["i"], "file_j": side["j"], "n_i": int(n_i), "n_j": int(n_j), "mass_ratio": n_i / n_j,
+           "sa_i": sa_i, "sa_j": sa_j, "r_out_i_m": r_i, "r_out_j_m": r_j, **vals,
+           "vdw_cutoff_m": col.get("vdw_cutoff"), "retardation": col.get("retardation"),
+           "model_hash": model_hash(side), "source_csv": csv_path}
+    return {c: row[c] for c in TABLE_COLUMNS}
+
+
+def build_table(csv_paths: Sequence[str], **kw) -> pd.DataFrame:
+    """The alpha table of several maps (one row each, in order); kw as :func:`table_row`."""
+    rows = [table_row(p, **kw) for p in eff.expand_paths(csv_paths)]
+    if not rows:
+        raise ValueError("no collision maps")
+    return pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
+
+
+def write_table(path: str, table: pd.DataFrame, meta: Optional[dict] = None) -> str:
+    """Write the table (CSV, 17 digits) and its sidecar (columns, model hashes, sources); returns path."""
+    missing = [c for c in TABLE_COLUMNS if c not in table.columns]
+    if missing:
+        raise ValueError(f"alpha table lacks columns {missing}")
+    write_frame(path, table[list(TABLE_COLUMNS)])
+    hashes = sorted(set(table["model_hash"]))
+    side = {"what": "collision efficiencies alpha_ij per pair (Frungieri & Vanni eq 11), docs/paper_results.md",
+            "columns": {c: COLUMN_DOC[c] for c in TABLE_COLUMNS}, "n_pairs": int(len(table)),
+            "model_hashes": hashes, "sources": list(table["source_csv"]), **(meta or {})}
+    if len(hashes) > 1:
+        side["warning"] = f"{len(hashes)} different model parameter sets: do not fit them together"
+    write_sidecar(path, side)
+    return path
+
+
+def read_table(path: str) -> pd.DataFrame:
+    """Read alpha_table.csv (checks the columns)."""
+    df = pd.read_csv(path, dtype={"pair_id": str, "file_i": str, "file_j": str, "retardation": str})
+    missing = [c for c in TABLE_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: missing columns {missing}")
+    return df
+
+
+# --------------------------------------------------------------------------- the correlation
+class OutsideFitRange(ValueError):
+    """A prediction asked for outside the range the correlation was fitted on."""
+
+
+def _features(mass_ratio, sa_i, sa_j) -> Dict[str, np.ndarray]:
+    q = np.asarray(mass_ratio, float)
+    if np.any(~np.isfinite(q)) or np.any(q <= 0):
+        raise ValueError("mass_ratio must be finite and > 0")
+    si, sj = np.asarray(sa_i, float) - 1.0, np.asarray(sa_j, float) - 1.0
+    if np.any(si < -1e-9) or np.any(sj < -1e-9):
+        raise ValueError("shape anisotropy SA must be >= 1 (eq 15)")
+    return {"ln_q": np.abs(np.log(q)), "sa_sum": si + sj, "sa_prod": si * sj}
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """logit alpha = b0 + sum_t b_t f_t (f: ln q, (SA_i - 1) + (SA_j - 1), (SA_i - 1)(SA_j - 1)).
+
+    coef: (b0, b_t...) in the order ("intercept",) + terms; stderr: their standard errors (scaled by
+    sqrt(chi2/dof) when that exceeds 1); ranges: the fitted box {ln_q, sa} ((lo, hi); sa covers both
+    SA_i and SA_j); n_pairs, chi2_dof, rms_residual (of alpha), residuals (per pair: alpha, fit,
+    residual, normalised residual), model_hash, notes.
+    """
+
+    terms: tuple
+    coef: tuple
+    stderr: tuple
+    ranges: dict
+    n_pairs: int
+    chi2_dof: float
+    rms_residual: float
+    residuals: tuple
+    model_hash: Optional[str]
+    notes: tuple = ()
+
+    def predict(self, mass_ratio, sa_i, sa_j, outside: str = "raise") -> np.ndarray:
+        """alpha at (mass ratio, SA_i, SA_j); outside the fitted box: "raise" (OutsideFitRange), "warn"
+        (a warning, the extrapolated value) or "nan"."""
+        if outside not in ("raise", "warn", "nan"):
+            raise ValueError(f"outside must be raise, warn or nan, got {outside!r}")
+        f = _features(mass_ratio, sa_i, sa_j)
+        lq_lo, lq_hi = self.ranges["ln_q"]
+        s_lo, s_hi = self.ranges["sa"]
+        tol = 1e-9
+        sa_i, sa_j = np.asarray(sa_i, float), np.asarray(sa_j, float)
+        ok = ((f["ln_q"] >= lq_lo - tol) & (f["ln_q"] <= lq_hi + tol) & (sa_i >= s_lo - tol) & (sa_i <= s_hi + tol)
+              & (sa_j >= s_lo - tol) & (sa_j <= s_hi + tol))
+        eta = self.coef[0] + sum(b * f[t] for b, t in zip(self.coef[1:], self.terms))
+        a = expit(eta)
+        if not np.all(ok):
+            msg = (f"outside the fitted range of the alpha correlation (mass ratio {math.exp(lq_lo):.3g}.."
+                   f"{math.exp(lq_hi):.3g}, SA {s_lo:.3g}..{s_hi:.3g})")
+            if outside == "raise":
+                raise OutsideFitRange(msg)
+            if outside == "warn":
+                warnings.warn(msg, stacklevel=2)
+            else:
+                a = np.where(ok, a, np.nan)
+        return a
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def write(self, path: str) -> str:
+        """The correlation as JSON (atomic)."""
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2, default=json_default))
+        return path
+
+
+def fit_correlation(table: pd.DataFrame, terms: Sequence[str] = TERMS) -> Correlation:
+    """Weighted least-squares fit of the correlation (module doc) to an alpha table.
+
+    Each pair weighs 1/sigma^2, sigma = (alpha_hi - alpha_lo)/(2 z) (floored at 1e-4); terms whose
+    feature does not vary over the table are dropped (a note says so).  Refuses mixed model hashes,
+    alpha outside (0, 1) and fewer pairs than parameters + 1."""
+    terms = tuple(terms)
+    bad = [t for t in terms if t not in TERMS]
+    if bad:
+        raise ValueError(f"unknown terms {bad} (known: {TERMS})")
+    df = table
+    hashes = sorted(set(df["model_hash"].astype(str)))
+    if len(hashes) > 1:
+        raise ValueError(f"the table mixes {len(hashes)} model parameter sets ({', '.join(hashes)}): fit one at a time")
+    a = df["alpha"].to_numpy(float)
+    if np.any(~np.isfinite(a)) or np.any(a <= 0) or np.any(a >= 1):
+        raise ValueError("alpha must lie in (0, 1) for the logistic correlation (a pair with alpha 0 or 1 "
+                         "cannot be fitted on the logit scale)")
+    f = _features(df["mass_ratio"], df["sa_i"], df["sa_j"])
+    notes = []
+    used = tuple(t for t in terms if np.ptp(f[t]) > 1e-12)
+    if len(used) < len(terms):
+        notes.append(f"dropped terms without variation in the table: {sorted(set(terms) - set(used))}")
+    X = np.column_stack([np.ones(len(a))] + [f[t] for t in used])
+    if len(a) < X.shape[1] + 1:
+        raise ValueError(f"{len(a)} pairs for {X.shape[1]} parameters: need at least {X.shape[1] + 1}")
+    z = norm.ppf(0.5 + df["level"].to_numpy(float) / 2.0)
+    sig = np.maximum((df["alpha_hi"].to_numpy(float) - df["alpha_lo"].to_numpy(float)) / (2 * z), 1e-4)
+    b0 = np.linalg.lstsq(X, logit(a), rcond=None)[0]
+    sol = least_squares(lambda b: (expit(X @ b) - a) / sig, b0, method="lm")
+    res = sol.fun
+    dof = len(a) - X.shape[1]
+    chi2 = float(res @ res) / dof
+    J = sol.jac
+    cov = np.linalg.pinv(J.T @ J) * max(1.0, chi2)
+    fit = expit(X @ sol.x)
+    s = np.concatenate([df["sa_i"].to_numpy(float), df["sa_j"].to_numpy(float)])
+    resid = tuple({"pair_id": str(p), "alpha": float(x), "fit": float(y), "residual": float(x - y),
+                   "normalised": float(r)} for p, x, y, r in zip(df["pair_id"], a, fit, res))
+    poor = [r["pair_id"] for r in resid if abs(r["normalised"]) > 3]
+    if poor:
+        notes.append(f"does not hold (|residual| > 3 sigma) for: {', '.join(poor)}")
+    return Correlation(terms=used, coef=tuple(float(v) for v in sol.x), stderr=tuple(float(v) for v in np.sqrt(np.diag(cov))),
+                       ranges={"ln_q": (float(f["ln_q"].min()), float(f["ln_q"].max())), "sa": (float(s.min()), float(s.max()))},
+                       n_pairs=int(len(a)), chi2_dof=chi2, rms_residual=float(np.sqrt(np.mean((a - fit) ** 2))),
+                       residuals=resid, model_hash=hashes[0] if hashes else None, notes=tuple(notes))
