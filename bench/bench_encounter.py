@@ -20,7 +20,8 @@ For each case:
 
 Reference: rk5 at tol 1e-9 a, at most 0.25 strain per step (its own error is shown by the
 "reference check" row of the canonical encounter: rk5 at tol 1e-10 a).  The old default,
-adaptive Heun at tol 1e-4 a (``heun``), is run beside the new default (``default``).
+adaptive Heun at tol 1e-4 a with at most 1 strain per step and gap guard 0.5 (``heun``), is run
+beside the new default (``default``), both with the current hydrodynamic model.
 
 Usage:  bench_encounter.py --out out/bench/encounter.csv [--points 30] [--cases mono-mono,...]
         [--old-points 30] [--quick]
@@ -53,7 +54,7 @@ CASES = (("mono-mono", 1, 1, 0.08, 0.36), ("doublet-mono", 2, 1, 0.3, 2.7), ("5-
 CANONICAL = StartPlacement(x0=0.25, y0=0.5, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806))
 REFERENCE = StepControl(scheme="rk5", tol=1e-9, max_strain_step=0.25)
 REFERENCE_CHECK = StepControl(scheme="rk5", tol=1e-10, max_strain_step=0.25)
-OLD = StepControl(scheme="heun", tol=1e-4)
+OLD = StepControl(scheme="heun", tol=1e-4, max_strain_step=1.0, gap_fraction=0.5)   # the old defaults
 #: targets on the sampled encounters (issue 10)
 AGREE_MIN, GAP_ERR_MAX, YDEV_ERR_MAX = 0.98, 0.01, 0.01
 

@@ -93,7 +93,7 @@ class StepControl:
     tol: float = 1e-4
     dt_min: float = 1e-12
     max_strain_step: float = 1.0
-    gap_fraction: float = 0.5
+    gap_fraction: float = 0.8
     gap_scale: float = 1.0
     max_loosen: float = 1.0
 

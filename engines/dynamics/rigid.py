@@ -78,7 +78,7 @@ class RigidVelocities:
 
     U (B,3) m/s at the body centres (B,3) m; Om (B,3) rad/s; min_gap: smallest surface gap between
     spheres of different bodies (m, inf for one body); residual of the SD solve; sphere_forces (N,3):
-    the colloidal forces on the spheres (N).
+    the colloidal forces on the spheres (N); min_pair: the sphere indices (i, j) of that gap.
     """
 
     U: np.ndarray
@@ -87,6 +87,7 @@ class RigidVelocities:
     min_gap: float
     residual: float
     sphere_forces: np.ndarray
+    min_pair: Optional[tuple] = None
 
     @property
     def sphere_torques(self) -> None:
@@ -123,6 +124,7 @@ class RigidStepper:
         object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
         object.__setattr__(self, "_cache", {})
+        object.__setattr__(self, "_same", inv[:, None] == inv[None, :] if inv.size <= 64 else None)
 
     def _body_hydro(self, x: np.ndarray):
         """The RigidBodyHydro of these bodies for dimensionless centres x, or None (mobility_solve)."""
@@ -149,19 +151,43 @@ class RigidStepper:
 
     def min_inter_gap(self, x: np.ndarray) -> float:
         """Smallest surface gap between spheres of different bodies (m); inf for one body."""
+        return self.closest_pair(x)[0]
+
+    def closest_pair(self, x: np.ndarray):
+        """(smallest surface gap between spheres of different bodies (m), (i, j)); (inf, None) for one body."""
         if self.n_bodies < 2:
-            return np.inf
+            return np.inf, None
         n = x.shape[0]
         if n <= 64:  # brute force beats building trees for small systems
             d2 = np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=-1)
-            d2[self._inv[:, None] == self._inv[None, :]] = np.inf
-            return float(np.sqrt(d2.min())) - 2 * self.radius
-        best = np.inf
+            d2[self._same] = np.inf
+            k = int(np.argmin(d2))
+            return float(np.sqrt(d2.flat[k])) - 2 * self.radius, divmod(k, n)
+        best, pair = np.inf, None
         for b in range(self.n_bodies):
-            mine = self._inv == b
-            d, _ = cKDTree(x[~mine]).query(x[mine], k=1)
-            best = min(best, float(d.min()))
-        return best - 2 * self.radius
+            mine = np.flatnonzero(self._inv == b)
+            other = np.flatnonzero(self._inv != b)
+            d, idx = cKDTree(x[other]).query(x[mine], k=1)
+            k = int(np.argmin(d))
+            if d[k] < best:
+                best, pair = float(d[k]), (int(mine[k]), int(other[idx[k]]))
+        return best - 2 * self.radius, pair
+
+    def step_cap(self, x: np.ndarray, start: "RigidVelocities") -> float:
+        """Largest step (s) that closes the smallest inter-body gap by at most ``gap_fraction`` of
+        itself at the start's closing rate (the gap guard, anticipated; inf when it opens)."""
+        if start.min_pair is None:
+            return np.inf
+        i, j = start.min_pair
+        bi, bj = self._inv[i], self._inv[j]
+        d = x[j] - x[i]
+        d /= np.linalg.norm(d)
+        ui = start.U[bi] + np.cross(start.Om[bi], x[i] - start.centres[bi])
+        uj = start.U[bj] + np.cross(start.Om[bj], x[j] - start.centres[bj])
+        rate = float((uj - ui) @ d)                     # d gap / dt
+        if rate >= 0:
+            return np.inf
+        return 0.9 * self.control.gap_fraction * start.min_gap / -rate
 
     def velocities(self, x: np.ndarray, dt: float = 0.0) -> RigidVelocities:
         """Body velocities at centres x (N,3) (the step ``dt`` does not enter: no implicit terms)."""
@@ -190,7 +216,8 @@ class RigidStepper:
             U, Om, centres, residual = res.body_velocities, res.body_angular_velocities, res.body_centres, res.residual
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(Om))):
             raise StepError("hydrodynamic solve returned non-finite velocities")
-        return RigidVelocities(U, Om, centres, self.min_inter_gap(x), residual, F)
+        gap, pair = self.closest_pair(x)
+        return RigidVelocities(U, Om, centres, gap, residual, F, pair)
 
     # -- the controller's interface ------------------------------------------
     def move(self, x: np.ndarray, start: RigidVelocities, U: np.ndarray, Om: np.ndarray, dt: float) -> np.ndarray:

@@ -29,7 +29,9 @@ change an encounter's outcome):
 tolerance loosens with the smallest gap g between units at the step's start,
 tol_eff = tol min(max_loosen, max(1, g / gap_scale)) (StepControl): an error of 1e-4 a
 matters at a gap of 0.01 a, less at 10 a.  Steps: h_new = h min(5, max(0.2, 0.9 err^(-1/(q+1))))
-(q the lower order).  Every stage state passes the system's gap guard (``admissible``).
+(q the lower order).  Every stage state passes the system's gap guard (``admissible``); a
+system may also cap the first trial step (``step_cap(state, start)``: the rigid system's gap
+closing rate), so that the guard rarely has to reject.
 
 Dense output: a cubic Hermite interpolant of (dX, theta) between the step's end points
 (both derivatives are known: the FSAL stage), third-order accurate, used to locate events
@@ -189,6 +191,9 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
     lever = system.lever(state, v1)
     tol = c.tol * loosening(c, getattr(v1, "min_gap", np.inf), system.radius)
     h = min(proposal, system.dt_max)
+    cap = getattr(system, "step_cap", None)
+    if cap is not None:
+        h = min(h, cap(state, v1))
     rejected = 0
     s = tableau.stages
     U1, W1 = v1.U, v1.Om

@@ -173,7 +173,7 @@ class CorrectionTable:
     def evaluate(self, s: np.ndarray, cols: slice) -> np.ndarray:
         xi = np.asarray(s, dtype=float) - 2.0
         t = np.log(xi)
-        k = np.clip(((t - self.t[0]) / self.h).astype(np.intp), 0, _NT - 2)
+        k = np.minimum(np.maximum(((t - self.t[0]) / self.h).astype(np.intp), 0), _NT - 2)
         u = (t - self.t[k])[:, None]
         c = self.c[:, :, cols]
         f = ((c[0, k] * u + c[1, k]) * u + c[2, k]) * u + c[3, k]

@@ -226,34 +226,54 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
     """
     lvl = model.level
     rvec = x[1] - x[0]
-    r = float(np.linalg.norm(rvec))
+    r = float(np.sqrt(rvec @ rvec))
     d = (rvec / r)[None, :]
-    s = np.array([r])
-    if 2.0 + XI_LO <= r <= 2.0 + XI_HI:
-        sc = correction_table(lvl).farfield(s)
-    else:
-        sc = farfield_scalars_direct(s, lvl)
+    gap = r - 2.0
     pairs = np.zeros((0, 2), dtype=np.intp)
     gaps = np.zeros(0)
     n_reg = 0
-    gap = r - 2.0
-    if model.lubrication and gap < model.lubrication_cutoff:
+    lubricated = model.lubrication and gap < model.lubrication_cutoff
+    if lubricated:
         floor = model.min_gap
         if bodies is not None and np.asarray(bodies)[0] == np.asarray(bodies)[1]:
             floor = model.rigid_min_gap
-        s_eff = np.array([max(r, 2.0 + floor)])
-        sc = sc + correction_weight(gap, model) * (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
-                                                   else correction_scalars_direct(s_eff, lvl))
+        r_eff = max(r, 2.0 + floor)
         pairs = np.array([[0, 1]], dtype=np.intp)
         gaps = np.array([gap])
         n_reg = int(gap < floor)
+    if XI_LO <= gap and (r_eff if lubricated else r) - 2.0 <= XI_HI and (not lubricated or XI_LO <= r_eff - 2.0):
+        tab = correction_table(lvl)
+        if lubricated:     # one table evaluation for both: far field at r, correction at r_eff
+            both = tab.evaluate(np.array([r, r_eff]), slice(0, 44))
+            sc = both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22]
+        else:
+            sc = tab.farfield(np.array([r]))
+    else:
+        s = np.array([r])
+        sc = correction_table(lvl).farfield(s) if 2.0 + XI_LO <= r <= 2.0 + XI_HI else farfield_scalars_direct(s, lvl)
+        if lubricated:
+            s_eff = np.array([r_eff])
+            sc = sc + correction_weight(gap, model) * (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
+                                                       else correction_scalars_direct(s_eff, lvl))
     blocks = pair_blocks_from_scalars(sc, d)[0]
-    lv = levels.level(lvl)
-    sel = np.concatenate(lv.pair_local)  # sphere 1's then sphere 2's unknowns, 22-layout
-    gi = global_indices(2, lv).ravel()
-    R = np.empty((sel.size, sel.size))
-    R[np.ix_(gi, gi)] = blocks[np.ix_(sel, sel)]
+    src, dst = _two_sphere_layout(lvl)
+    R = np.empty((src[0].size, src[0].size))
+    R[dst] = blocks[src]
     return GrandResistance(R, lvl, pairs, gaps, n_reg)
+
+
+_LAYOUT2: dict = {}
+
+
+def _two_sphere_layout(lvl: str):
+    """(source, destination) index grids placing a 22-layout pair block at the global N = 2 indices."""
+    t = _LAYOUT2.get(lvl)
+    if t is None:
+        lv = levels.level(lvl)
+        sel = np.concatenate(lv.pair_local)  # sphere 1's then sphere 2's unknowns, 22-layout
+        gi = global_indices(2, lv).ravel()
+        t = _LAYOUT2[lvl] = (np.ix_(sel, sel), np.ix_(gi, gi))
+    return t
 
 
 def _mirror_upper(R: np.ndarray, nb: int = 128) -> None:
