@@ -19,17 +19,48 @@ StartPlacement.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import re
 import sys
-from typing import Optional, Sequence, Type
+from typing import Callable, Optional, Sequence, Type
 
 __all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
-           "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv"]
+           "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv",
+           "input_errors", "run_script"]
 
 
 class InputError(ValueError):
     """Bad command-line, table or file input, detected before any work has run."""
+
+
+@contextlib.contextmanager
+def input_errors(prefix: str = ""):
+    """Turn the ValueError/TypeError of validation code (dataclass checks, aggregate files) into
+    :class:`InputError` (message prefixed by ``prefix``).  Wrap only the validation of a script's
+    inputs, never the simulation: an error there is a failure, not bad input."""
+    try:
+        yield
+    except InputError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{prefix}{exc}") from None
+
+
+def run_script(prog: str, body: Callable[[Optional[list]], int], argv=None) -> int:
+    """Run a script's ``body(argv)``: the exit status of every script in ``yade_scripts/``.
+
+    :class:`InputError` (bad input, detected before any work): one line ``prog: error: ...`` on
+    stderr, status 2 (argparse's own errors also exit 2); Ctrl-C: one line, status 130.
+    """
+    try:
+        return body(argv)
+    except InputError as exc:
+        print(f"{prog}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
 
 
 def str2bool(v: str) -> bool:

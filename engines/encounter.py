@@ -18,7 +18,12 @@ dataclasses by :mod:`engines.cli`):
     ``miss_factor`` (R_out,i + R_out,j), default 2;
   - ``undetermined``: neither before the strain gamma t reaches the strain
     limit, or before ``max_steps`` steps.
-* :class:`EncounterSetup`: one encounter = a start placement + stop criteria.
+* :class:`EncounterSetup`: one encounter = a start placement + stop criteria;
+  :meth:`EncounterSetup.place` puts the bodies at their start and refuses
+  (:class:`StartError`) a start in contact or overlap (smallest surface gap
+  <= ``contact_gap``): such an encounter would be counted 'aggregated' at
+  step 0.  :func:`check_starts` refuses it for every start of a campaign
+  before any work (collision maps).
 * :class:`EncounterMonitor` applies the criteria along a run;
   :class:`EncounterOutcome` is its result.
 
@@ -30,10 +35,14 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from .cli import InputError
+
 __all__ = ["OUTCOMES", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
-           "EncounterMonitor", "place_pair", "quaternion_columns"]
+           "EncounterMonitor", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
+           "check_starts"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -42,6 +51,10 @@ OUTCOMES = ("aggregated", "missed", "undetermined")
 TRAJECTORY_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "min_gap_m")
 
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+class StartError(InputError):
+    """An encounter would start with its bodies in contact or overlapping (an input error)."""
 
 
 def _finite(owner: str, name: str, v) -> float:
@@ -133,6 +146,20 @@ class EncounterSetup:
         """The strain at which this encounter is declared 'undetermined'."""
         return self.stop.strain_limit(self.start)
 
+    def place(self, ci, cj, r_sum: float, radius: float):
+        """(xi, xj): both bodies at their start (:func:`place_pair`); :class:`StartError` if they
+        start in contact or overlapping (smallest surface gap <= ``stop.contact_gap``)."""
+        xi, xj = place_pair(ci, cj, r_sum, self.start)
+        gap = start_gap(xi, xj, radius)
+        if gap <= self.stop.contact_gap:
+            s = self.start
+            need = (body_reach(ci, radius) + body_reach(cj, radius) + self.stop.contact_gap) / r_sum
+            raise StartError(
+                f"the bodies start in contact or overlapping at x0 = {s.x0:g}, y0 = {s.y0:g}, "
+                f"upstream = {s.upstream:g}: smallest gap {gap:.3g} m <= contact gap {self.stop.contact_gap:g} m "
+                f"(every start is separated for upstream > {need:.6g})")
+        return xi, xj
+
 
 def quaternion_columns(quat_i, quat_j) -> dict:
     """The orientation columns of an encounter's record: qi_x, qi_y, qi_z, qi_w, qj_x, ..., qj_w."""
@@ -153,6 +180,48 @@ def place_pair(ci: np.ndarray, cj: np.ndarray, r_sum: float, start: StartPlaceme
     pos = np.array([start.x0, start.y0, -start.upstream]) * r_sum
     xj = Rj.apply(cj - cj.mean(axis=0)) + pos
     return xi, xj
+
+
+def body_reach(centres, radius: float) -> float:
+    """Largest distance (m) from a body's centre of mass to the surface of its spheres,
+    max_k |c_k - c_com| + a (>= R_out: the enclosing sphere need not be centred on the centre of mass)."""
+    c = np.asarray(centres, dtype=float)
+    return float(np.linalg.norm(c - c.mean(axis=0), axis=1).max() + radius)
+
+
+def start_gap(xi: np.ndarray, xj: np.ndarray, radius: float) -> float:
+    """Smallest surface gap (m) between a sphere of body i and one of body j (negative: overlap)."""
+    d, _ = cKDTree(np.asarray(xj, dtype=float)).query(np.asarray(xi, dtype=float), k=1)
+    return float(np.min(d) - 2.0 * radius)
+
+
+def check_starts(ci, cj, radius: float, r_sum: float, setups) -> None:
+    """Refuse (:class:`StartError`, before any work) a campaign whose encounters would start in
+    contact or overlap: every setup of ``setups`` (EncounterSetup), with its own orientations.
+
+    Starts whose centres of mass are farther apart than the two :func:`body_reach` plus the
+    contact gap cannot touch in any orientation; only the others are placed and measured.
+    """
+    setups = list(setups)
+    if not setups:
+        return
+    reach = body_reach(ci, radius) + body_reach(cj, radius)
+    bad = []
+    for k, su in enumerate(setups):
+        s = su.start
+        dist = float(np.linalg.norm([s.x0, s.y0, s.upstream])) * r_sum
+        if dist - reach > su.stop.contact_gap:
+            continue
+        try:
+            su.place(ci, cj, r_sum, radius)
+        except StartError as exc:
+            bad.append((k, str(exc).replace("the bodies start in contact or overlapping ", "")))
+    if bad:
+        k, exc = bad[0]
+        ups = sorted({su.start.upstream for su in setups})
+        up = f"{ups[0]:g}" if len(ups) == 1 else f"{ups[0]:g}..{ups[-1]:g}"
+        raise StartError(f"upstream {up} cannot separate the bodies: {len(bad)} of {len(setups)} encounters would "
+                         f"start in contact or overlapping (first: {exc})")
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,10 @@ One definition of how the project writes what it produces (pure module, no
 * :func:`write_csv_rows`: rows of dicts as CSV, floats as ``repr`` (exact round
   trip), atomically;
 * :func:`write_frame`: a pandas DataFrame as CSV with 17 significant digits,
-  atomically.
+  atomically;
+* :func:`check_writable`: refuse (``engines.cli.InputError``) an output that could not be
+  written, before any work (a run never simulates for hours and then loses its result to a
+  missing or read-only folder).
 
 Atomic = written to a temporary file in the same folder, fsync'ed, then
 ``os.replace``'d: a reader never sees half a file, and a killed writer leaves
@@ -26,12 +29,15 @@ import io
 import json
 import math
 import os
-from typing import Iterable, Sequence
+import tempfile
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
+from .cli import InputError
+
 __all__ = ["json_default", "plain", "write_sidecar", "write_csv_rows", "write_frame", "atomic_write_text",
-           "sidecar_path"]
+           "sidecar_path", "check_writable"]
 
 
 def json_default(o):
@@ -114,3 +120,36 @@ def write_csv_rows(path: str, columns: Sequence[str], rows: Iterable[dict]) -> N
 def write_frame(path: str, frame) -> None:
     """Write a pandas DataFrame to the CSV ``path`` (no index, 17 significant digits) atomically."""
     atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g"))
+
+
+def check_writable(path: Optional[str], what: str = "output", folder: bool = False) -> None:
+    """Refuse, before any work, an output ``path`` that the atomic writers could not write.
+
+    ``path`` (None: nothing to check) is a file (with its sidecar beside it), or with
+    ``folder=True`` a folder the run writes into.  Missing folders are fine where they can be
+    created (the writers create them; nothing is created here): the nearest existing folder
+    above must accept a new file, which is tried for real (a temporary file, removed at
+    once), so permissions, read-only file systems and full quotas are all caught.
+    InputError (``engines.cli``) names the path and the reason.
+    """
+    if path is None:
+        return
+    path = os.path.abspath(os.fspath(path))
+    if folder:
+        if os.path.exists(path) and not os.path.isdir(path):
+            raise InputError(f"{what} {path!r} is not a folder")
+        probe = path
+    else:
+        if os.path.isdir(path):
+            raise InputError(f"{what} {path!r} is a folder, not a file")
+        probe = os.path.dirname(path)
+    while not os.path.exists(probe):
+        probe = os.path.dirname(probe)
+    if not os.path.isdir(probe):
+        raise InputError(f"{what} {path!r} cannot be written: {probe!r} is not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".write-test.", dir=probe)
+    except OSError as exc:
+        raise InputError(f"{what} {path!r} cannot be written: {probe!r}: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(tmp)

@@ -10,7 +10,10 @@ Aggregate i sits with its centre of mass at the origin, j starts at
 at --max-strain / --max-steps ('undetermined').  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:
-j's centre of mass relative to i's).
+j's centre of mass relative to i's).  Every input and output path is checked before the
+run (a start in contact or overlap, a solve too large for the memory, an output that
+cannot be written are refused); outputs are written atomically.
+Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
 import os
 import sys
@@ -21,8 +24,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import (add_dataclass_options, add_run_options, add_stop_options, config_from_args,  # noqa: E402
-                         dataclass_from_args, stop_from_args, yade_argv)
+from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+                         config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, yade_argv)
 from engines.encounter import StartPlacement  # noqa: E402
 
 
@@ -43,27 +46,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def _main(argv) -> int:
     args = build_parser().parse_args(yade_argv(argv))
     import numpy as np
 
     from engines.aggregates import random_quaternion, resolve_aggregate
     from engines.encounter import EncounterSetup
+    from engines.outputs import check_writable
     from engines.yade.runs import run_encounter
 
-    cfg = config_from_args(args)
-    agg_i = resolve_aggregate(args.i, cfg.radius)
-    agg_j = resolve_aggregate(args.j, cfg.radius)
-    rng = np.random.default_rng(args.seed)
-    quats = {k: getattr(args, "__" + k) or random_quaternion(rng) for k in ("quat_i", "quat_j")}   # i first
-    upstream, stop = stop_from_args(args)
-    start = dataclass_from_args(StartPlacement, args, **quats)
-    run = run_encounter(agg_i, agg_j, EncounterSetup(start, stop), cfg, trajectory=args.trajectory is not None)
+    with input_errors():
+        cfg = config_from_args(args)
+        agg_i = resolve_aggregate(args.i, cfg.radius)
+        agg_j = resolve_aggregate(args.j, cfg.radius)
+        rng = np.random.default_rng(args.seed)
+        quats = {k: getattr(args, "__" + k) or random_quaternion(rng) for k in ("quat_i", "quat_j")}   # i first
+        upstream, stop = stop_from_args(args)
+        start = dataclass_from_args(StartPlacement, args, **quats)
+        setup = EncounterSetup(start, stop)
+    if args.out and args.trajectory and os.path.abspath(args.out) == os.path.abspath(args.trajectory):
+        raise InputError(f"--out and --trajectory name the same file {args.out!r}")
+    check_writable(args.out, "--out")
+    check_writable(args.trajectory, "--trajectory")
+    run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=args.trajectory is not None)
     print(" ".join(f"{k}={v}" for k, v in run.outcome.as_row().items()))
     run.save({"script": "encounter.py", "i": args.i, "j": args.j, "seed": args.seed,
               "setup": dict(start.__dict__, **stop.__dict__), "config": cfg.to_dict()},
              out=args.out, trajectory=args.trajectory)
     return 0
+
+
+def main(argv=None) -> int:
+    return run_script("encounter.py", _main, argv)
 
 
 if __name__ == "__main__":

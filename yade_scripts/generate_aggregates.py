@@ -13,7 +13,9 @@ every size 2..--max-size has formed.  Output folder: agg_n<N>_id<id>.csv (every 
 formed), summary.csv (+ .json: every parameter, statistics, timings), events.csv, figures/
 (sa_vs_n, rg_vs_n, aggregates; + .json).  Method and formats: engines/studies/aggregate_library.py.
 The same --seed and options give an identical library (wall times only in the sidecar).
-Exit status: 0 done (a warning names sizes that could not be formed), 2 bad input.
+Inputs and the output folder are checked before the run; every file is written atomically.
+Exit status: 0 done (a warning names sizes that could not be formed), 2 bad input (one line
+on stderr), 130 interrupted.
 """
 import os
 import sys
@@ -26,8 +28,9 @@ import argparse  # noqa: E402
 
 from engines.aggregates.growth import DemRealisationOptions  # noqa: E402
 from engines.aggregates.montecarlo import MonteCarloParams  # noqa: E402
-from engines.cli import (add_dataclass_options, add_run_options, add_stop_options, config_from_args,  # noqa: E402
-                         dataclass_from_args, stop_from_args, str2bool, yade_argv)
+from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+                         config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, str2bool,
+                         yade_argv)
 from engines.studies.aggregate_library import LibrarySpec, generate_library  # noqa: E402
 
 #: the Monte Carlo parameters set on the command line (radius and shear rate come from the run options)
@@ -51,24 +54,32 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def _main(argv) -> int:
+    from engines.outputs import check_writable
+
     parser = build_parser()
     argv = yade_argv(argv)
     args = parser.parse_args(argv)
-    try:
+    with input_errors():
         cfg = config_from_args(args)
         upstream, stop = stop_from_args(args)
         spec = dataclass_from_args(
             LibrarySpec, args, config=cfg, argv=tuple(argv),
             monte_carlo=dataclass_from_args(MonteCarloParams, args, radius=cfg.radius, shear_rate=cfg.shear_rate),
             dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
-    except ValueError as exc:
-        parser.error(str(exc))
+    if args.n_draw < 0:
+        raise InputError(f"--n-draw must be >= 0, got {args.n_draw}")
+    check_writable(spec.out, "--out", folder=True)
+
     def figures(fig_dir, rows, aggs, radius, meta):
         from postproc.library import write_figures   # matplotlib only when figures are wanted
         return write_figures(fig_dir, rows, aggs, radius, meta, args.n_draw)
     generate_library(spec, figures=figures if args.figures else None)
     return 0
+
+
+def main(argv=None) -> int:
+    return run_script("generate_aggregates.py", _main, argv)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,8 @@ t_s, omega_x, omega_y, omega_z (rad/s: the aggregate's angular velocity), n1_x,
 n1_y, n1_z (unit vector along the longest principal semi-axis, eqs 12-14; NaN
 for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
 n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
+Inputs and the output path are checked before the run; the output is written atomically.
+Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
 import os
 import sys
@@ -21,7 +23,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import InputError, add_run_options, config_from_args, parse_quat, yade_argv  # noqa: E402
+from engines.cli import (InputError, add_run_options, config_from_args, input_errors, parse_quat,  # noqa: E402
+                         run_script, yade_argv)
 from engines.dynamics import MODES  # noqa: E402
 
 
@@ -39,24 +42,29 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def _main(argv) -> int:
     args = build_parser().parse_args(yade_argv(argv))
     from engines.aggregates import resolve_aggregate
+    from engines.outputs import check_writable
     from engines.yade.runs import run_shear_single
 
-    if not (args.strain > 0):
-        raise SystemExit(f"--strain must be > 0, got {args.strain}")
-    try:
-        quat = parse_quat(args.quat, "--quat")
-    except InputError as exc:
-        raise SystemExit(f"shear_single.py: error: {exc}") from None
-    cfg = config_from_args(args)
-    run = run_shear_single(resolve_aggregate(args.agg, cfg.radius), cfg, args.strain, mode=args.mode, orientation=quat)
+    if not (args.strain > 0 and args.strain < float("inf")):
+        raise InputError(f"--strain must be finite and > 0, got {args.strain}")
+    quat = parse_quat(args.quat, "--quat")
+    with input_errors():
+        cfg = config_from_args(args)
+        agg = resolve_aggregate(args.agg, cfg.radius)
+    check_writable(args.out, "--out")
+    run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat)
     print(f"{args.agg} ({args.mode}): {run.summary()}")
     if args.out:
         run.save(args.out, {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
                             "config": cfg.to_dict()})
     return 0
+
+
+def main(argv=None) -> int:
+    return run_script("shear_single.py", _main, argv)
 
 
 if __name__ == "__main__":

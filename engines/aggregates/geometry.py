@@ -7,7 +7,7 @@ grow aggregates.
 
 Aggregate file format (``.csv``)
 --------------------------------
-UTF-8 text, comma separated::
+UTF-8 text (a leading byte-order mark, as spreadsheets write, is accepted), comma separated::
 
     # free comment lines start with '#'
     # metadata: {"source": "montecarlo", "seed": 3}
@@ -21,7 +21,7 @@ UTF-8 text, comma separated::
 * Metadata: an optional comment line ``# metadata: <JSON object>`` (a single
   line, anywhere before the header).  Other ``#`` lines are free comments.
   No sidecar file is used, so an aggregate is always one file.
-* Blank lines are ignored.
+* Blank lines are ignored.  Files are written atomically (``engines.outputs``).
 
 Validation (:func:`validate_aggregate`, raises :class:`AggregateError`)
 -----------------------------------------------------------------------
@@ -47,6 +47,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
+
+from ..outputs import atomic_write_text
 
 __all__ = [
     "AggregateError",
@@ -211,7 +213,7 @@ def load_aggregate(path, overlap_tol: float = DEFAULT_OVERLAP_TOL,
     """
     path = os.fspath(path)
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:     # -sig: a spreadsheet's byte-order mark
             lines = fh.read().splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise AggregateError(f"cannot read aggregate file {path!r}: {exc}") from None
@@ -289,13 +291,12 @@ def save_aggregate(path, centres, radius: float | None = None,
         raise AggregateError(f"metadata is not JSON-serialisable: {exc}") from None
     if "\n" in meta_line:  # pragma: no cover - json.dumps never emits raw newlines
         raise AggregateError("metadata must serialise to one line")
-    with open(os.fspath(path), "w", encoding="utf-8", newline="") as fh:
-        fh.write("# aggregate of equal spheres; columns in metres\n")
-        if meta:
-            fh.write(f"# metadata: {meta_line}\n")
-        fh.write("x,y,z,radius\n")
-        for p in P:
-            fh.write(f"{p[0]:.17g},{p[1]:.17g},{p[2]:.17g},{a:.17g}\n")
+    lines = ["# aggregate of equal spheres; columns in metres\n"]
+    if meta:
+        lines.append(f"# metadata: {meta_line}\n")
+    lines.append("x,y,z,radius\n")
+    lines.extend(f"{p[0]:.17g},{p[1]:.17g},{p[2]:.17g},{a:.17g}\n" for p in P)
+    atomic_write_text(path, "".join(lines))
 
 
 def builtin_aggregate(name: str, radius: float) -> Aggregate:

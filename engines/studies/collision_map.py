@@ -49,6 +49,8 @@ from ..cli import InputError
 from ..config import RunConfig
 from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
+from ..encounter import check_starts
+from ..resources import require_memory
 from ..outputs import write_csv_rows, write_sidecar
 
 __all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
@@ -324,6 +326,8 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
         tasks = encounter_grid(spec.grid_n, reps, spec.seed, extra)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    check_starts(agg_i.centres, agg_j.centres, a, r_i + r_j, [job.setup(t) for t in tasks])   # InputErrors
+    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter")
     config = cfg.to_dict()
     # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
     meta = {"script": "collision_map.py", "format": FORMAT, "version": __version__,

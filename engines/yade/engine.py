@@ -21,7 +21,7 @@ and the proposed next step size).
 """
 from __future__ import annotations
 
-import __main__
+import itertools
 
 from yade import O
 from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
@@ -29,7 +29,7 @@ from yade.wrapper import ForceResetter, NewtonIntegrator, PyRunner
 from ..dynamics import Step, advance
 from .scene import Scene
 
-__all__ = ["StokesianEngine", "install_engine"]
+__all__ = ["StokesianEngine", "install_engine", "run_installed", "step"]
 
 
 class StokesianEngine:
@@ -63,15 +63,52 @@ class StokesianEngine:
         self.evaluations += step.evaluations
 
 
-def install_engine(engine: StokesianEngine, name: str = "_STOKESIAN_ENGINE") -> None:
+#: the engine the installed PyRunner calls, by id (only the one installed last: O.engines is global)
+_INSTALLED: dict = {}
+_IDS = itertools.count(1)
+
+
+_FAILED: dict = {}
+
+
+def run_installed(key: int) -> None:
+    """Call the installed engine ``key`` (the PyRunner's command); its exception is kept for :func:`step`."""
+    try:
+        _INSTALLED[key]()
+    except BaseException as exc:
+        _FAILED[key] = exc
+        raise
+
+
+def step() -> None:
+    """``O.step()``; if the engine failed, its own exception is raised (YADE reports any exception of a
+    PyRunner as RuntimeError('PyRunner error. ...'), which hides its type)."""
+    try:
+        O.step()
+    except RuntimeError:
+        failed = [_FAILED.pop(k) for k in list(_FAILED)]
+        if failed:
+            raise failed[-1] from None
+        raise
+
+
+def install_engine(engine: StokesianEngine) -> None:
     """Install ForceResetter, a PyRunner calling ``engine`` each step, and NewtonIntegrator.
 
-    The PyRunner command runs in ``__main__``'s namespace (docs/yade.md), so
-    the engine is published there under ``name``.
+    A PyRunner command runs in ``__main__``'s namespace, and with YADE's default
+    ``updateGlobals=True`` every ``O.step()`` also copies the locals of the Python frame that
+    called it into ``__main__`` (docs/yade.md).  So the runner is made with
+    ``updateGlobals=False`` and a command that binds no name there: it looks the engine up in
+    this module's registry (:func:`run_installed`) through ``__import__``.  Nothing of the
+    caller's ``__main__`` is read or written.
     """
-    setattr(__main__, name, engine)
+    key = next(_IDS)
+    _INSTALLED.clear()              # one scene per process: drop the previous engine (and its scene)
+    _FAILED.clear()
+    _INSTALLED[key] = engine
+    command = f"__import__({__name__!r}, fromlist=['run_installed']).run_installed({key})"
     O.engines = [
         ForceResetter(),
-        PyRunner(command=f"{name}()", iterPeriod=1, initRun=True),
+        PyRunner(command=command, iterPeriod=1, initRun=True, updateGlobals=False),
         NewtonIntegrator(damping=0.0),
     ]

@@ -22,8 +22,9 @@ from ..colloids import UnbondedLaw
 from ..config import RunConfig
 from ..dynamics import MODES as SYSTEMS
 from ..dynamics import FlexibleStepper, RigidStepper, aggregate_angular_velocity, to_bond_equilibrium
-from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup, place_pair
+from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup
 from ..outputs import write_frame, write_sidecar
+from ..resources import require_memory
 from . import engine as yade_engine
 from .scene import build_free_scene, build_rigid_scene
 
@@ -76,6 +77,8 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
     trajectory: also return j's path relative to i; return_positions: also return the final world
     sphere centres (m) as ``EncounterRun.positions``.
+    Refused before any work: bodies that start in contact or overlapping (engines.encounter.StartError),
+    a solve that needs more memory than available (engines.resources.MemoryLimitError).
     Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine.install_engine).
     """
     t0 = time.perf_counter()
@@ -84,7 +87,8 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     Ri = outer_radius(agg_i.centres, a)
     Rj = outer_radius(agg_j.centres, a)
     r_sum = Ri + Rj
-    xi, xj = place_pair(agg_i.centres, agg_j.centres, r_sum, setup.start)
+    xi, xj = setup.place(agg_i.centres, agg_j.centres, r_sum, a)
+    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter")
     scene = build_rigid_scene([xi, xj], a)
     stepper = RigidStepper(a, cfg.viscosity, cfg.flow, scene.body_of_sphere,
                            UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
@@ -104,7 +108,7 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
 
     out = observe(0.0, 0)
     while out is None:
-        O.step()
+        yade_engine.step()
         out = observe(O.time, engine.steps)
     res = EncounterOutcome(
         outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
@@ -208,6 +212,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     aggregate about its centre of mass first (None: as given).  Rows are recorded at
     every step's start state; omega is the aggregate's angular velocity (rad/s), n1 its
     longest principal semi-axis direction (eq 14), sign kept continuous in time.
+    A solve that needs more memory than available is refused first (engines.resources.MemoryLimitError).
     Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine).
     """
     if mode not in MODES:
@@ -219,6 +224,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     if orientation is not None:
         agg = Aggregate(place_aggregate(agg, Rotation.from_quat(orientation)), agg.radius, agg.metadata)
     a = _check_radius(cfg, agg)
+    require_memory(agg.n, cfg.hydro.level, "a shear run")
     x0 = np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0)
     scene = m.scene(m.prepare(x0, cfg), a)
     engine = yade_engine.StokesianEngine(scene, m.system(cfg, scene))
@@ -232,7 +238,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
         t = float(O.time)
         if t >= t_end * (1 - 1e-12):
             break
-        O.step()
+        yade_engine.step()
         om, extra = m.record(x, engine.last.start, a)
         n1 = morphology(x, a, reference_axis=n1_prev).n1 if agg.n > 1 else np.full(3, np.nan)
         n1_prev = n1 if agg.n > 1 else None
