@@ -9,7 +9,7 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: setup test bench bench-hydro bench-encounter clean
+.PHONY: setup test bench bench-hydro bench-encounter bad-inputs-doc clean
 
 .DEFAULT_GOAL := test
 
@@ -28,6 +28,10 @@ bench-hydro: setup
 bench-encounter: setup
 	@mkdir -p $(OUT)/bench
 	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv
+
+# docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
+bad-inputs-doc: setup
+	$(RUN) tools/make_bad_inputs_doc.py
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -150,6 +150,7 @@ def check_writable(path: Optional[str], what: str = "output", folder: bool = Fal
     try:
         fd, tmp = tempfile.mkstemp(prefix=".write-test.", dir=probe)
     except OSError as exc:
-        raise InputError(f"{what} {path!r} cannot be written: {probe!r}: {exc.strerror or exc}") from None
+        raise InputError(f"{what} {path!r} cannot be written: no new file can be made in {probe!r} "
+                         f"({exc.strerror or exc})") from None
     os.close(fd)
     os.unlink(tmp)

@@ -52,6 +52,16 @@ def test_load_any_column_order_extra_columns_comments(tmp_path):
     assert agg.n == 2 and agg.metadata == {}
 
 
+def test_load_spreadsheet_csv_with_byte_order_mark(tmp_path):
+    """Issue 11 item 11: a CSV saved by a spreadsheet starts with a UTF-8 BOM (and has CRLF line ends)."""
+    p = tmp_path / "excel.csv"
+    p.write_bytes("x,y,z,radius\r\n-5e-7,0,0,5e-7\r\n5e-7,0,0,5e-7\r\n".encode("utf-8-sig"))
+    agg = load_aggregate(p)
+    np.testing.assert_allclose(agg.centres, [[-A, 0, 0], [A, 0, 0]])
+    p.write_bytes("# metadata: {\"k\": 1}\nx,y,z,radius\n0,0,0,5e-7\n".encode("utf-8-sig"))
+    assert load_aggregate(p).metadata == {"k": 1}
+
+
 @pytest.mark.parametrize("text, match", [
     ("x,y,radius\n0,0,5e-7\n", r"lacks column\(s\) \['z'\]"),
     ("# only comments\n", "no header"),

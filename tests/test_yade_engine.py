@@ -233,5 +233,65 @@ def test_bad_input_gives_clear_errors(tmp_path):
     import sys
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "yade_scripts"))
     import encounter
-    with pytest.raises(AggregateError, match="overlap"):
-        encounter.main(["--i", str(tmp_path / "overlap.csv")])
+    assert encounter.main(["--i", str(tmp_path / "overlap.csv")]) == 2       # one line, exit status 2
+
+
+def _main_namespace():
+    import __main__
+    return {k: v for k, v in vars(__main__).items() if k != "__builtins__"}
+
+
+@pytest.mark.parametrize("run", ["encounter", "shear"])
+def test_runs_leave_the_callers_namespace_alone(run):
+    """Issue 11 item 3: YADE's PyRunner copied run_encounter's locals (out, steps, ...) into __main__."""
+    import __main__
+    precious = {"out": "precious", "c": "caller's c", "steps": "caller's steps", "engine": "mine", "rows": [1]}
+    added = [k for k in precious if k not in vars(__main__)]
+    saved = {k: vars(__main__)[k] for k in precious if k in vars(__main__)}
+    vars(__main__).update(precious)
+    try:
+        before = _main_namespace()
+        m = builtin_aggregate("monomer", A)
+        if run == "encounter":
+            setup = EncounterSetup(StartPlacement(x0=0.25, y0=0.5), StopCriteria(max_steps=3))
+            yade_runs.run_encounter(m, m, setup, CFG, trajectory=True)
+        else:
+            yade_runs.run_shear_single(builtin_aggregate("rod:3", A), CFG, strain=0.05, max_steps=3)
+        after = _main_namespace()
+        assert after.keys() == before.keys(), sorted(after.keys() ^ before.keys())
+        assert all(after[k] is before[k] for k in before), [k for k in before if after[k] is not before[k]]
+    finally:
+        for k in added:
+            vars(__main__).pop(k, None)
+        vars(__main__).update(saved)
+
+
+def test_overlapping_start_is_refused_before_any_step():
+    """Issue 11 item 2: upstream 0.5 puts two monomers into each other; that was 'aggregated' at step 0."""
+    from engines.encounter import StartError
+    m = builtin_aggregate("monomer", A)
+    O.reset()
+    with pytest.raises(StartError, match="start in contact or overlapping"):
+        yade_runs.run_encounter(m, m, EncounterSetup(StartPlacement(x0=0.1, y0=0.1, upstream=0.5)), CFG)
+    assert len(O.bodies) == 0                   # refused before the scene was built
+    # a gap below the contact gap is contact too: x0 = y0 = 0, centres 2a + 1 nm apart
+    r_sum = 2 * A
+    up = (2 * A + 1e-9) / r_sum
+    with pytest.raises(StartError):
+        yade_runs.run_encounter(m, m, EncounterSetup(StartPlacement(x0=0.0, y0=0.0, upstream=up)), CFG)
+
+
+def test_engine_failure_keeps_its_own_exception():
+    """An exception inside the engine reaches the caller as itself, not as YADE's 'PyRunner error.'."""
+    scene = yade_scene.build_rigid_scene([np.zeros((1, 3))], A)
+
+    class Failing:
+        uses_orientations = False
+        control = StepControl()
+
+        def observe(self, x, R, last):
+            raise ZeroDivisionError("the system failed")
+
+    yade_engine.install_engine(yade_engine.StokesianEngine(scene, Failing()))
+    with pytest.raises(ZeroDivisionError, match="the system failed"):
+        yade_engine.step()
