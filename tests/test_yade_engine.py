@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from engines.aggregates import AggregateError, builtin_aggregate, resolve_aggregate, save_aggregate
+from engines.aggregates import AggregateError, builtin_aggregate, resolve_aggregate
 from engines.config import RunConfig
 from engines.dynamics import RigidStepper, StepControl
 from engines.encounter import EncounterSetup, StartPlacement, StopCriteria
