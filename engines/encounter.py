@@ -42,7 +42,7 @@ from .cli import InputError
 
 __all__ = ["OUTCOMES", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
-           "check_starts"]
+           "check_starts", "any_shape_upstream"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -193,6 +193,13 @@ def start_gap(xi: np.ndarray, xj: np.ndarray, radius: float) -> float:
     """Smallest surface gap (m) between a sphere of body i and one of body j (negative: overlap)."""
     d, _ = cKDTree(np.asarray(xj, dtype=float)).query(np.asarray(xi, dtype=float), k=1)
     return float(np.min(d) - 2.0 * radius)
+
+
+def any_shape_upstream(radius: float, contact_gap: float) -> float:
+    """The upstream beyond which no two aggregates of spheres of ``radius``, of any shape and
+    orientation, start in contact: a body's reach from its centre of mass is at most
+    2 R_out - a, so upstream >= 2 leaves a gap of 2a at least (more for a larger contact gap)."""
+    return 2.0 + max(0.0, contact_gap - 2.0 * radius) / (2.0 * radius)
 
 
 def check_starts(ci, cj, radius: float, r_sum: float, setups) -> None:

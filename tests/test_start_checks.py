@@ -9,8 +9,8 @@ import pytest
 from engines.aggregates import builtin_aggregate
 from engines.aggregates.morphology import outer_radius
 from engines.cli import InputError, input_errors, run_script
-from engines.encounter import (EncounterSetup, StartError, StartPlacement, StopCriteria, body_reach, check_starts,
-                               place_pair, start_gap)
+from engines.encounter import (EncounterSetup, StartError, StartPlacement, StopCriteria, any_shape_upstream,
+                               body_reach, check_starts, place_pair, start_gap)
 from engines.outputs import check_writable
 from engines.studies import collision_map as cm
 
@@ -29,6 +29,11 @@ def test_body_reach_bounds_the_outer_radius():
     # an L-shaped body: the enclosing sphere is not centred on the centre of mass
     c = np.array([[0, 0, 0], [2, 0, 0], [4, 0, 0], [0, 2, 0]], float) * A
     assert body_reach(c, A) > outer_radius(c, A)
+    # the bound behind a library's upstream: reach <= 2 R_out - a for any shape (here a lopsided one)
+    lop = np.array([[2 * k, 0, 0] for k in range(5)] + [[0, 2, 0], [0, -2, 0], [0, 0, 2], [0, 0, -2]], float) * A
+    for centres in (c, lop, builtin_aggregate("rod:7", A).centres):
+        assert body_reach(centres, A) <= 2 * outer_radius(centres, A) - A + 1e-18
+    assert any_shape_upstream(A, 2e-9) == 2.0
 
 
 def test_place_refuses_overlap_and_contact_but_not_a_gap():

@@ -69,6 +69,15 @@ def _main(argv) -> int:
             dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
     if args.n_draw < 0:
         raise InputError(f"--n-draw must be >= 0, got {args.n_draw}")
+    if spec.realisation == "dem":
+        from engines.encounter import any_shape_upstream
+        from engines.resources import require_memory
+        need = any_shape_upstream(cfg.radius, stop.contact_gap)
+        if upstream < need:     # the aggregates' shapes are not known before they grow
+            raise InputError(f"--upstream {upstream:g} cannot separate aggregates of every shape at the start "
+                             f"of their encounters; a library needs --upstream >= {need:g}")
+        largest = 2 * spec.monte_carlo.max_size - 2      # both partners below max_size
+        require_memory(largest, cfg.hydro.level, f"the largest DEM encounter (--max-size {spec.monte_carlo.max_size})")
     check_writable(spec.out, "--out", folder=True)
 
     def figures(fig_dir, rows, aggs, radius, meta):
