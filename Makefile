@@ -27,7 +27,7 @@ bench-hydro: setup
 
 bench-encounter: setup
 	@mkdir -p $(OUT)/bench
-	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv
+	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv $(BENCH_ARGS)
 
 # docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
 bad-inputs-doc: setup

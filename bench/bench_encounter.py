@@ -55,6 +55,8 @@ CANONICAL = StartPlacement(x0=0.25, y0=0.5, quat_i=(0.1, 0.2, 0.3, 0.927), quat_
 REFERENCE = StepControl(scheme="rk5", tol=1e-9, max_strain_step=0.25)
 REFERENCE_CHECK = StepControl(scheme="rk5", tol=1e-10, max_strain_step=0.25)
 OLD = StepControl(scheme="heun", tol=1e-4, max_strain_step=1.0, gap_fraction=0.5)   # the old defaults
+#: the default with its tolerance loosened with the gap (engines.dynamics.rk.loosening): x10 beyond 5 a
+LOOSE = StepControl(max_loosen=10.0, gap_scale=0.5)
 #: targets on the sampled encounters (issue 10)
 AGREE_MIN, GAP_ERR_MAX, YDEV_ERR_MAX = 0.98, 0.01, 0.01
 
@@ -116,6 +118,10 @@ def main(argv=None):
                    help="sampled points that also run the old heun setting (default: all; the "
                         "canonical encounter always runs it)")
     p.add_argument("--cases", default=",".join(c[0] for c in CASES), help="comma-separated case names")
+    p.add_argument("--loosened", action="store_true",
+                   help=f"also run the gap-loosened tolerance (StepControl max_loosen={LOOSE.max_loosen:g}, "
+                        f"gap_scale={LOOSE.gap_scale:g} a) on every point")
+    p.add_argument("--no-old", action="store_true", help="skip the old heun setting on the sampled points")
     p.add_argument("--quick", action="store_true", help="smoke test: mono-mono, 2 points, no reference check")
     args = p.parse_args(argv)
     names = ["mono-mono"] if args.quick else [c for c in args.cases.split(",") if c]
@@ -124,9 +130,11 @@ def main(argv=None):
         p.error(f"unknown cases {sorted(unknown)}; known: {[c[0] for c in CASES]}")
     n_points = 2 if args.quick else args.points
     old_points = n_points if args.old_points is None else min(args.old_points, n_points)
+    if args.no_old:
+        old_points = 0
     base = RunConfig()
     a = base.radius
-    settings = [("default", base.control), ("heun", OLD)]
+    settings = [("default", base.control), ("heun", OLD)] + ([("loosened", LOOSE)] if args.loosened else [])
     rows, targets = [], []
     t_start = time.perf_counter()
     for k, (name, ni, nj, target, now) in enumerate(CASES):
@@ -162,7 +170,8 @@ def main(argv=None):
                                  min_gap_ref_m=ref["min_gap_m"], max_y_dev_ref=ref["max_y_dev"],
                                  x0=start.x0, y0=start.y0))
             print(f"{name:12s} point {i:3d} ref={ref['outcome']:12s} "
-                  + " ".join(f"{r['setting']}={r['outcome']}" for r in rows[-2:] if r["point"] == i), flush=True)
+                  + " ".join(f"{r['setting']}={r['outcome']}" for r in rows[-len(settings):] if r["point"] == i),
+                  flush=True)
     import pandas as pd
     df = pd.DataFrame(rows)
     summary = summarise(rows, a)

@@ -10,6 +10,10 @@ A test module lists its cases as ``BAD_INPUTS = [(description, argv_or_call, exp
 * ``expected``: a substring of the one-line message (the last line on stderr, or the
   exception's message for a library call).
 
+A module may also set ``BAD_INPUTS_PROGRAM`` (an argv prefix, e.g. ``["-m", "postproc.efficiency"]``:
+its cases' argv lists are then the arguments only) and ``BAD_INPUTS_FILES`` (``f(tmp)`` writing
+the input files the cases name); such cases run with ``tmp`` as the working directory.
+
 A program case must exit with status 2 and print no traceback.  It runs in this process
 (the program's ``main(argv)``), which is how the tests, ``tools/make_bad_inputs_doc.py``
 (``make bad-inputs-doc``) and tests/test_bad_inputs.py (the table is current) all run it.
@@ -66,9 +70,21 @@ def collect() -> list:
         if "BAD_INPUTS" not in path.read_text(encoding="utf-8"):
             continue
         mod = importlib.import_module(path.stem)
+        prefix = getattr(mod, "BAD_INPUTS_PROGRAM", None)
+        files = getattr(mod, "BAD_INPUTS_FILES", None)
         for desc, case, expected in getattr(mod, "BAD_INPUTS", ()):
+            if prefix is not None and not callable(case):
+                case = _InFolder(list(prefix) + list(case), files)
             out.append((f"tests/{path.name}", desc, case, expected))
     return out
+
+
+@dataclass(frozen=True)
+class _InFolder:
+    """An argv case run in its scratch folder, after ``files(tmp)`` wrote the inputs it names."""
+
+    argv: list
+    files: Optional[object] = None
 
 
 _PROGRAMS: dict = {}
@@ -98,6 +114,11 @@ def run_case(case, tmp: Path, execute: bool = True) -> Outcome:
     """Run one case in folder ``tmp``.  execute=False: only prepare it (its argv as shown; a library
     call runs anyway, it is its own preparation)."""
     t = str(tmp)
+    if isinstance(case, _InFolder):
+        if case.files is not None:
+            case.files(tmp)
+        with contextlib.chdir(tmp):
+            return run_case(case.argv, tmp, execute)
     if callable(case):
         try:
             argv = case(tmp)

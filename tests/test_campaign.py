@@ -324,8 +324,16 @@ def cli(*args, timeout=120):
     return subprocess.run([PY, SCRIPT, *args], env=ENV, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-#: (description, argv of collision_map.py, expected message): run in a folder holding broken.csv
-#: (overlapping spheres) and pairs.txt (a bad row 3); nothing may be written (collected for the docs)
+def bad_input_files(d):
+    """The files BAD_INPUTS name, in folder d: broken.csv (overlapping spheres), pairs.txt (a bad row 3)."""
+    (d / "broken.csv").write_text("x,y,z,radius\n0,0,0,5e-7\n2e-7,0,0,5e-7\n")
+    (d / "pairs.txt").write_text("i j options\nmonomer monomer\nmonomer nosuch:agg --reps 2\n")
+
+
+#: (description, argv of collision_map.py, expected message): run in a folder holding the files of
+#: bad_input_files; nothing may be written (collected for docs/bad_inputs.md)
+BAD_INPUTS_PROGRAM = ["yade_scripts/collision_map.py"]
+BAD_INPUTS_FILES = bad_input_files
 BAD_INPUTS = [
     ("aggregate file that does not exist", ["--j", "missing.csv", "--out", "bad.csv"], "neither a builtin"),
     ("aggregate with overlapping spheres", ["--j", "broken.csv", "--out", "bad.csv"], "overlap"),
@@ -341,8 +349,7 @@ BAD_INPUTS = [
 
 @pytest.mark.parametrize("what, argv, message", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
 def test_cli_refuses_bad_inputs_before_any_work(tmp_path, what, argv, message):
-    (tmp_path / "broken.csv").write_text("x,y,z,radius\n0,0,0,5e-7\n2e-7,0,0,5e-7\n")
-    (tmp_path / "pairs.txt").write_text("i j options\nmonomer monomer\nmonomer nosuch:agg --reps 2\n")
+    bad_input_files(tmp_path)
     before = sorted(os.listdir(tmp_path))
     r = subprocess.run([PY, SCRIPT, *argv], env=ENV, capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert r.returncode == 2 and message in r.stderr, r.stderr

@@ -49,6 +49,8 @@ def make_files(d):
         fh.write(b"\x00\xff\xfe garbage \x00")
 
 
+BAD_INPUTS_PROGRAM = ["-m", "postproc.efficiency"]
+BAD_INPUTS_FILES = make_files
 BAD_INPUTS = [
     ("empty CSV", ["empty.csv"], "empty.csv: empty file"),
     ("header-only CSV", ["header.csv"], "header.csv: no rows (a header only)"),

@@ -76,8 +76,8 @@ class HydroModel:
                         within 1.5e-5 of the exact two-sphere mobilities (the correction
                         decays like s^-4 or faster).
     lubrication_taper:  width of the gap interval below the cutoff over which the correction
-                        is faded out smoothly (C2 smoothstep); 0 = a hard cut (the model up to
-                        version 0.4 was cutoff 2, taper 0: a 0.26 % jump in G at h = 2).
+                        is faded out smoothly (C2 smoothstep); 0 = a hard cut (version 0.1
+                        had cutoff 2, taper 0: a 0.26 % jump in G at h = 2).
     min_gap:            gaps below this are evaluated at this gap (the 1/h
                         singularity is regularised here).  Default 1e-8 is the
                         floor of the validated two-sphere functions.
