@@ -16,8 +16,10 @@ unknowns per sphere at the levels F, FT, FTS), 8-byte floats:
   R_FU and its rigid-body projection, stay below this);
 * levels F and FT (the dense reference path): (2 + 6/k) (k N)^2: the grand resistance R, its
   copy sorted by body and the product R J with the rigid-body map J (k N x 6 N);
-* the lubricated pairs: up to 200 kB per sphere (their 22 x 22 blocks and temporaries,
-  measured at most 175 kB per sphere in a dense packing);
+* the lubricated pairs: 20 kB per pair (their 22 x 22 blocks and temporaries, measured at most
+  15.6 kB per pair), for at most N min(N - 1, z) / 2 pairs, z = 0.7405 (3 + c)^3 the most
+  centres a densest packing puts within the pair-correction range 2 + c of a centre (c the
+  ``HydroModel.lubrication_cutoff``, default 7 a: z = 740);
 * 256 MiB for everything else (interpreter, numpy, scipy, YADE, the two-sphere tables).
 
 tests/test_resources.py checks the estimate against the measured peak (tracemalloc) of a real
@@ -34,7 +36,8 @@ from .cli import InputError
 __all__ = ["MemoryEstimate", "solve_memory", "available_memory", "require_memory", "MemoryLimitError"]
 
 _UNKNOWNS = {"F": 3, "FT": 6, "FTS": 11}     # hydrodynamics.levels.LEVELS[...].unknowns (tested equal)
-PAIR_BYTES_PER_SPHERE = 200_000
+PAIR_BYTES = 20_000
+DEFAULT_CUTOFF = 7.0        # hydrodynamics.HydroModel().lubrication_cutoff (tested equal)
 BASE_BYTES = 256 << 20
 GIB = float(1 << 30)
 
@@ -62,15 +65,18 @@ class MemoryEstimate:
         return _UNKNOWNS[self.level] * self.n
 
 
-def solve_memory(n: int, level: str = "FTS") -> MemoryEstimate:
-    """Estimated peak memory of one dense hydrodynamic solve of ``n`` spheres (module docstring)."""
+def solve_memory(n: int, level: str = "FTS", cutoff: float = DEFAULT_CUTOFF) -> MemoryEstimate:
+    """Estimated peak memory of one dense hydrodynamic solve of ``n`` spheres (module docstring);
+    ``cutoff``: the pair-correction range (units of a)."""
     if level not in _UNKNOWNS:
         raise ValueError(f"level must be one of {tuple(_UNKNOWNS)}, got {level!r}")
     n = int(n)
     k = _UNKNOWNS[level]
     m = (k * n) ** 2 * 8
     dense = 2 * m if level == "FTS" else int(round((2 + 6 / k) * m))
-    return MemoryEstimate(n, level, dense, PAIR_BYTES_PER_SPHERE * n, BASE_BYTES)
+    z = int(0.7405 * (3.0 + cutoff) ** 3)
+    pairs = n * min(n - 1, z) // 2
+    return MemoryEstimate(n, level, dense, PAIR_BYTES * pairs, BASE_BYTES)
 
 
 def _read_int(path: str) -> Optional[int]:
@@ -142,10 +148,11 @@ def available_memory() -> Tuple[int, str]:
     return min(found)
 
 
-def require_memory(n: int, level: str, what: str = "a run") -> MemoryEstimate:
+def require_memory(n: int, level: str, what: str = "a run", cutoff: float = DEFAULT_CUTOFF) -> MemoryEstimate:
     """Refuse (:class:`MemoryLimitError`, one line) a run whose solve of ``n`` spheres at ``level``
-    needs more than the available memory; returns the estimate otherwise."""
-    est = solve_memory(n, level)
+    (pair corrections up to the gap ``cutoff``, units of a) needs more than the available memory;
+    returns the estimate otherwise."""
+    est = solve_memory(n, level, cutoff)
     avail, source = available_memory()
     if est.total > avail:
         raise MemoryLimitError(

@@ -16,7 +16,7 @@ from postproc import synthetic as syn
 def _map(tmp_path, i, j, name, vdw_cutoff=20e-9, hit_radius=0.6):
     df = syn.synthetic_campaign(grid_n=8, reps=2, hit_radius=hit_radius, i=i, j=j, seed=3)
     meta = syn.default_meta(8, 2, vdw_cutoff=vdw_cutoff)
-    meta.update(i=i, j=j, pair_id=name, radius_m=500e-9, contact_gap_m=2e-9, miss_factor=1.0, max_strain=None,
+    meta.update(i=i, j=j, pair_id=str(df["pair_id"].iloc[0]), radius_m=500e-9, contact_gap_m=2e-9, miss_factor=1.0, max_strain=None,
                 max_steps=1000, upstream=5.0)
     return syn.write_campaign(str(tmp_path / f"{name}.csv"), df, meta)
 

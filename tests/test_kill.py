@@ -215,7 +215,9 @@ def test_mpi_ranks_die_with_a_killed_campaign(tmp_path, fake, target):
 
 # ---------------------------------------------------------------------------- end to end (README promise)
 
-MAP = ["--grid-n", "3", "--jobs", "2", "--quiet"]
+#: 27 encounters: enough left after the kill point (1..6) that the campaign is still running
+MAP = ["--grid-n", "3", "--reps", "3", "--jobs", "2", "--quiet"]
+N_ROWS = 27
 
 
 def _map(out, timeout=180):
@@ -245,7 +247,7 @@ def test_killed_map_resumes_to_the_uninterrupted_csv(tmp_path):
     r = _map(ref)
     assert r.returncode == 0, r.stderr
     expected = _rows(ref)
-    assert len(expected) == 9
+    assert len(expected) == N_ROWS
     rng = random.Random(11)
     for how in ("SIGINT-group", "SIGTERM-parent", "SIGKILL-parent", "SIGKILL-worker"):
         out = tmp_path / f"{how}.csv"
@@ -276,4 +278,4 @@ def test_killed_map_resumes_to_the_uninterrupted_csv(tmp_path):
         assert r.returncode == 0, (how, r.stderr)
         assert _rows(out) == expected, (how, after)
         side = json.load(open(str(out) + ".json"))
-        assert side["status"] == "complete" and side["n_rows"] == 9
+        assert side["status"] == "complete" and side["n_rows"] == N_ROWS

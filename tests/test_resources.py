@@ -41,15 +41,21 @@ def test_estimate_bounds_the_measured_peak(level):
     assert est.dense <= peak <= est.dense + est.pairs, (est, peak)
 
 
-def test_ten_thousand_spheres_need_about_180_gib():
+def test_ten_thousand_spheres_need_at_least_180_gib():
+    """Two copies of the 110 000 x 110 000 mobility are 180.3 GiB; the pairs come on top."""
     est = resources.solve_memory(10_000, "FTS")
     assert est.unknowns == 110_000
-    assert 180 < est.total / resources.GIB < 185
+    assert abs(est.dense - 2 * 110_000 ** 2 * 8) == 0 and 180 < est.dense / resources.GIB < 181
+    assert est.pairs == resources.PAIR_BYTES * 10_000 * 740 // 2
+
+
+def test_default_cutoff_is_the_models():
+    assert resources.DEFAULT_CUTOFF == HydroModel().lubrication_cutoff
 
 
 def test_require_memory_refuses_with_estimate_and_limit(monkeypatch):
     monkeypatch.setattr(resources, "available_memory", lambda: (8 << 30, "test limit"))
-    with pytest.raises(InputError, match=r"an encounter of 10001 spheres needs about 182 GiB .* more than "
+    with pytest.raises(InputError, match=r"an encounter of 10001 spheres needs about \d+ GiB .* more than "
                                          r"the 8 GiB available \(test limit\)"):
         resources.require_memory(10_001, "FTS", "an encounter")
     assert resources.require_memory(20, "FTS").total < 8 << 30

@@ -211,6 +211,29 @@ def test_encounter_outcome_insensitive_to_contact_threshold():
     assert max(t) - min(t) < 0.01 * max(t)
 
 
+@pytest.mark.parametrize("scheme", ["rk5", "rk3"])
+def test_encounter_ends_at_its_event_not_at_a_step_boundary(scheme):
+    """rk schemes locate the stop event inside the step (dense output): an aggregated encounter ends
+    with the gap at the contact threshold, a missed one with j on the miss plane (to 1e-6)."""
+    cfg = dataclasses.replace(CFG, control=dataclasses.replace(CFG.control, scheme=scheme))
+    m = builtin_aggregate("monomer", A)
+    hit = EncounterSetup(StartPlacement(x0=0.25, y0=0.5))
+    run = yade_runs.run_encounter(m, m, hit, cfg, trajectory=True)
+    assert run.outcome.outcome == "aggregated"
+    gap_end = run.trajectory["min_gap_m"].to_numpy()[-1]
+    assert abs(gap_end - hit.stop.contact_gap) <= 1e-6 * hit.stop.contact_gap
+    miss = EncounterSetup(StartPlacement(x0=0.6, y0=0.9))
+    run = yade_runs.run_encounter(m, m, miss, cfg, trajectory=True)
+    assert run.outcome.outcome == "missed"
+    plane = miss.stop.miss_factor * (run.r_out_i + run.r_out_j)
+    z_end = run.trajectory["z_m"].to_numpy()[-1]
+    assert 0 <= z_end - plane <= 1e-6 * plane
+    # with heun the outcome is decided at the step boundary: it overshoots the plane
+    heun = dataclasses.replace(CFG, control=dataclasses.replace(CFG.control, scheme="heun"))
+    run = yade_runs.run_encounter(m, m, miss, heun, trajectory=True)
+    assert run.trajectory["z_m"].to_numpy()[-1] - plane > 1e-4 * plane
+
+
 def test_several_scenes_in_one_process():
     for y0 in (0.3, 0.9):
         run = yade_runs.run_encounter(builtin_aggregate("monomer", A), builtin_aggregate("monomer", A),

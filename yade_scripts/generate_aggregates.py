@@ -77,7 +77,8 @@ def _main(argv) -> int:
             raise InputError(f"--upstream {upstream:g} cannot separate aggregates of every shape at the start "
                              f"of their encounters; a library needs --upstream >= {need:g}")
         largest = 2 * spec.monte_carlo.max_size - 2      # both partners below max_size
-        require_memory(largest, cfg.hydro.level, f"the largest DEM encounter (--max-size {spec.monte_carlo.max_size})")
+        require_memory(largest, cfg.hydro.level, f"the largest DEM encounter (--max-size {spec.monte_carlo.max_size})",
+                       cfg.hydro.lubrication_cutoff)
     check_writable(spec.out, "--out", folder=True)
 
     def figures(fig_dir, rows, aggs, radius, meta):

@@ -331,7 +331,7 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
     except ValueError as exc:
         raise InputError(str(exc)) from None
     check_starts(agg_i.centres, agg_j.centres, a, r_i + r_j, [job.setup(t) for t in tasks])   # InputErrors
-    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter")
+    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter", cfg.hydro.lubrication_cutoff)
     config = cfg.to_dict()
     # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
     meta = {"script": "collision_map.py", "format": FORMAT, "version": __version__,

@@ -89,7 +89,7 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     Rj = outer_radius(agg_j.centres, a)
     r_sum = Ri + Rj
     xi, xj = setup.place(agg_i.centres, agg_j.centres, r_sum, a)
-    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter")
+    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter", cfg.hydro.lubrication_cutoff)
     scene = build_rigid_scene([xi, xj], a)
     stepper = RigidStepper(a, cfg.viscosity, cfg.flow, scene.body_of_sphere,
                            UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
@@ -234,7 +234,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     if orientation is not None:
         agg = Aggregate(place_aggregate(agg, Rotation.from_quat(orientation)), agg.radius, agg.metadata)
     a = _check_radius(cfg, agg)
-    require_memory(agg.n, cfg.hydro.level, "a shear run")
+    require_memory(agg.n, cfg.hydro.level, "a shear run", cfg.hydro.lubrication_cutoff)
     x0 = np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0)
     scene = m.scene(m.prepare(x0, cfg), a)
     engine = yade_engine.StokesianEngine(scene, m.system(cfg, scene))
