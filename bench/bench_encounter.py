@@ -122,13 +122,15 @@ def main(argv=None):
                    help=f"also run the gap-loosened tolerance (StepControl max_loosen={LOOSE.max_loosen:g}, "
                         f"gap_scale={LOOSE.gap_scale:g} a) on every point")
     p.add_argument("--no-old", action="store_true", help="skip the old heun setting on the sampled points")
+    p.add_argument("--canonical-only", action="store_true",
+                   help="only the canonical encounters (the wall-time targets), no sampled points")
     p.add_argument("--quick", action="store_true", help="smoke test: mono-mono, 2 points, no reference check")
     args = p.parse_args(argv)
     names = ["mono-mono"] if args.quick else [c for c in args.cases.split(",") if c]
     unknown = set(names) - {c[0] for c in CASES}
     if unknown:
         p.error(f"unknown cases {sorted(unknown)}; known: {[c[0] for c in CASES]}")
-    n_points = 2 if args.quick else args.points
+    n_points = 0 if args.canonical_only else (2 if args.quick else args.points)
     old_points = n_points if args.old_points is None else min(args.old_points, n_points)
     if args.no_old:
         old_points = 0
@@ -191,7 +193,8 @@ def main(argv=None):
     for path in (args.out, root + "_summary.csv", root + "_targets.csv"):
         write_sidecar(path, meta)
     print()
-    print(summary.drop(columns=["flips"]).to_string(index=False))
+    if len(summary):
+        print(summary.drop(columns=["flips"]).to_string(index=False))
     for r in summary.itertuples():
         if r.flips:
             print(f"flips {r.case} {r.setting}: {r.flips}")
@@ -200,7 +203,7 @@ def main(argv=None):
         verdict = "-" if t["met"] is None else ("MET" if t["met"] else "NOT MET")
         print(f"  {t['case']:12s} now {t['now_s']:7.2f} s  target {t['target_s'] if t['target_s'] else '-':>5}  "
               f"default {t['default_s']:8.3f} s  {verdict}")
-    for r in summary[summary.setting == "default"].itertuples():
+    for r in (summary[summary.setting == "default"] if len(summary) else summary).itertuples():
         ok = r.agree >= AGREE_MIN and not (r.max_rel_min_gap_err > GAP_ERR_MAX) and not (r.max_ydev_err_a > YDEV_ERR_MAX)
         print(f"  {r.case:12s} sampled: agree {r.agree:.3f} (>= {AGREE_MIN}), min-gap err {r.max_rel_min_gap_err:.2e} "
               f"(<= {GAP_ERR_MAX}), ydev err {r.max_ydev_err_a:.2e} a (<= {YDEV_ERR_MAX}), "

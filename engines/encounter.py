@@ -161,12 +161,12 @@ class EncounterSetup:
         return xi, xj
 
 
-def _golden_min(f: Callable, a: float, b: float, tol: float) -> float:
-    """min of f on [a, b] by golden-section search (f unimodal there); the smallest value seen."""
+def _golden_min(f: Callable, a: float, b: float, tol: float):
+    """(min of f on [a, b], where) by golden-section search (f unimodal there): the best point seen."""
     r = 0.5 * (np.sqrt(5.0) - 1.0)
     c, d = b - r * (b - a), a + r * (b - a)
     fc, fd = f(c), f(d)
-    best = min(fc, fd)
+    best = min((fc, c), (fd, d))
     while b - a > tol:
         if fc < fd:
             b, d, fd = d, c, fc
@@ -176,8 +176,8 @@ def _golden_min(f: Callable, a: float, b: float, tol: float) -> float:
             a, c, fc = c, d, fd
             d = a + r * (b - a)
             fd = f(d)
-        best = min(best, fc, fd)
-    return float(best)
+        best = min(best, (fc, c), (fd, d))
+    return float(best[0]), float(best[1])
 
 
 def quaternion_columns(quat_i, quat_j) -> dict:
@@ -325,6 +325,18 @@ class EncounterMonitor:
                 hit = tau
                 break
             lo = tau
+        if hit is None:
+            # a dip of the gap between two samples (a grazing pass): refine the interior minimum;
+            # below the contact threshold it is the event
+            gaps = [p[1] for p in seen]
+            k = int(np.argmin(gaps))
+            if 0 < k < len(seen) - 1:
+                a, b = seen[k - 1][0], seen[k + 1][0]
+                gmin, tmin = _golden_min(lambda tau: pose(tau)[1], a, b, 1e-6 * dt)
+                rel, gap = pose(tmin)
+                seen.append((tmin, gap, rel))
+                if gmin <= stop.contact_gap:
+                    lo, hit = a, tmin
         if hit is not None:
             hi = hit
             for _ in range(60):
@@ -332,24 +344,15 @@ class EncounterMonitor:
                     break
                 mid = 0.5 * (lo + hi)
                 val, rel, gap = g(mid)
+                seen.append((mid, gap, rel))
                 if val <= 0:
                     hi = mid
-                    seen.append((mid, gap, rel))
                 else:
                     lo = mid
-                    seen.append((mid, gap, rel))
             seen = [p for p in seen if p[0] <= hi]
-        gaps = np.array([p[1] for p in seen])
-        k = int(np.argmin(gaps))
-        end = hi if hit is not None else dt
-        taus_seen = sorted(p[0] for p in seen)
-        if 0.0 < seen[k][0] < end:
-            i = taus_seen.index(seen[k][0])
-            a, b = taus_seen[i - 1], taus_seen[min(i + 1, len(taus_seen) - 1)]
-            self.min_gap = min(self.min_gap, _golden_min(lambda tau: pose(tau)[1], a, b, 1e-6 * dt))
-        self.min_gap = min(self.min_gap, float(gaps.min()))
+        self.min_gap = min(self.min_gap, min(float(p[1]) for p in seen))
         self.max_y = max(self.max_y, max(float(p[2][1]) for p in seen))
-        return hit if hit is None else hi
+        return None if hit is None else hi
 
     def max_y_dev(self) -> float:
         """max(y_j - y_i) - y0, units of a."""

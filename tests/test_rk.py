@@ -289,3 +289,12 @@ def test_kabsch_of_a_collinear_body_is_canonical_and_smooth():
     assert np.abs(Q2 - Q).max() < 1e-12
     one = kabsch_rotations(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, int), 1)[0]
     np.testing.assert_array_equal(one, np.eye(3))
+
+
+def test_scan_catches_a_contact_dip_between_samples():
+    """The gap dips below the threshold between two samples and comes back: that is contact."""
+    mon = _monitor(contact=0.25)
+    pose = lambda tau: (np.array([0.0, 0.5, -1.0]), 0.2 + 40.0 * (tau - 0.3) ** 2)   # noqa: E731  min 0.2 at 0.3
+    tau = mon.scan(pose, 0.0, 1.0)                    # samples at 0.25, 0.5, ... all above 0.25
+    assert tau is not None and pose(tau)[1] <= 0.25 and tau < 0.3
+    assert abs(pose(tau)[1] - 0.25) < 1e-6
