@@ -5,9 +5,12 @@
   x^2 + y^2 = R^2; axes in units of R = R_out,i + R_out,j.
 * ``trajectories_figure``: Fig 4a - y against z of the missed trajectories of a
   monomer j relative to monomer i, units of the primary radius a.
-* ``deflection_table`` / ``fit_power_law`` / ``deflection_figure``: Fig 4b - the
-  deflection max(y) - y0 (units of a) against y0, with a log-log power-law fit over
-  the far range (the paper: about y0^-2.7).
+* ``deflection_table`` / ``analyse_deflection`` / ``deflection_figure``: Fig 4b - the
+  deflection max(y) - y0 (units of a) of missed runs released at x0 = 0 (the campaign's
+  ``--extra-y0`` runs, as the paper's Fig 4), against y0, a log-log power-law fit over a
+  stated window (default y0 >= 1, beyond the grid; the paper: about y0^-2.7) and the local
+  slope d ln(max y - y0) / d ln y0.  A campaign without x0 = 0 runs gets a figure saying so,
+  not a fit of the grid's off-axis runs.
 * ``convergence_table`` / ``sensitivity_table``: alpha of several campaigns side by
   side (grid size, upstream distance; van der Waals cutoff, retardation form).
 
@@ -28,6 +31,7 @@ import json
 import os
 import re
 import sys
+import textwrap
 from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
@@ -46,7 +50,7 @@ from .efficiency import (Campaign, add_campaign_arguments, collision_efficiency,
 
 __all__ = ["FigureOutput", "Trajectory", "PowerLawFit", "load_trajectories", "is_monomer_pair",
            "collision_map_figure", "trajectories_figure", "deflection_table", "fit_power_law",
-           "deflection_figure", "alpha_table", "convergence_table", "sensitivity_table",
+           "local_slope", "DeflectionAnalysis", "analyse_deflection", "deflection_figure", "alpha_table", "convergence_table", "sensitivity_table",
            "write_table", "main"]
 
 PAPER_DEFLECTION_EXPONENT = -2.7
@@ -148,7 +152,7 @@ class Trajectory:
     outcome: Optional[str] = None
 
 
-_TRAJ_NAME = re.compile(r"ix(\d+)_iy(\d+)_rep(\d+)\.csv$")
+_TRAJ_NAME = re.compile(r"ix(-?\d+)_iy(\d+)_rep(\d+)\.csv$")   # ix = -1: an --extra-y0 run
 
 
 def load_trajectories(paths, campaign: Optional[Campaign] = None) -> List[Trajectory]:
@@ -160,7 +164,7 @@ def load_trajectories(paths, campaign: Optional[Campaign] = None) -> List[Trajec
     files = expand_paths(paths)
     lookup = {}
     if campaign is not None:
-        d = campaign.df
+        d = pd.concat([campaign.df, campaign.extra], ignore_index=True)
         lookup = {(int(a), int(b), int(c)): o for a, b, c, o in
                   zip(d["ix"], d["iy"], d["rep"], d["outcome"])}
     out = []
@@ -213,16 +217,26 @@ def trajectories_figure(trajectories: Sequence[Trajectory], png: str, radius: Op
 
 
 # --------------------------------------------------------------------------- Fig 4b
+#: where the default fit window of Fig 4b starts: beyond the grid square [0, 1]^2 (units of
+#: R_out,i + R_out,j), which holds the capture region
+FIG4B_Y0_MIN = 1.0
+#: what a CSV without x0 = 0 runs needs (the paper's Fig 4b follows monomers released at x = 0)
+NO_AXIS_RUNS = ("no x0 = 0 runs beyond the capture region in this campaign: Fig 4b needs them "
+                "(collision_map.py --extra-y0 1.2,1.5,2,3,4,6); the grid's runs (x0 > 0) are not fitted")
+
+
 def deflection_table(campaign: Optional[Campaign] = None,
                      trajectories: Sequence[Trajectory] = (), radius: Optional[float] = None,
-                     r_sum: Optional[float] = None) -> pd.DataFrame:
+                     r_sum: Optional[float] = None, on_axis_only: bool = True) -> pd.DataFrame:
     """Deflection max(y) - y0 of missed runs (Fig 4b, section 3.1).
 
     From the campaign: ``max_y_dev`` (units of a) of rows with outcome "missed", y0 as
-    in the CSV (units of R_out,i + R_out,j).  From trajectories: (max y_m - y_m[0])/a
-    and y_m[0]/r_sum (r_sum = R_out,i + R_out,j in m, from ``r_sum`` or the campaign's
-    r_out_i_m + r_out_j_m).  Columns: y0 (units of R_out,i + R_out,j), y0_a (units of
-    a, where r_sum and a are known), deflection_a, x0, source ("campaign"/"trajectory").
+    in the CSV (units of R_out,i + R_out,j): its ``--extra-y0`` rows (ix = -1, x0 = 0) and the
+    grid's.  From trajectories: (max y_m - y_m[0])/a and y_m[0]/r_sum (r_sum = R_out,i + R_out,j
+    in m, from ``r_sum`` or the campaign's r_out_i_m + r_out_j_m).  ``on_axis_only`` (default):
+    only runs released at x0 = 0, as the paper's Fig 4 (the grid's nodes all have x0 > 0).
+    Columns: x0, y0 (units of R_out,i + R_out,j), deflection_a, source ("campaign"/"trajectory"),
+    on_axis (x0 = 0), y0_a (units of a, where r_sum and a are known).
     """
     rows = []
     if radius is None and campaign is not None:
@@ -244,10 +258,9 @@ def deflection_table(campaign: Optional[Campaign] = None,
         rows.append({"x0": float(t.df["x_m"].iloc[0]) / r_sum, "y0": float(y[0]) / r_sum,
                      "deflection_a": float((y.max() - y[0]) / a), "source": "trajectory"})
     out = pd.DataFrame(rows, columns=["x0", "y0", "deflection_a", "source"])
-    on_axis = np.isclose(out["x0"], 0.0, atol=1e-9)
-    if on_axis.sum() >= 5:
-        # the paper's Fig 4 follows monomers released at x = 0; off-axis grid runs scatter (>= 5 such runs)
-        out = out[on_axis].reset_index(drop=True)
+    out["on_axis"] = np.isclose(out["x0"].to_numpy(float), 0.0, rtol=0.0, atol=1e-9)
+    if on_axis_only:
+        out = out[out["on_axis"]]
     out["y0_a"] = out["y0"] * r_sum / radius if (r_sum and radius) else np.nan
     return out.sort_values("y0").reset_index(drop=True)
 
@@ -300,33 +313,121 @@ def fit_power_law(y0, deflection, y0_min: Optional[float] = None, y0_max: Option
                        y0_max=float(y0_max), n_points=int(sel.sum()), r2=float(lr.rvalue ** 2), how=how)
 
 
-def deflection_figure(table: pd.DataFrame, png: str, fit: Optional[PowerLawFit] = None,
+def local_slope(y0, deflection) -> pd.DataFrame:
+    """Local slope d ln(deflection) / d ln y0 between consecutive distinct y0 (Fig 4b, 2nd panel).
+
+    Repetitions at one y0 enter through their geometric mean; the slope between y0_k and y0_k+1
+    is the secant in log-log, placed at their geometric midpoint (an exact power law C y0^p gives
+    p everywhere).  Points with deflection <= 0 are dropped.  Columns: y0 (midpoint), y0_lo,
+    y0_hi, slope."""
+    y0 = np.asarray(y0, float)
+    d = np.asarray(deflection, float)
+    ok = np.isfinite(y0) & np.isfinite(d) & (y0 > 0) & (d > 0)
+    u, inv = np.unique(y0[ok], return_inverse=True)
+    ln_d = np.bincount(inv, np.log(d[ok]), minlength=len(u)) / np.bincount(inv, minlength=len(u))
+    ln_y = np.log(u)
+    slope = np.diff(ln_d) / np.diff(ln_y)
+    return pd.DataFrame({"y0": np.exp(0.5 * (ln_y[1:] + ln_y[:-1])), "y0_lo": u[:-1], "y0_hi": u[1:],
+                         "slope": slope})
+
+
+@dataclass
+class DeflectionAnalysis:
+    """What Fig 4b shows: the x0 = 0 missed runs, the power-law fit over a stated window, the
+    local slope.  status: "fitted", "no x0 = 0 runs" or "no fit" (why: ``note``); window:
+    (y0_min, y0_max) of the fit (units of R_out,i + R_out,j) and ``window_how``; n_off_axis:
+    missed grid runs (x0 > 0) left out."""
+
+    table: pd.DataFrame
+    fit: Optional[PowerLawFit]
+    slope: pd.DataFrame
+    status: str
+    note: str
+    window: tuple
+    window_how: str
+    n_off_axis: int = 0
+
+    def to_dict(self) -> dict:
+        return {"status": self.status, "note": self.note,
+                "fit": dataclasses.asdict(self.fit) if self.fit else None,
+                "fit_window": {"y0_min": self.window[0], "y0_max": self.window[1], "how": self.window_how,
+                               "units": "R_out,i + R_out,j"},
+                "runs": "missed runs released at x0 = 0 (collision_map.py --extra-y0, trajectories at x = 0)",
+                "n_points": int(len(self.table)), "n_off_axis_not_used": int(self.n_off_axis),
+                "local_slope": self.slope[["y0", "slope"]].to_dict("records")}
+
+
+def analyse_deflection(table: pd.DataFrame, y0_min: Optional[float] = None, y0_max: Optional[float] = None,
+                       min_points: int = 4) -> DeflectionAnalysis:
+    """Fig 4b from a :func:`deflection_table`: only its x0 = 0 rows (``on_axis``) are used; the
+    power law is fitted over [y0_min, y0_max] (default: y0 >= FIG4B_Y0_MIN = 1, beyond the grid
+    square that holds the capture region, to the largest y0); the local slope over every x0 = 0 run."""
+    on = table["on_axis"].to_numpy(bool) if "on_axis" in table.columns else np.ones(len(table), bool)
+    axis = table[on & (table["deflection_a"].to_numpy(float) > 0)].reset_index(drop=True)
+    how = "given range" if y0_min is not None else f"x0 = 0 runs with y0 >= {FIG4B_Y0_MIN:g} (beyond the grid)"
+    lo = FIG4B_Y0_MIN if y0_min is None else float(y0_min)
+    hi = float(axis["y0"].max()) if (y0_max is None and len(axis)) else (np.inf if y0_max is None else float(y0_max))
+    slope = local_slope(axis["y0"], axis["deflection_a"])
+    n_off = int((~on).sum())
+    if not len(axis):
+        return DeflectionAnalysis(axis, None, slope, "no x0 = 0 runs", NO_AXIS_RUNS, (lo, hi), how, n_off)
+    try:
+        fit = fit_power_law(axis["y0"], axis["deflection_a"], y0_min=lo, y0_max=hi, min_points=min_points)
+    except ValueError as exc:
+        return DeflectionAnalysis(axis, None, slope, "no fit", f"no power-law fit of the x0 = 0 runs: {exc}",
+                                  (lo, hi), how, n_off)
+    fit = dataclasses.replace(fit, how=how)
+    return DeflectionAnalysis(axis, fit, slope, "fitted", "", (lo, hi), how, n_off)
+
+
+def deflection_figure(table: pd.DataFrame, png: str, analysis: Optional[DeflectionAnalysis] = None,
                       meta: Optional[dict] = None, dpi: int = 150, **fit_kw) -> FigureOutput:
-    """Fig 4b: deflection (max y - y0)/a against y0/(R_out,i + R_out,j), log-log, with the
-    fitted power law (``fit`` or ``fit_power_law(table.y0, table.deflection_a, **fit_kw)``)
-    and the paper's slope -2.7 for reference."""
-    if fit is None:
-        fit = fit_power_law(table["y0"], table["deflection_a"], **fit_kw)
-    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    """Fig 4b: deflection (max y - y0)/a of the x0 = 0 missed runs against y0/(R_out,i + R_out,j),
+    log-log, with the power law fitted over the stated window and the paper's slope -2.7 for
+    reference (top), and the local slope d ln(max y - y0) / d ln y0 (bottom).  ``analysis``: an
+    :func:`analyse_deflection` of ``table`` (default: made here with ``fit_kw``).  Without x0 = 0
+    runs the figure and its sidecar say so and nothing is fitted."""
+    an = analysis if analysis is not None else analyse_deflection(table, **fit_kw)
+    fig, (ax, axs) = plt.subplots(2, 1, figsize=(5.0, 6.0), sharex=True,
+                                  gridspec_kw={"height_ratios": (3, 2)})
+    fit = an.fit
     for src, mk in (("campaign", "o"), ("trajectory", "s")):
-        s = table[(table["source"] == src) & (table["deflection_a"] > 0)]
+        s = an.table[an.table["source"] == src]
         if len(s):
-            ax.loglog(s["y0"], s["deflection_a"], mk, ms=4, mfc="none", label=f"{src} ({len(s)})")
-    yy = np.geomspace(fit.y0_min, fit.y0_max, 50)
-    ax.loglog(yy, fit.prefactor * yy ** fit.exponent, "r-",
-              label=f"fit: $y_0^{{{fit.exponent:.2f} \\pm {fit.exponent_se:.2f}}}$")
-    ax.loglog(yy, fit.prefactor * fit.y0_min ** (fit.exponent - PAPER_DEFLECTION_EXPONENT)
-              * yy ** PAPER_DEFLECTION_EXPONENT, "k:", label="paper: $y_0^{-2.7}$")
-    ax.set_xlabel(r"$y_0 / (R_{out,i} + R_{out,j})$")
+            ax.loglog(s["y0"], s["deflection_a"], mk, ms=4, mfc="none", label=f"x0 = 0, {src} ({len(s)})")
+    if fit is not None:
+        yy = np.geomspace(fit.y0_min, fit.y0_max, 50)
+        ax.loglog(yy, fit.prefactor * yy ** fit.exponent, "r-",
+                  label=f"fit: $y_0^{{{fit.exponent:.2f} \\pm {fit.exponent_se:.2f}}}$, "
+                        f"$y_0 \\in [{fit.y0_min:.3g}, {fit.y0_max:.3g}]$ ({fit.n_points})")
+        ax.loglog(yy, fit.prefactor * fit.y0_min ** (fit.exponent - PAPER_DEFLECTION_EXPONENT)
+                  * yy ** PAPER_DEFLECTION_EXPONENT, "k:", label="paper: $y_0^{-2.7}$")
+        for a in (ax, axs):
+            a.axvspan(fit.y0_min, fit.y0_max, color="0.92", zorder=0)
+    if len(an.slope):
+        axs.semilogx(an.slope["y0"], an.slope["slope"], "o-", ms=4, mfc="none", label="local slope")
+    axs.axhline(PAPER_DEFLECTION_EXPONENT, color="k", ls=":", lw=1, label="paper: -2.7")
+    if fit is not None:
+        axs.axhline(fit.exponent, color="r", lw=1, label=f"fit: {fit.exponent:.2f}")
+    ref = [PAPER_DEFLECTION_EXPONENT] + ([fit.exponent] if fit is not None else []) + list(an.slope["slope"])
+    axs.set_ylim(min(ref) - 0.5, max(ref) + 0.5)          # no offset axis for a constant slope
+    axs.ticklabel_format(axis="y", useOffset=False)
+    if an.status != "fitted":
+        ax.text(0.5, 0.5, "\n".join(textwrap.wrap(an.note, 48)), transform=ax.transAxes, ha="center", va="center",
+                fontsize=8, color="darkred", bbox={"fc": "white", "ec": "darkred"})
+    if len(an.table):
+        ax.legend(fontsize=7)
+    axs.legend(fontsize=7)
     ax.set_ylabel(r"$(\max\, y - y_0) / a$")
-    ax.legend(fontsize=7)
+    ax.set_title("deflection of missed runs released at $x_0 = 0$ (Fig 4b)", fontsize=9)
+    axs.set_xlabel(r"$y_0 / (R_{out,i} + R_{out,j})$")
+    axs.set_ylabel(r"$d \ln(\max y - y_0) / d \ln y_0$")
     params = {
         "figure": "deflection (Fig 4b)",
         "campaign_params": meta or {},
         "choices": {"units_y0": "R_out,i + R_out,j", "units_deflection": "primary radius a",
                     "dpi": dpi, **{k: v for k, v in fit_kw.items()}},
-        "fit": dataclasses.asdict(fit),
-        "n_points": int(len(table)),
+        **an.to_dict(),
     }
     return _save(fig, png, params, dpi)
 
@@ -407,7 +508,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--traj", nargs="*", default=None,
                    help="trajectory CSVs, globs or folders (default: FILE.csv.traj/ or FILE.traj/ beside each CSV)")
-    p.add_argument("--y0-min", type=float, default=None, help="lower end of the power-law fit (Fig 4b)")
+    p.add_argument("--y0-min", type=float, default=None,
+                   help=f"lower end of the power-law fit window of Fig 4b (units of R_out,i + R_out,j; "
+                        f"default {FIG4B_Y0_MIN:g}: beyond the grid)")
+    p.add_argument("--y0-max", type=float, default=None,
+                   help="upper end of the power-law fit window of Fig 4b (default: the largest x0 = 0 run)")
     return p
 
 
@@ -436,17 +541,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if trs:
             o = trajectories_figure(trs, os.path.join(args.out, f"{stem}_trajectories.png"), meta=c.meta)
             print(f"wrote {o.png}")
-        tab = deflection_table(c, trs)
-        try:
-            fit = fit_power_law(tab["y0"], tab["deflection_a"], y0_min=args.y0_min)
-        except ValueError as e:
-            print(f"no deflection fit for {c.path}: {e}")
-            continue
-        o = deflection_figure(tab, os.path.join(args.out, f"{stem}_deflection.png"), fit=fit, meta=c.meta)
-        write_table(tab, os.path.join(args.out, f"{stem}_deflection.csv"),
-                    {"campaign": c.path, "campaign_params": c.meta, "fit": dataclasses.asdict(fit)})
-        print(f"wrote {o.png} (exponent {fit.exponent:.3f} +- {fit.exponent_se:.3f}, "
-              f"y0 in [{fit.y0_min:.3g}, {fit.y0_max:.3g}], {fit.n_points} points)")
+        tab = deflection_table(c, trs, on_axis_only=False)
+        an = analyse_deflection(tab, y0_min=args.y0_min, y0_max=args.y0_max)
+        o = deflection_figure(tab, os.path.join(args.out, f"{stem}_deflection.png"), analysis=an, meta=c.meta)
+        write_table(an.table, os.path.join(args.out, f"{stem}_deflection.csv"),
+                    {"campaign": c.path, "campaign_params": c.meta, **an.to_dict()})
+        if an.fit is None:
+            print(f"wrote {o.png}: {an.note}")
+        else:
+            f = an.fit
+            print(f"wrote {o.png} (x0 = 0 runs: exponent {f.exponent:.3f} +- {f.exponent_se:.3f}, "
+                  f"fit window y0 in [{f.y0_min:.3g}, {f.y0_max:.3g}], {f.n_points} points)")
     if len(camps) > 1:
         rows = [_params_row(c) for c in camps]
         differs = lambda k: len({str(r[k]) for r in rows}) > 1  # noqa: E731

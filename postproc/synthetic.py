@@ -55,10 +55,12 @@ def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,
                        i: str = "monomer", j: str = "monomer", upstream: float = 5.0,
                        radius: float = 500e-9, r_out_i: Optional[float] = None,
                        r_out_j: Optional[float] = None, deflection_prefactor: float = 0.05,
-                       deflection_exponent: float = -2.7, seed: int = 0) -> pd.DataFrame:
+                       deflection_exponent: float = -2.7, seed: int = 0, extra_y0=()) -> pd.DataFrame:
     """A campaign DataFrame: hit with probability ``p_hit(x, y)`` (default: 1 inside
     x^2 + y^2 < hit_radius^2, else 0), undetermined with probability ``p_undetermined``;
-    max_y_dev (units of a) = deflection_prefactor * y0^deflection_exponent for misses."""
+    max_y_dev (units of a) = deflection_prefactor * y0^deflection_exponent for misses.
+    ``extra_y0``: deflection runs at x0 = 0 after the grid, as ``collision_map.py --extra-y0``
+    writes them (ix = -1, iy = index in the list, ``reps`` each, same outcome rule)."""
     rng = np.random.default_rng(seed)
     r_out_i = radius if r_out_i is None else r_out_i
     r_out_j = radius if r_out_j is None else r_out_j
@@ -69,6 +71,12 @@ def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,
     ix, iy, rep = ix.ravel(), iy.ravel(), rep.ravel()
     x0 = (ix + 0.5) / grid_n
     y0 = (iy + 0.5) / grid_n
+    ey = np.asarray(extra_y0, float)
+    if ey.size:
+        k, r = np.meshgrid(np.arange(ey.size), np.arange(reps), indexing="ij")
+        ix = np.concatenate([ix, np.full(k.size, -1)])
+        iy, rep = np.concatenate([iy, k.ravel()]), np.concatenate([rep, r.ravel()])
+        x0, y0 = np.concatenate([x0, np.zeros(k.size)]), np.concatenate([y0, ey[k.ravel()]])
     m = len(ix)
     u = rng.random(m)
     hit = u < np.asarray(p_hit(x0, y0), float)

@@ -250,18 +250,16 @@ def test_monomer_figures_trajectories_and_deflection(tmp_path):
     o = figs.trajectories_figure(trs, str(tmp_path / "traj.png"), meta=c.meta)
     assert os.path.exists(o.png) and json.load(open(o.sidecar))["choices"]["radius_m"] == 500e-9
     tab = figs.deflection_table(c, trs)
-    assert set(tab["source"]) == {"campaign", "trajectory"}
-    # with >= 5 runs on the x = 0 axis only those are kept (the paper's Fig 4)
-    trs5 = figs.load_trajectories(syn.write_trajectories(str(tmp_path / "m5.traj"), [1, 1.5, 2, 3, 5],
-                                                         exponent=-2.5), campaign=c)
-    tab5 = figs.deflection_table(c, trs5)
-    assert set(tab5["source"]) == {"trajectory"} and np.allclose(tab5["x0"], 0.0)
+    # only runs released at x0 = 0 (the paper's Fig 4): the trajectories, not the grid's misses (x0 > 0)
+    assert set(tab["source"]) == {"trajectory"} and np.allclose(tab["x0"], 0.0)
+    every = figs.deflection_table(c, trs, on_axis_only=False)
+    assert set(every["source"]) == {"campaign", "trajectory"} and (~every["on_axis"]).sum() == (df["outcome"] == "missed").sum()
     t_rows = tab[tab["source"] == "trajectory"]
     assert t_rows["y0"].to_numpy() == pytest.approx([1.5, 2.0, 3.0, 5.0])
     assert t_rows["deflection_a"].to_numpy() == pytest.approx(0.05 * np.array([1.5, 2, 3, 5]) ** -2.5, rel=1e-4)
-    fit = figs.fit_power_law(tab["y0"], tab["deflection_a"], y0_min=0.5)
-    assert fit.exponent == pytest.approx(-2.5, abs=1e-3)
-    o = figs.deflection_figure(tab, str(tmp_path / "defl.png"), fit=fit, meta=c.meta)
+    an = figs.analyse_deflection(every)
+    assert an.status == "fitted" and an.fit.exponent == pytest.approx(-2.5, abs=1e-3) and an.n_off_axis > 0
+    o = figs.deflection_figure(every, str(tmp_path / "defl.png"), analysis=an, meta=c.meta)
     side = json.load(open(o.sidecar))
     assert side["fit"]["exponent"] == pytest.approx(-2.5, abs=1e-3) and side["campaign_params"] == c.meta
 
