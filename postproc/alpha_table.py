@@ -17,13 +17,22 @@ aggregates of equal spheres, >= 1) and s = SA - 1,
 on alpha with each pair's standard error (interval half-width / z).  It records its residuals and
 the box it was fitted on; :meth:`Correlation.predict` refuses (or warns, on request) outside it.
 Pure pandas/scipy; no ``yade``.
+
+Command line (``make alpha-table CSV="a.csv b.csv"``)::
+
+    python3 -m postproc.alpha_table MAP.csv [MAP2.csv ...] [--out alpha_table.csv]
+
+writes the table, its sidecar, and the correlation ``<stem>.correlation.json`` (+ sidecar), or says
+plainly why none could be fitted (too few pairs, alpha 0 or 1, mixed model hashes).
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
 import os
+import sys
 import warnings
 from dataclasses import dataclass
 from typing import Dict, Optional, Sequence
@@ -44,7 +53,7 @@ from . import efficiency as eff
 from . import estimator as est
 
 __all__ = ["TABLE_COLUMNS", "TERMS", "model_hash", "table_row", "build_table", "write_table", "read_table",
-           "Correlation", "fit_correlation", "OutsideFitRange"]
+           "Correlation", "fit_correlation", "OutsideFitRange", "correlation_path", "main"]
 
 #: the columns of alpha_table.csv, in order
 TABLE_COLUMNS = ("pair_id", "file_i", "file_j", "n_i", "n_j", "mass_ratio", "sa_i", "sa_j", "r_out_i_m", "r_out_j_m",
@@ -281,3 +290,83 @@ def fit_correlation(table: pd.DataFrame, terms: Sequence[str] = TERMS) -> Correl
                        ranges={"ln_q": (float(f["ln_q"].min()), float(f["ln_q"].max())), "sa": (float(s.min()), float(s.max()))},
                        n_pairs=int(len(a)), chi2_dof=chi2, rms_residual=float(np.sqrt(np.mean((a - fit) ** 2))),
                        residuals=resid, model_hash=hashes[0] if hashes else None, notes=tuple(notes))
+
+
+# --------------------------------------------------------------------------- command line
+PROG = "python3 -m postproc.alpha_table"
+
+
+def correlation_path(table_path: str) -> str:
+    """Where the command line writes the correlation of ``table_path``: ``<stem>.correlation.json``."""
+    return os.path.splitext(table_path)[0] + ".correlation.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="The alpha table of collision maps (grid or adaptive) and "
+                                "its fitted correlation alpha(mass ratio, SA_i, SA_j): docs/paper_results.md.")
+    p.add_argument("files", nargs="+", help="collision-map CSVs with their sidecars (globs allowed), one pair each")
+    p.add_argument("--out", default="alpha_table.csv",
+                   help="the table (+ .json sidecar); the correlation goes to <stem>.correlation.json (+ .json) "
+                        "(default: alpha_table.csv)")
+    p.add_argument("--undetermined", choices=eff.UNDETERMINED_POLICIES, default="exclude",
+                   help="treatment of undetermined (and error) runs (default: exclude)")
+    p.add_argument("--n-boot", type=int, default=2000, help="bootstrap resamples of a grid map (default 2000)")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    p.add_argument("--level", type=float, default=0.95, help="interval level (default 0.95)")
+    return p
+
+
+def _main(argv) -> int:
+    from engines.cli import InputError, input_errors
+    from engines.outputs import check_writable
+
+    args = build_parser().parse_args(argv)
+    files = eff.expand_paths(args.files)
+    if not files:
+        raise InputError(f"no collision maps match {' '.join(args.files)!r}")
+    if not 0 < args.level < 1:
+        raise InputError(f"--level must be in (0, 1), got {args.level}")
+    corr_path = correlation_path(args.out)
+    check_writable(args.out, "--out")
+    check_writable(corr_path, "the correlation file")
+    kw = dict(undetermined=args.undetermined, n_boot=args.n_boot, seed=args.seed, level=args.level)
+    with input_errors():
+        try:
+            table = build_table(files, **kw)
+        except OSError as exc:
+            raise InputError(str(exc)) from None
+    try:
+        corr = fit_correlation(table)
+    except ValueError as exc:
+        corr, note = None, f"no correlation fitted: {exc}"
+    if corr is None:
+        corr_meta = {"note": note}
+    else:
+        corr.write(corr_path)
+        write_sidecar(corr_path, {"what": "fitted correlation of the alpha table (docs/paper_results.md)",
+                                  "table": os.path.abspath(args.out), "sources": list(table["source_csv"]), **kw})
+        corr_meta = {"file": corr_path, "terms": list(corr.terms), "coef": list(corr.coef),
+                     "n_pairs": corr.n_pairs, "chi2_dof": corr.chi2_dof, "ranges": corr.ranges,
+                     "notes": list(corr.notes)}
+    write_table(args.out, table, {"options": kw, "correlation": corr_meta})
+    print(f"wrote {args.out}: {len(table)} pairs, {len(set(table['model_hash']))} model parameter set(s)")
+    if corr is None:
+        print(note)
+        return 0
+    lq, sa = corr.ranges["ln_q"], corr.ranges["sa"]
+    terms = " ".join(f"{b:+.3g} {t}" for b, t in zip(corr.coef[1:], corr.terms))
+    print(f"wrote {corr_path}: correlation logit alpha = {corr.coef[0]:.3g} {terms} ({corr.n_pairs} pairs, "
+          f"chi2/dof {corr.chi2_dof:.3g}; fitted on mass ratio {math.exp(lq[0]):.3g}..{math.exp(lq[1]):.3g}, "
+          f"SA {sa[0]:.3g}..{sa[1]:.3g})")
+    for n in corr.notes:
+        print(f"note: {n}")
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from engines.cli import run_script
+    return run_script(PROG, _main, argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
