@@ -110,6 +110,35 @@ def summarise(rows, a: float):
     return pd.DataFrame(out)
 
 
+def meta(args, base, n_points, old_points, t_start, done, complete) -> dict:
+    return dict(script="bench/bench_encounter.py", version=__version__, config=base.to_dict(),
+                canonical=dataclasses.asdict(CANONICAL), points=n_points, old_points=old_points,
+                reference=dataclasses.asdict(REFERENCE), reference_check=dataclasses.asdict(REFERENCE_CHECK),
+                old=dataclasses.asdict(OLD), seeds=dict(aggregate_i=1, aggregate_j=2, points="100 + case index"),
+                cases_done=list(done), complete=complete,
+                date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
+                machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
+                             load_at_end=os.getloadavg()))
+
+
+def write_outputs(out: str, rows: list, targets: list, a: float, info: dict):
+    """Write the rows, the summary and the targets (each with a sidecar of ``info``); returns the summary.
+
+    Called after every case, so a long benchmark that is stopped keeps its finished cases
+    (``complete`` and ``cases_done`` in the sidecar say how far it got)."""
+    import pandas as pd
+    df = pd.DataFrame(rows)
+    summary = summarise(rows, a) if len(df) else pd.DataFrame()
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    root = os.path.splitext(out)[0]
+    write_frame(out, df)
+    write_frame(root + "_summary.csv", summary)
+    write_frame(root + "_targets.csv", pd.DataFrame(targets))
+    for path in (out, root + "_summary.csv", root + "_targets.csv"):
+        write_sidecar(path, info)
+    return summary
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default="out/bench/encounter.csv")
@@ -137,7 +166,7 @@ def main(argv=None):
     base = RunConfig()
     a = base.radius
     settings = [("default", base.control), ("heun", OLD)] + ([("loosened", LOOSE)] if args.loosened else [])
-    rows, targets = [], []
+    rows, targets, done = [], [], []
     t_start = time.perf_counter()
     for k, (name, ni, nj, target, now) in enumerate(CASES):
         if name not in names:
@@ -174,24 +203,9 @@ def main(argv=None):
             print(f"{name:12s} point {i:3d} ref={ref['outcome']:12s} "
                   + " ".join(f"{r['setting']}={r['outcome']}" for r in rows[-len(settings):] if r["point"] == i),
                   flush=True)
-    import pandas as pd
-    df = pd.DataFrame(rows)
-    summary = summarise(rows, a)
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    write_frame(args.out, df)
-    root = os.path.splitext(args.out)[0]
-    write_frame(root + "_summary.csv", summary)
-    tg = pd.DataFrame(targets)
-    write_frame(root + "_targets.csv", tg)
-    meta = dict(script="bench/bench_encounter.py", version=__version__, config=base.to_dict(),
-                canonical=dataclasses.asdict(CANONICAL), points=n_points, old_points=old_points,
-                reference=dataclasses.asdict(REFERENCE), reference_check=dataclasses.asdict(REFERENCE_CHECK),
-                old=dataclasses.asdict(OLD), seeds=dict(aggregate_i=1, aggregate_j=2, points="100 + case index"),
-                date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
-                machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
-                             load_at_end=os.getloadavg()))
-    for path in (args.out, root + "_summary.csv", root + "_targets.csv"):
-        write_sidecar(path, meta)
+        done.append(name)
+        write_outputs(args.out, rows, targets, a, meta(args, base, n_points, old_points, t_start, done, False))
+    summary = write_outputs(args.out, rows, targets, a, meta(args, base, n_points, old_points, t_start, done, True))
     print()
     if len(summary):
         print(summary.drop(columns=["flips"]).to_string(index=False))
