@@ -215,9 +215,10 @@ def test_mpi_ranks_die_with_a_killed_campaign(tmp_path, fake, target):
 
 # ---------------------------------------------------------------------------- end to end (README promise)
 
-#: 27 encounters: enough left after the kill point (1..6) that the campaign is still running
-MAP = ["--grid-n", "3", "--reps", "3", "--jobs", "2", "--quiet"]
-N_ROWS = 27
+#: 64 encounters (~0.3 s each): plenty left after the kill point (1..6) that the campaign is still
+#: running when the signal arrives, even on a loaded machine
+MAP = ["--grid-n", "4", "--reps", "4", "--jobs", "2", "--quiet"]
+N_ROWS = 64
 
 
 def _map(out, timeout=180):
@@ -257,6 +258,7 @@ def test_killed_map_resumes_to_the_uninterrupted_csv(tmp_path):
         workers = []
         try:
             assert _wait_for(lambda: _n_journalled(out) >= after or p.poll() is not None, timeout=120)
+            assert p.poll() is None, f"{how}: the campaign finished before the kill (make it longer)"
             workers = _descendants(p.pid)
             if how == "SIGINT-group":
                 os.killpg(p.pid, signal.SIGINT)
