@@ -221,6 +221,13 @@ MAP = ["--grid-n", "4", "--reps", "4", "--jobs", "2", "--quiet"]
 N_ROWS = 64
 
 
+def _as_in_a_terminal():
+    """In the child before exec: SIGINT as a terminal gives it (default).  A test run started in the
+    background of a non-interactive shell (``make test &``) ignores SIGINT, and an ignored SIGINT is
+    inherited: Python then installs no KeyboardInterrupt handler and Ctrl-C could not be tested."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _map(out, timeout=180):
     return subprocess.run([PY, SCRIPT, *MAP, "--out", str(out)], env=ENV, capture_output=True, text=True,
                           timeout=timeout, cwd=ROOT)
@@ -254,7 +261,7 @@ def test_killed_map_resumes_to_the_uninterrupted_csv(tmp_path):
         out = tmp_path / f"{how}.csv"
         after = rng.randint(1, 6)                     # encounters journalled before the kill
         p = subprocess.Popen([PY, SCRIPT, *MAP, "--out", str(out)], env=ENV, cwd=ROOT, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+                             stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_as_in_a_terminal)
         workers = []
         try:
             assert _wait_for(lambda: _n_journalled(out) >= after or p.poll() is not None, timeout=120)
