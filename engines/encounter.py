@@ -316,7 +316,8 @@ class EncounterMonitor:
                        t_lim - (t0 + tau)), rel, gap
 
         taus = dt * np.arange(1, samples + 1) / samples
-        seen = [(0.0,) + tuple(pose(0.0))[::-1]]          # (tau, gap, rel)
+        rel0, gap0 = pose(0.0)
+        seen = [(0.0, gap0, rel0)]                          # (tau, gap, rel)
         lo, hit = 0.0, None
         for tau in taus:
             val, rel, gap = g(tau)

@@ -154,3 +154,13 @@ def check_writable(path: Optional[str], what: str = "output", folder: bool = Fal
                          f"({exc.strerror or exc})") from None
     os.close(fd)
     os.unlink(tmp)
+
+
+def file_sha256(path: str) -> str:
+    """SHA-256 of a file's bytes (hex): what a finished campaign's sidecar records as csv_sha256."""
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -71,7 +71,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import glob as _glob
-import hashlib
 import json
 import os
 import sys
@@ -81,7 +80,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Union
 import numpy as np
 import pandas as pd
 
-from engines.outputs import atomic_write_text, json_default
+from engines.outputs import atomic_write_text, file_sha256, json_default
 from engines.studies.collision_map import OUTCOMES
 
 __all__ = [
@@ -219,14 +218,6 @@ def _read_rows(path: str) -> pd.DataFrame:
     return df
 
 
-def _sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def sidecar_caveats(path: str, df: pd.DataFrame, meta: Optional[dict]) -> List[str]:
     """Why the CSV ``path`` (all its rows ``df``) is not a complete campaign matching its sidecar
     ``meta`` (empty: it is).  Checked where the sidecar records them: status, the CSV's sha256,
@@ -238,7 +229,7 @@ def sidecar_caveats(path: str, df: pd.DataFrame, meta: Optional[dict]) -> List[s
     if status != "complete":
         out.append(f"its sidecar says status {status!r}, not 'complete' (an unfinished or restarted campaign)")
     sha = meta.get("csv_sha256")
-    if sha and sha != _sha256(path):
+    if sha and sha != file_sha256(path):
         out.append("the CSV is not the one its sidecar describes (checksum differs)")
     n_rows = meta.get("n_rows", meta.get("n_tasks"))
     if n_rows is not None and int(n_rows) != len(df):

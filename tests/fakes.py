@@ -11,7 +11,7 @@ from typing import Optional
 
 from engines.campaign import task_rng
 
-__all__ = ["FAKE_COLUMNS", "FakeTask", "FakeJob", "fake_tasks", "fake_error_row"]
+__all__ = ["FAKE_COLUMNS", "FakeTask", "FakeJob", "fake_tasks", "fake_error_row", "disk_encounter", "DISK_RADIUS"]
 
 
 FAKE_COLUMNS = ("key", "ix", "iy", "rep", "u", "qx", "outcome", "wall_s")
@@ -77,3 +77,18 @@ class FakeJob:
 def fake_error_row(task: FakeTask, message: str) -> dict:
     return {"key": task.key, "ix": task.ix, "iy": task.iy, "rep": task.rep, "u": None, "qx": None,
             "outcome": "error", "wall_s": None}
+
+
+#: capture radius of :func:`disk_encounter` (units of R_out,i + R_out,j)
+DISK_RADIUS = 0.651
+
+
+def disk_encounter(job, task) -> dict:
+    """A fake encounter of a collision-map job (no yade): aggregated inside x0^2 + y0^2 < DISK_RADIUS^2.
+
+    ``job``: an engines.studies.collision_map.EncounterJob (its base row); usable as its __call__."""
+    row = job.base_row(task)
+    hit = task.x0 ** 2 + task.y0 ** 2 < DISK_RADIUS ** 2
+    row.update(outcome="aggregated" if hit else "missed", steps=1, strain=1.0, t_end_s=0.1, wall_s=0.0,
+               min_gap_m=1e-9, max_y_dev=0.0)
+    return row

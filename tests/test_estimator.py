@@ -16,17 +16,13 @@ from postproc import efficiency as eff
 from postproc import estimator as est
 from postproc import synthetic as syn
 from engines.studies.collision_map import EncounterJob
+from fakes import DISK_RADIUS, disk_encounter
 
 
 class DiskJob(EncounterJob):
-    """A fake encounter (no yade): aggregated inside x0^2 + y0^2 < 0.651^2 (see disk())."""
+    """A fake encounter (no yade): aggregated inside the disk of fakes.disk_encounter (see disk())."""
 
-    def __call__(self, task):
-        row = self.base_row(task)
-        hit = task.x0 ** 2 + task.y0 ** 2 < 0.651 ** 2
-        row.update(outcome="aggregated" if hit else "missed", steps=1, strain=1.0, t_end_s=0.1, wall_s=0.0,
-                   min_gap_m=1e-9, max_y_dev=0.0)
-        return row
+    __call__ = disk_encounter
 
 
 # --------------------------------------------------------------------------- synthetic maps
@@ -85,7 +81,7 @@ def test_oriented_map_alpha_is_exact():
 @pytest.mark.parametrize("shape", ["disk", "ellipse"])
 def test_orientation_free_covers_and_costs_a_third_of_the_grid(shape):
     # two monomers: the outcome is a function of the start point; 1 encounter per node on the grid
-    run, alpha, p_hit = disk(0.651) if shape == "disk" else ellipse(0.85, 0.55)
+    run, alpha, p_hit = disk(DISK_RADIUS) if shape == "disk" else ellipse(0.85, 0.55)
     g = grid_reference(p_hit, reps=1)
     hw = (g.ci_high - g.ci_low) / 2
     seeds = 200
@@ -172,7 +168,7 @@ def test_retirement_is_stated_and_bounded():
 
 
 def test_refinement_spends_on_mixed_strata():
-    run, _, _ = disk(0.651)
+    run, _, _ = disk(DISK_RADIUS)
     r = est.run_estimator(run, est.EstimatorParams.orientation_free(max_encounters=300, seed=0))
     st = r.strata
     area = (st["x_hi"] - st["x_lo"]) * (st["y_hi"] - st["y_lo"])
@@ -219,7 +215,7 @@ def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
                                                 for f in dataclasses.fields(pp.job)}))
     opts = CampaignOptions(executor="serial", quiet=True)
     r = am.run_adaptive(pp, params, opts)
-    direct = est.run_estimator(disk(0.651)[0], params)        # the same design without the campaign
+    direct = est.run_estimator(disk(DISK_RADIUS)[0], params)        # the same design without the campaign
     assert r.alpha == direct.alpha and r.n_encounters == direct.n_encounters == 120
     again = est.estimate_from_files(out)
     assert again.alpha == r.alpha and (again.ci_low, again.ci_high) == (r.ci_low, r.ci_high)

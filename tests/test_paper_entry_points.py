@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from engines.studies.collision_map import EncounterJob
+from fakes import DISK_RADIUS, disk_encounter
 from postproc import alpha_table as at
 from postproc import estimator as est
 from postproc import synthetic as syn
@@ -25,18 +26,9 @@ def _script(name):
     return mod
 
 
-def _disk_encounter(self, task):
-    """A fake encounter (no yade): aggregated inside x0^2 + y0^2 < 0.651^2."""
-    row = self.base_row(task)
-    hit = task.x0 ** 2 + task.y0 ** 2 < 0.651 ** 2
-    row.update(outcome="aggregated" if hit else "missed", steps=1, strain=1.0, t_end_s=0.1, wall_s=0.0,
-               min_gap_m=1e-9, max_y_dev=0.0)
-    return row
-
-
 def test_adaptive_map_script(tmp_path, monkeypatch, capsys):
     am = _script("adaptive_map")
-    monkeypatch.setattr(EncounterJob, "__call__", _disk_encounter)
+    monkeypatch.setattr(EncounterJob, "__call__", disk_encounter)
     out = tmp_path / "m__m.csv"
     argv = ["--i", "monomer", "--j", "monomer", "--out", str(out), "--executor", "serial", "--quiet",
             "--est-max-encounters", "100", "--est-seed", "3"]
@@ -46,7 +38,7 @@ def test_adaptive_map_script(tmp_path, monkeypatch, capsys):
     want = est.EstimatorParams.orientation_free(max_encounters=100, seed=3)
     assert side["status"] == "complete" and side["estimator"]["strata"] == 6 and side["estimator"]["max_depth"] == 2
     assert side["estimate"]["n_encounters"] == 100 == len(pd.read_csv(out))
-    direct = est.run_estimator(lambda b: ["aggregated" if x * x + y * y < 0.651 ** 2 else "missed"
+    direct = est.run_estimator(lambda b: ["aggregated" if x * x + y * y < DISK_RADIUS ** 2 else "missed"
                                           for x, y in zip(b.x0, b.y0)], want)
     assert side["estimate"]["alpha"] == direct.alpha
     assert f"alpha = {direct.alpha:.4f}" in capsys.readouterr().out

@@ -24,7 +24,6 @@ Pure module (no ``yade``): the YADE work is the task *function* the caller suppl
 """
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import sys
@@ -36,7 +35,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import sidecar_path, write_csv_rows
+from ..outputs import file_sha256, sidecar_path, write_csv_rows
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
 
@@ -154,14 +153,6 @@ class CampaignResult:
     csv_sha256: Optional[str] = None
 
 
-def _file_sha256(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _move_stale_csv(out_csv: str, label: str) -> None:
     """Move a CSV (and its sidecar) left by other parameters to ``<out>.old`` (+ ``.old.json``)."""
     out_csv = os.fspath(out_csv)
@@ -255,7 +246,7 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
         csv_sha = None
         if complete:
             write_csv_rows(out_csv, columns, rows)
-            csv_sha = _file_sha256(out_csv)
+            csv_sha = file_sha256(out_csv)
         if not options.quiet:
             print(f"[{options.label}] finished: {len(rows)}/{len(tasks)} tasks, {len(errs)} errors"
                   + (f" -> {out_csv}" if complete else " (incomplete: CSV not written)"),

@@ -257,7 +257,7 @@ def integrate(system: System, state, t_end: float, callback: Optional[Callable] 
         step = advance(system, state, proposal, step)
         if step.dense is not None and t + step.dt > t_end:   # rk: end exactly at t_end (dense output)
             from .rk import truncated
-            step = truncated(step, system, state, t_end - t)
+            step = truncated(step, t_end - t)
         state = system.move(state, step.start, step.U, step.Om, step.dt)
         proposal = step.dt_next
         t += step.dt

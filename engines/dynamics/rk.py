@@ -150,11 +150,11 @@ class Dense:
         return dX / tau, th / tau
 
 
-def _error(system, state, start, dX_err: np.ndarray, th_err: np.ndarray, lever: np.ndarray) -> float:
+def _error(dX_err: np.ndarray, th_err: np.ndarray, lever: np.ndarray, radius: float) -> float:
     if dX_err.shape[0] > 1:
         dX_err = dX_err - dX_err.mean(axis=0)
     e = np.linalg.norm(dX_err, axis=1) + np.linalg.norm(th_err, axis=1) * lever
-    return float(e.max() / system.radius)
+    return float(e.max() / radius)
 
 
 def loosening(control, gap: float, radius: float) -> float:
@@ -224,7 +224,7 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
         db = [bh - bl for bh, bl in zip(tableau.b, tableau.b_low)]
         dX_err = h * sum(d * u for d, u in zip(db, Us) if d != 0.0)
         th_err = h * sum(d * k for d, k in zip(db, Ks) if d != 0.0)
-        err = _error(system, state, v1, dX_err, th_err, lever) / tol
+        err = _error(dX_err, th_err, lever, system.radius) / tol
         k = tableau.order_low + 1.0
         if err <= 1.0:
             dX = h * sum(b * u for b, u in zip(tableau.b, Us) if b != 0.0)
@@ -244,7 +244,7 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
         rejected += 1
 
 
-def truncated(step, system, state, tau: float):
+def truncated(step, tau: float):
     """The step cut at tau (0 < tau <= step.dt) along its dense output (an event inside the step)."""
     from .control import Step
 

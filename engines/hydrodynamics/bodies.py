@@ -45,6 +45,7 @@ from . import farfield
 from .basis import BASIS
 from .lubrication import pair_correction_blocks, rotation_5
 from .resistance import HydroModel, OverlapError, _two_sphere_resistance, correction_weight
+from .solve import _cross_matrix
 
 __all__ = ["RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
 
@@ -58,20 +59,12 @@ def supports(model: HydroModel) -> bool:
     return model.level == "FTS" and bool(model.lubrication)
 
 
-def _cross(r: np.ndarray) -> np.ndarray:
-    X = np.zeros(r.shape[:-1] + (3, 3))
-    X[..., 0, 1], X[..., 0, 2] = -r[..., 2], r[..., 1]
-    X[..., 1, 0], X[..., 1, 2] = r[..., 2], -r[..., 0]
-    X[..., 2, 0], X[..., 2, 1] = -r[..., 1], r[..., 0]
-    return X
-
-
 def _kinematics(r: np.ndarray) -> np.ndarray:
     """(..., 6, 6) J = [[I, -[r]x], [0, I]]: body motion (U, Omega) -> sphere motion at offset r."""
     J = np.zeros(r.shape[:-1] + (6, 6))
     J[..., :3, :3] = np.eye(3)
     J[..., 3:, 3:] = np.eye(3)
-    J[..., :3, 3:] = -_cross(r)
+    J[..., :3, 3:] = -_cross_matrix(r)
     return J
 
 
@@ -109,7 +102,7 @@ def _smallest_rotation(u: np.ndarray, v: np.ndarray) -> np.ndarray:
         n = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
         n /= np.linalg.norm(n)
         return 2.0 * np.outer(n, n) - np.eye(3)
-    K = _cross(k)
+    K = _cross_matrix(k)
     return np.eye(3) + K + K @ K / (1.0 + c)
 
 

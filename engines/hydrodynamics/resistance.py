@@ -241,19 +241,20 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
         pairs = np.array([[0, 1]], dtype=np.intp)
         gaps = np.array([gap])
         n_reg = int(gap < floor)
-    if XI_LO <= gap and (r_eff if lubricated else r) - 2.0 <= XI_HI and (not lubricated or XI_LO <= r_eff - 2.0):
-        tab = correction_table(lvl)
-        if lubricated:     # one table evaluation for both: far field at r, correction at r_eff
-            both = tab.evaluate(np.array([r, r_eff]), slice(0, 44))
-            sc = both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22]
-        else:
-            sc = tab.farfield(np.array([r]))
+    tab = correction_table(lvl)
+
+    def tabulated(sep: float) -> bool:
+        return XI_LO <= sep - 2.0 <= XI_HI
+
+    if lubricated and tabulated(r) and tabulated(r_eff):   # one table lookup: far field at r, correction at r_eff
+        both = tab.evaluate(np.array([r, r_eff]), slice(0, 44))
+        sc = both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22]
     else:
         s = np.array([r])
-        sc = correction_table(lvl).farfield(s) if 2.0 + XI_LO <= r <= 2.0 + XI_HI else farfield_scalars_direct(s, lvl)
+        sc = tab.farfield(s) if tabulated(r) else farfield_scalars_direct(s, lvl)
         if lubricated:
             s_eff = np.array([r_eff])
-            sc = sc + correction_weight(gap, model) * (correction_table(lvl)(s_eff) if s_eff[0] - 2.0 <= XI_HI
+            sc = sc + correction_weight(gap, model) * (tab(s_eff) if s_eff[0] - 2.0 <= XI_HI
                                                        else correction_scalars_direct(s_eff, lvl))
     blocks = pair_blocks_from_scalars(sc, d)[0]
     src, dst = _two_sphere_layout(lvl)

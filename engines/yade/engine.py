@@ -40,8 +40,7 @@ class StokesianEngine:
     locate: optional ``locate(state, step) -> tau | None``, called for steps with dense output
     (rk schemes): a tau cuts the step there (an event inside the step, e.g.
     ``EncounterMonitor.scan``).
-    After each call: ``last`` (the Step taken), ``last_state`` (the state it started from),
-    ``steps``, ``rejected``, ``evaluations`` (totals).  The last step goes back to the controller
+    After each call: ``last`` (the Step taken), ``steps``, ``rejected``, ``evaluations`` (totals).  The last step goes back to the controller
     (rk schemes: its last stage is the next step's first when the scene is where it ended).
     """
 
@@ -49,7 +48,6 @@ class StokesianEngine:
         self.scene = scene
         self.system = system
         self.locate = locate
-        self.last_state = None
         self.last: Step | None = None
         self.steps = 0
         self.rejected = 0
@@ -66,8 +64,7 @@ class StokesianEngine:
         if self.locate is not None and step.dense is not None:
             tau = self.locate(state, step)
             if tau is not None:
-                step = truncated(step, system, state, tau)
-        self.last_state = state
+                step = truncated(step, tau)
         start = step.start
         scene.push(start.sphere_forces, start.sphere_torques)
         scene.set_velocities(step.U, step.Om)
