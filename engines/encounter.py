@@ -15,7 +15,14 @@ dataclasses by :mod:`engines.cli`):
     irreversibly, so the outcome does not depend on the exact threshold; the
     default, 2 nm, is checked against 1 nm and 5 nm in tests/test_yade_engine.py;
   - ``missed``: j has passed i (z_j - z_i > 0) and z_j - z_i exceeds
-    ``miss_factor`` (R_out,i + R_out,j), default 2;
+    ``miss_factor`` (R_out,i + R_out,j), default 2; or j has receded upstream:
+    z_j - z_i < -(upstream + ``recede_factor``) (R_out,i + R_out,j), default 1.  An
+    asymmetric rigid aggregate's centre of mass is not its centre of mobility, so it
+    oscillates about its streamline as it tumbles (amplitude ~0.04 (R_out,i + R_out,j)
+    for two 10-sphere aggregates); from a start within that of the plane y = 0 the pair's
+    own drift can carry j back upstream, away from i for good (measured: z_j - z_i went
+    from -5 to -6.5 R over 300 strain units, 50 a apart).  One R beyond the start is
+    beyond what the oscillation alone moves j back (~0.4 R over half a tumbling period);
   - ``undetermined``: neither before the strain gamma t reaches the strain
     limit, or before ``max_steps`` steps.
 * :class:`EncounterSetup`: one encounter = a start placement + stop criteria;
@@ -40,12 +47,16 @@ from scipy.spatial.transform import Rotation
 
 from .cli import InputError
 
-__all__ = ["OUTCOMES", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
+__all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
            "check_starts", "any_shape_upstream"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
+
+#: what ended an encounter (EncounterMonitor.end): contact ('aggregated'), j passed i or receded
+#: upstream ('missed'), the strain or step limit ('undetermined')
+END_REASONS = ("contact", "passed", "receded", "strain limit", "step limit")
 
 #: columns of an encounter's trajectory: time, j's centre of mass relative to i's (m), smallest gap (m)
 TRAJECTORY_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "min_gap_m")
@@ -97,6 +108,8 @@ class StopCriteria:
 
     contact_gap: surface gap (m) counted as contact: the encounter is 'aggregated'.
     miss_factor: 'missed' when z_j - z_i > miss_factor (R_out,i + R_out,j) (paper: 2).
+    recede_factor: 'missed' when j has receded upstream, z_j - z_i < -(upstream + recede_factor)
+        (R_out,i + R_out,j); None: never (such an encounter runs to the strain limit).
     max_strain: 'undetermined' beyond this strain gamma t.  None (default): per start point, three
         times the strain the undisturbed flow needs to carry j from its start to the miss plane,
         3 (upstream + miss_factor) / y0, bounded to [50, 20000].
@@ -105,13 +118,14 @@ class StopCriteria:
 
     contact_gap: float = 2e-9
     miss_factor: float = 2.0
+    recede_factor: Optional[float] = field(default=1.0, metadata={"none_words": ("none", "off")})
     max_strain: Optional[float] = field(default=None, metadata={"none_words": ("none", "auto")})
     max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
-        for name in ("contact_gap", "miss_factor", "max_strain"):
+        for name in ("contact_gap", "miss_factor", "recede_factor", "max_strain"):
             v = getattr(self, name)
-            if v is None and name == "max_strain":
+            if v is None and name in ("max_strain", "recede_factor"):
                 continue
             _finite("StopCriteria", name, v)
             if v <= 0:
@@ -262,6 +276,7 @@ class EncounterOutcome:
     max_y_dev: float
     wall_s: float = 0.0
     evaluations: int = 0
+    end: str = ""   # which criterion ended it: one of END_REASONS
 
     def as_row(self) -> dict:
         return {k: getattr(self, k) for k in
@@ -281,6 +296,9 @@ class EncounterMonitor:
         self.min_gap = np.inf
         self.max_y = -np.inf
         self.outcome: Optional[str] = None
+        self.end = ""
+        rf = setup.stop.recede_factor
+        self.z_recede = -np.inf if rf is None else -(setup.start.upstream + rf) * self.r_sum
 
     def update(self, t: float, ci: np.ndarray, cj: np.ndarray, gap: float, steps: int = 0) -> Optional[str]:
         """ci, cj: centres of mass (m); gap: smallest surface gap between i and j (m); steps taken."""
@@ -289,11 +307,15 @@ class EncounterMonitor:
         self.min_gap = min(self.min_gap, gap)
         self.max_y = max(self.max_y, rel[1])
         if gap <= stop.contact_gap:
-            self.outcome = "aggregated"
+            self.outcome, self.end = "aggregated", "contact"
         elif rel[2] > stop.miss_factor * self.r_sum:
-            self.outcome = "missed"
-        elif self.shear_rate * t >= self.strain_limit or steps >= stop.max_steps:
-            self.outcome = "undetermined"
+            self.outcome, self.end = "missed", "passed"
+        elif rel[2] <= self.z_recede:
+            self.outcome, self.end = "missed", "receded"
+        elif self.shear_rate * t >= self.strain_limit:
+            self.outcome, self.end = "undetermined", "strain limit"
+        elif steps >= stop.max_steps:
+            self.outcome, self.end = "undetermined", "step limit"
         return self.outcome
 
     def scan(self, pose: Callable, t0: float, dt: float, samples: int = 4) -> Optional[float]:
@@ -303,7 +325,7 @@ class EncounterMonitor:
         t0 + tau, from the step's dense output.  The step is sampled at ``samples`` interior
         points; the min gap and max y seen there update the running extremes (an interior
         minimum of the gap is refined by golden-section search).  An event (contact, the miss
-        plane, the strain limit) between two samples is bracketed by bisection; the returned
+        plane, the receding plane, the strain limit) between two samples is bracketed by bisection; the returned
         tau is the bracket's end where the criterion holds, so a step cut there ends exactly
         at the event (to ~1e-9 of the step).
         """
@@ -312,7 +334,7 @@ class EncounterMonitor:
 
         def g(tau):   # the most negative of the event functions, and the pose
             rel, gap = pose(tau)
-            return min(gap - stop.contact_gap, stop.miss_factor * self.r_sum - rel[2],
+            return min(gap - stop.contact_gap, stop.miss_factor * self.r_sum - rel[2], rel[2] - self.z_recede,
                        t_lim - (t0 + tau)), rel, gap
 
         taus = dt * np.arange(1, samples + 1) / samples

@@ -87,6 +87,8 @@ def model_hash(sidecar: dict) -> str:
     cfg = {k: v for k, v in dict(sidecar.get("config") or {}).items() if k != "version"}
     rec = {"config": cfg, **{k: sidecar.get(k) for k in ("contact_gap_m", "miss_factor", "max_strain", "max_steps",
                                                          "upstream")}}
+    if "recede_factor" in sidecar:   # maps written before the criterion existed keep their hash
+        rec["recede_factor"] = sidecar["recede_factor"]
     return fingerprint(rec)[:16]
 
 

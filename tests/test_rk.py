@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 from engines.dynamics import RigidStepper, StepControl, integrate, move_rigid
 from engines.dynamics.rk import BS3, DP5, dexpinv, positions_at
-from engines.encounter import EncounterMonitor, EncounterSetup, StartPlacement, StopCriteria
+from engines.encounter import END_REASONS, EncounterMonitor, EncounterSetup, StartPlacement, StopCriteria
 from engines.flows import SimpleShear
 from engines.hydrodynamics import HydroModel, mobility_solve
 from engines.hydrodynamics.bodies import RigidBodyHydro, kabsch_rotations
@@ -298,3 +298,31 @@ def test_scan_catches_a_contact_dip_between_samples():
     tau = mon.scan(pose, 0.0, 1.0)                    # samples at 0.25, 0.5, ... all above 0.25
     assert tau is not None and pose(tau)[1] <= 0.25 and tau < 0.3
     assert abs(pose(tau)[1] - 0.25) < 1e-6
+
+
+def test_receding_j_is_a_miss_at_the_receding_plane_and_can_be_switched_off():
+    """j drifting back upstream past -(upstream + recede_factor) R is 'missed' (end 'receded'), found
+    inside a step by scan and at a step boundary by update; recede_factor=None keeps it running."""
+    mon = _monitor()                         # upstream 5, R = 1, recede_factor 1: plane at z = -6
+    pose = lambda tau: (np.array([0.0, -0.01, -5.5 - tau]), 30.0)   # noqa: E731  crosses -6 at tau 0.5
+    tau = mon.scan(pose, 0.0, 1.0)
+    assert tau is not None and abs(tau - 0.5) < 1e-8
+    assert mon.update(tau, np.zeros(3), pose(tau)[0], 30.0) == "missed" and mon.end == "receded"
+    assert _monitor().update(0.0, np.zeros(3), np.array([0.0, 0.0, -5.9]), 30.0) is None
+    setup = EncounterSetup(StartPlacement(x0=0.0, y0=0.5, upstream=5.0),
+                           StopCriteria(contact_gap=0.25, recede_factor=None, max_strain=1e6))
+    off = EncounterMonitor(setup, r_sum=1.0, radius=1.0, shear_rate=1.0)
+    assert off.scan(pose, 0.0, 1.0) is None
+    assert off.update(1.0, np.zeros(3), np.array([0.0, 0.0, -60.0]), 30.0) is None
+    with pytest.raises(ValueError, match="recede_factor"):
+        StopCriteria(recede_factor=-1.0)
+
+
+def test_end_reasons_name_every_criterion():
+    mon = _monitor()
+    assert mon.update(0.0, np.zeros(3), np.array([0.0, 0.5, -1.0]), 0.1) == "aggregated" and mon.end == "contact"
+    mon = _monitor()
+    assert mon.update(0.0, np.zeros(3), np.array([0.0, 0.5, 2.5]), 1.0) == "missed" and mon.end == "passed"
+    mon = _monitor()
+    assert mon.update(2e6, np.zeros(3), np.array([0.0, 0.5, -1.0]), 1.0) == "undetermined"
+    assert mon.end == "strain limit" and set(END_REASONS) >= {"contact", "passed", "receded", "strain limit"}

@@ -6,7 +6,8 @@
 Aggregate i sits with its centre of mass at the origin, j starts at
 (x0, y0, -upstream) (R_out,i + R_out,j).  Orientations: --quat-i/--quat-j
 (x,y,z,w) or random from --seed.  The run stops at contact (gap below
---contact-gap), when j has passed i by --miss-factor (R_out,i + R_out,j), or
+--contact-gap), when j has passed i by --miss-factor (R_out,i + R_out,j) or
+drifted back upstream by --recede-factor beyond its start ('missed'), or
 at --max-strain / --max-steps ('undetermined').  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:

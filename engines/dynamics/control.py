@@ -53,9 +53,15 @@ from typing import Any, Callable, Generic, Optional, Protocol, TypeVar
 import numpy as np
 
 __all__ = ["StepControl", "StepError", "Step", "Integration", "System", "advance", "integrate", "SCHEMES",
-           "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
+           "DEFAULT_TOL", "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
 
 SCHEMES = ("auto", "rk3", "rk5", "heun", "euler")
+
+#: the tolerance (units of a) each adaptive scheme takes when StepControl.tol is None (the default),
+#: chosen by bench/bench_encounter.py: rk at 1e-4 a left the min gap of close misses up to 1.2 % off
+#: the converged reference (issue 10's limit: 1 %), at 3e-5 a at most 0.45 %, for +20-27 %
+#: evaluations; heun keeps its 1e-4 a (the flexible runs' setting)
+DEFAULT_TOL = {"rk3": 3e-5, "rk5": 3e-5, "heun": 1e-4, "euler": 1e-4}
 
 #: step-size control constants of the Heun controller (see the module docstring)
 SAFETY = 0.9
@@ -79,7 +85,8 @@ class StepControl:
               bodies), heun otherwise (flexible aggregates).  bench/bench_encounter.py measures
               the choice.
     dt:       the initial (adaptive) or fixed (euler) step, s.  Paper: 1e-7 s.
-    tol:      adaptive schemes: local error tolerance per step, units of the sphere radius a.
+    tol:      adaptive schemes: local error tolerance per step, units of the sphere radius a;
+              None (default): the scheme's DEFAULT_TOL (rk3/rk5 3e-5, heun 1e-4): :meth:`tolerance`.
     dt_min:   smallest step (s) the controller may take before raising StepError.
     max_strain_step: largest step in strain units (dt_max = this / shear rate).
     gap_fraction: largest fraction of the smallest inter-body gap one predictor may close.
@@ -90,7 +97,7 @@ class StepControl:
 
     scheme: str = field(default="auto", metadata={"choices": SCHEMES})
     dt: float = 1e-3
-    tol: float = 1e-4
+    tol: Optional[float] = field(default=None, metadata={"none_words": ("auto", "none")})
     dt_min: float = 1e-12
     max_strain_step: float = 1.0
     gap_fraction: float = 0.8
@@ -102,6 +109,8 @@ class StepControl:
             raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
         for name in ("dt", "tol", "dt_min", "max_strain_step", "gap_fraction", "gap_scale", "max_loosen"):
             v = getattr(self, name)
+            if v is None and name == "tol":
+                continue
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"StepControl.{name} must be a positive number, got {v}")
         if self.max_loosen < 1:
@@ -123,6 +132,10 @@ class StepControl:
             raise ValueError(f"scheme {self.scheme!r} needs velocities that do not depend on the step; "
                              f"the flexible (implicit-bond) system takes 'heun' or 'euler'")
         return self.scheme
+
+    def tolerance(self, scheme: str) -> float:
+        """The local error tolerance (units of a) of the resolved ``scheme``: tol, or DEFAULT_TOL[scheme]."""
+        return float(DEFAULT_TOL[scheme] if self.tol is None else self.tol)
 
     def max_step(self, rate: float) -> float:
         """dt_max = max_strain_step / rate (s); inf for a fluid at rest."""
@@ -197,6 +210,7 @@ def advance(system: System, state, proposal: float, previous: Optional[Step] = N
         v = system.velocities(state, c.dt)
         return Step(c.dt, v.U, v.Om, 0.0, c.dt, 0, 1, v)
     dt = min(proposal, system.dt_max)
+    tol = c.tolerance(scheme)
     rejected = evaluations = 0
     v1 = lever = None
     if not system.implicit:                 # the start velocities do not depend on the step
@@ -205,7 +219,7 @@ def advance(system: System, state, proposal: float, previous: Optional[Step] = N
     while True:
         if dt < c.dt_min:
             raise StepError(
-                f"time step {dt:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {c.tol:g} a); "
+                f"time step {dt:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {tol:g} a); "
                 f"the motion cannot be integrated stably at this tolerance")
         if system.implicit:
             v1 = system.velocities(state, dt)
@@ -221,11 +235,11 @@ def advance(system: System, state, proposal: float, previous: Optional[Step] = N
             lever = system.lever(state, v1)
         dx = 0.5 * dt * (np.linalg.norm(v2.U - v1.U, axis=1) + np.linalg.norm(v2.Om - v1.Om, axis=1) * lever)
         err = float(dx.max() / system.radius)
-        if err <= c.tol:
-            fac = MAX_GROWTH if err == 0 else min(MAX_GROWTH, SAFETY * np.sqrt(c.tol / err))
+        if err <= tol:
+            fac = MAX_GROWTH if err == 0 else min(MAX_GROWTH, SAFETY * np.sqrt(tol / err))
             return Step(dt, 0.5 * (v1.U + v2.U), 0.5 * (v1.Om + v2.Om), err, min(dt * fac, system.dt_max),
                         rejected, evaluations, v1)
-        dt *= max(MAX_SHRINK, SAFETY * np.sqrt(c.tol / err))
+        dt *= max(MAX_SHRINK, SAFETY * np.sqrt(tol / err))
         rejected += 1
 
 

@@ -189,7 +189,8 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
         v1 = system.velocities(state, 0.0)
         evaluations += 1
     lever = system.lever(state, v1)
-    tol = c.tol * loosening(c, getattr(v1, "min_gap", np.inf), system.radius)
+    tol0 = c.tolerance(tableau.name)
+    tol = tol0 * loosening(c, getattr(v1, "min_gap", np.inf), system.radius)
     h = min(proposal, system.dt_max)
     cap = getattr(system, "step_cap", None)
     if cap is not None:
@@ -200,7 +201,7 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
     while True:
         if h < c.dt_min:
             raise StepError(
-                f"time step {h:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {c.tol:g} a); "
+                f"time step {h:.3g} s fell below dt_min = {c.dt_min:.3g} s (tol = {tol0:g} a); "
                 f"the motion cannot be integrated stably at this tolerance")
         Us, Ks, vs = [U1], [W1], [v1]
         ok = True

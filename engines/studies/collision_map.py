@@ -340,6 +340,7 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
             "agg_j": {"n": agg_j.n, "sha256": _agg_digest(agg_j)},
             "grid_n": int(spec.grid_n), "upstream": float(spec.upstream), "seed": int(spec.seed),
             "contact_gap_m": float(stop.contact_gap), "miss_factor": float(stop.miss_factor),
+            "recede_factor": None if stop.recede_factor is None else float(stop.recede_factor),
             "max_strain": None if stop.max_strain is None else float(stop.max_strain),
             "max_steps": int(stop.max_steps), "config": config}
     col, hyd, ctl = config["colloids"], config["hydro"], config["control"]

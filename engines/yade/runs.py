@@ -123,7 +123,7 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     res = EncounterOutcome(
         outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
         min_gap_m=float(mon.min_gap), max_y_dev=mon.max_y_dev(), wall_s=time.perf_counter() - t0,
-        evaluations=engine.evaluations)
+        evaluations=engine.evaluations, end=mon.end)
     traj = None if rows is None else pd.DataFrame(rows, columns=list(TRAJECTORY_COLUMNS))
     final = None
     if return_positions:
