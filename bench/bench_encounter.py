@@ -21,10 +21,12 @@ For each case:
 Reference: rk5 at tol 1e-9 a, at most 0.25 strain per step (its own error is shown by the
 "reference check" row of the canonical encounter: rk5 at tol 1e-10 a).  The old default,
 adaptive Heun at tol 1e-4 a with at most 1 strain per step and gap guard 0.5 (``heun``), is run
-beside the new default (``default``), both with the current hydrodynamic model.
+beside the new default (``default``), both with the current hydrodynamic model.  ``--far GAP``
+adds the default with the body-level far field beyond that gap (``farGAP``:
+HydroModel.body_far_gap, engines.hydrodynamics.body_far), off by default.
 
 Usage:  bench_encounter.py --out out/bench/encounter.csv [--points 30] [--cases mono-mono,...]
-        [--old-points 30] [--quick]
+        [--old-points 30] [--far 20] [--no-old] [--canonical-only] [--quick]
 """
 from __future__ import annotations
 
@@ -115,7 +117,7 @@ def meta(args, base, n_points, old_points, t_start, done, complete) -> dict:
                 canonical=dataclasses.asdict(CANONICAL), points=n_points, old_points=old_points,
                 reference=dataclasses.asdict(REFERENCE), reference_check=dataclasses.asdict(REFERENCE_CHECK),
                 old=dataclasses.asdict(OLD), seeds=dict(aggregate_i=1, aggregate_j=2, points="100 + case index"),
-                cases_done=list(done), complete=complete,
+                far_gap_a=args.far, cases_done=list(done), complete=complete,
                 date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
                 machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
                              load_at_end=os.getloadavg()))
@@ -150,6 +152,9 @@ def main(argv=None):
     p.add_argument("--loosened", action="store_true",
                    help=f"also run the gap-loosened tolerance (StepControl max_loosen={LOOSE.max_loosen:g}, "
                         f"gap_scale={LOOSE.gap_scale:g} a) on every point")
+    p.add_argument("--far", type=float, default=None, metavar="GAP",
+                   help="also run the default with the body-level far field beyond this gap (HydroModel."
+                        "body_far_gap, units of a) on every point")
     p.add_argument("--no-old", action="store_true", help="skip the old heun setting on the sampled points")
     p.add_argument("--canonical-only", action="store_true",
                    help="only the canonical encounters (the wall-time targets), no sampled points")
@@ -165,7 +170,12 @@ def main(argv=None):
         old_points = 0
     base = RunConfig()
     a = base.radius
-    settings = [("default", base.control), ("heun", OLD)] + ([("loosened", LOOSE)] if args.loosened else [])
+    settings = [("default", base), ("heun", dataclasses.replace(base, control=OLD))]
+    if args.loosened:
+        settings.append(("loosened", dataclasses.replace(base, control=LOOSE)))
+    if args.far is not None:
+        settings.append((f"far{args.far:g}", dataclasses.replace(
+            base, hydro=dataclasses.replace(base.hydro, body_far_gap=args.far))))
     rows, targets, done = [], [], []
     t_start = time.perf_counter()
     for k, (name, ni, nj, target, now) in enumerate(CASES):
@@ -179,9 +189,9 @@ def main(argv=None):
         if not args.quick:
             canon.append(("reference check", REFERENCE_CHECK,
                           run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=REFERENCE_CHECK))))
-        for label, ctl in settings:
-            canon.append((label, ctl, run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=ctl))))
-        for label, ctl, r in canon:
+        for label, cfg in settings:
+            canon.append((label, cfg, run_one(ai, aj, CANONICAL, cfg)))
+        for label, _, r in canon:
             rows.append(dict(case=name, kind="canonical", point=-1, setting=label, **r,
                              outcome_ref=ref["outcome"], min_gap_ref_m=ref["min_gap_m"],
                              max_y_dev_ref=ref["max_y_dev"]))
@@ -193,10 +203,10 @@ def main(argv=None):
                             met=None if target is None else bool(wall_default <= target)))
         for i, start in enumerate(sampled_starts(n_points, 100 + k)):
             ref = run_one(ai, aj, start, dataclasses.replace(base, control=REFERENCE))
-            for label, ctl in settings:
+            for label, cfg in settings:
                 if label == "heun" and i >= old_points:
                     continue
-                r = run_one(ai, aj, start, dataclasses.replace(base, control=ctl))
+                r = run_one(ai, aj, start, cfg)
                 rows.append(dict(case=name, kind="sampled", point=i, setting=label, **r, outcome_ref=ref["outcome"],
                                  min_gap_ref_m=ref["min_gap_m"], max_y_dev_ref=ref["max_y_dev"],
                                  x0=start.x0, y0=start.y0))

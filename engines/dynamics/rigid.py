@@ -20,7 +20,11 @@ Solves: at level FTS with lubrication and N > 2 spheres the stepper keeps an
 corrections computed once in each body's frame and rotated; same equations as
 ``mobility_solve``, equal to it up to round-off); it is rebuilt whenever the shape of
 a body changes (checked at every solve), and used for two one-sphere bodies too (the
-closed-form two-sphere resistance).  Otherwise ``mobility_solve``.
+closed-form two-sphere resistance).  Otherwise ``mobility_solve``.  With
+``HydroModel.body_far_gap`` set, while the smallest gap between spheres of different bodies
+exceeds it the bodies move by the body-level far field instead
+(``engines.hydrodynamics.body_far.BodyFarField``: each body's exact own resistance, coupled
+through its force, torque and stresslet), cached and rebuilt the same way.
 
 Units: SI throughout (m, s, N).
 """
@@ -36,6 +40,7 @@ from ..colloids.laws import pair_forces
 from ..flows import LinearFlow
 from ..hydrodynamics import HydroModel, mobility_solve
 from ..hydrodynamics import bodies as body_hydro
+from ..hydrodynamics.body_far import BodyFarField
 from .control import StepControl, StepError
 
 __all__ = ["RigidStepper", "RigidVelocities", "PairLaw", "move_rigid", "rotvec_matrix"]
@@ -136,6 +141,17 @@ class RigidStepper:
             h = self._cache["hydro"] = body_hydro.RigidBodyHydro(x, self._inv, self.hydro)
         return h
 
+    def _body_far(self, x: np.ndarray, gap: float):
+        """The BodyFarField of these bodies when the smallest inter-body gap (units of a) exceeds
+        ``hydro.body_far_gap`` (level FTS), else None."""
+        g = self.hydro.body_far_gap
+        if g is None or not (gap > g) or self.n_bodies < 2 or self.hydro.level != "FTS":
+            return None
+        h = self._cache.get("far")
+        if h is None:
+            h = self._cache["far"] = BodyFarField(x, self._inv, self.hydro)
+        return h
+
     # -- one configuration -------------------------------------------------
     def inter_body_pairs(self, x: np.ndarray, reach: float):
         """Sphere pairs (i<j) of different bodies with gap < reach (m): (pairs, gaps, unit d i->j)."""
@@ -201,12 +217,15 @@ class RigidStepper:
             if pairs.size:
                 F = pair_forces(F, pairs, law.force(h), d)
         a, mu = self.radius, self.viscosity
-        hyd = self._body_hydro(x / a)
+        gap, pair = self.closest_pair(x)
+        far = self._body_far(x / a, gap / a)
+        hyd = far if far is not None else self._body_hydro(x / a)
         if hyd is not None:
             try:
                 sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
             except body_hydro.ShapeChanged:   # other bodies than the cached ones: rebuild the cache
-                hyd = self._cache["hydro"] = body_hydro.RigidBodyHydro(x / a, self._inv, self.hydro)
+                kind = BodyFarField if far is not None else body_hydro.RigidBodyHydro
+                hyd = self._cache["far" if far is not None else "hydro"] = kind(x / a, self._inv, self.hydro)
                 sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
             U = (sol.U + self.flow.velocity(sol.centres)) * a
             Om = sol.Om + self.flow.angular_velocity
@@ -216,7 +235,6 @@ class RigidStepper:
             U, Om, centres, residual = res.body_velocities, res.body_angular_velocities, res.body_centres, res.residual
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(Om))):
             raise StepError("hydrodynamic solve returned non-finite velocities")
-        gap, pair = self.closest_pair(x)
         return RigidVelocities(U, Om, centres, gap, residual, F, pair)
 
     # -- the controller's interface ------------------------------------------

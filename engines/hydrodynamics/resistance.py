@@ -39,6 +39,7 @@ matrices":  R . [V - V_inf ; -e_inf] = [-F_H ; -S_H].
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 from scipy.linalg import lapack
@@ -88,6 +89,12 @@ class HydroModel:
                         converges like h log h, so 1e-6 costs ~1e-5 relative while keeping
                         the 1/h entries (that cancel in the rigid projection) at 1e6
                         instead of 1e8, i.e. ~10 digits instead of ~8.
+    body_far_gap:       rigid bodies whose smallest inter-body surface gap exceeds this move by
+                        the body-level far field (``body_far``: each body's exact own resistance,
+                        coupled through its force, torque and stresslet); None: full SD at every
+                        gap.  At least ``lubrication_cutoff`` (the body-level model has no
+                        inter-body pair corrections).  Error against full SD: O((R_out/d)^3),
+                        measured by bench/bench_encounter.py.
     """
 
     level: str = field(default="FTS", metadata={"choices": tuple(LEVELS)})
@@ -97,6 +104,7 @@ class HydroModel:
     min_gap: float = 1e-8
     overlap_tol: float = 0.01
     rigid_min_gap: float = 1e-6
+    body_far_gap: Optional[float] = field(default=None, metadata={"none_words": ("none", "off")})
 
     def __post_init__(self) -> None:
         levels.level(self.level)  # ValueError naming the valid levels
@@ -116,6 +124,11 @@ class HydroModel:
             raise ValueError(f"overlap_tol must be in [0, 1) (units of a), got {self.overlap_tol}")
         if not (np.isfinite(self.rigid_min_gap) and self.min_gap <= self.rigid_min_gap < 0.1):
             raise ValueError(f"rigid_min_gap must be in [min_gap, 0.1) (units of a), got {self.rigid_min_gap}")
+        if self.body_far_gap is not None and not (np.isfinite(self.body_far_gap)
+                                                  and self.body_far_gap >= self.lubrication_cutoff):
+            raise ValueError(f"body_far_gap must be None or a gap >= lubrication_cutoff = {self.lubrication_cutoff:g} "
+                             f"(units of a; the body-level model has no inter-body pair corrections), "
+                             f"got {self.body_far_gap}")
 
 
 @dataclass(frozen=True)
