@@ -15,7 +15,8 @@ For each case:
   each run with every setting and with the reference; per setting: the fraction of
   outcomes equal to the reference's, the largest relative min-gap error among encounters
   both call missed, the largest error in max(y) - y0 (units of a), median steps,
-  evaluations and wall time.  A flip is listed with the reference's min gap (how close
+  evaluations and wall time, the mean CPU time (process time: on a loaded machine the wall time
+  grows, the CPU time much less; the map estimate 1600 x mean CPU / 2 jobs uses it).  A flip is listed with the reference's min gap (how close
   to capture the reference passed).
 
 Reference: rk5 at tol 1e-9 a, at most 0.25 strain per step (its own error is shown by the
@@ -86,9 +87,11 @@ def sampled_starts(n_points: int, seed: int):
 
 def run_one(agg_i, agg_j, start, cfg):
     from engines.yade.runs import run_encounter
+    c0 = time.process_time()
     r = run_encounter(agg_i, agg_j, EncounterSetup(start), cfg)
     o = r.outcome
     return dict(outcome=o.outcome, steps=o.steps, evaluations=o.evaluations, wall_s=o.wall_s,
+                cpu_s=time.process_time() - c0,
                 min_gap_m=o.min_gap_m, max_y_dev=o.max_y_dev, strain_end=o.strain_end)
 
 
@@ -108,7 +111,8 @@ def summarise(rows, a: float):
                         max_rel_min_gap_err=float(gap_err.max()) if len(gap_err) else np.nan,
                         max_ydev_err_a=float(ydev_err.max()) if len(ydev_err) else np.nan,
                         median_steps=float(g.steps.median()), median_evaluations=float(g.evaluations.median()),
-                        median_wall_s=float(g.wall_s.median()), total_wall_s=float(g.wall_s.sum())))
+                        median_wall_s=float(g.wall_s.median()), total_wall_s=float(g.wall_s.sum()),
+                        mean_cpu_s=float(g.cpu_s.mean()) if "cpu_s" in g else np.nan))
     return pd.DataFrame(out)
 
 
