@@ -231,6 +231,12 @@ def main(argv=None):
         verdict = "-" if t["met"] is None else ("MET" if t["met"] else "NOT MET")
         print(f"  {t['case']:12s} now {t['now_s']:7.2f} s  target {t['target_s'] if t['target_s'] else '-':>5}  "
               f"default {t['default_s']:8.3f} s  {verdict}")
+    for r in summary.itertuples() if len(summary) else ():
+        if np.isfinite(getattr(r, "mean_cpu_s", np.nan)):
+            print(f"  {r.case:12s} {r.setting:10s} map estimate (1600 encounters, JOBS=2): "
+                  f"{1600 * r.mean_cpu_s / 2 / 60:.1f} min (mean CPU {r.mean_cpu_s:.2f} s over {r.points} points)"
+                  + ("  target <= 20 min: " + ("MET" if 1600 * r.mean_cpu_s / 2 <= 1200 else "NOT MET")
+                     if r.case == "10-10" else ""))
     for r in (summary[summary.setting == "default"] if len(summary) else summary).itertuples():
         ok = r.agree >= AGREE_MIN and not (r.max_rel_min_gap_err > GAP_ERR_MAX) and not (r.max_ydev_err_a > YDEV_ERR_MAX)
         print(f"  {r.case:12s} sampled: agree {r.agree:.3f} (>= {AGREE_MIN}), min-gap err {r.max_rel_min_gap_err:.2e} "
