@@ -24,7 +24,9 @@ Reference: rk5 at tol 1e-9 a, at most 0.25 strain per step (its own error is sho
 adaptive Heun at tol 1e-4 a with at most 1 strain per step and gap guard 0.5 (``heun``), is run
 beside the new default (``default``), both with the current hydrodynamic model.  ``--far GAP``
 adds the default with the body-level far field beyond that gap (``farGAP``:
-HydroModel.body_far_gap, engines.hydrodynamics.body_far), off by default.
+HydroModel.body_far_gap, engines.hydrodynamics.body_far), off by default; ``--solve-ivp`` the
+library baseline (scipy.integrate.solve_ivp RK45 and DOP853, same velocity function, events,
+no YADE: bench/ivp_baseline.py).
 
 Usage:  bench_encounter.py --out out/bench/encounter.csv [--points 30] [--cases mono-mono,...]
         [--old-points 30] [--far 20] [--no-old] [--canonical-only] [--quick]
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import os
 import platform
 import sys
@@ -60,6 +63,8 @@ REFERENCE_CHECK = StepControl(scheme="rk5", tol=1e-10, max_strain_step=0.25)
 OLD = StepControl(scheme="heun", tol=1e-4, max_strain_step=1.0, gap_fraction=0.5)   # the old defaults
 #: the default with its tolerance loosened with the gap (engines.dynamics.rk.loosening): x10 beyond 5 a
 LOOSE = StepControl(max_loosen=10.0, gap_scale=0.5)
+#: the solve_ivp baseline's tolerances (rtol; atol in units of a on the centres and the quaternions)
+IVP_RTOL, IVP_ATOL = 1e-6, 3e-5
 #: targets on the sampled encounters (issue 10)
 AGREE_MIN, GAP_ERR_MAX, YDEV_ERR_MAX = 0.98, 0.01, 0.01
 
@@ -95,6 +100,15 @@ def run_one(agg_i, agg_j, start, cfg):
                 min_gap_m=o.min_gap_m, max_y_dev=o.max_y_dev, strain_end=o.strain_end)
 
 
+def run_setting(cfg, agg_i, agg_j, start):
+    """One encounter with a setting: a RunConfig (the project's engine) or a runner (solve_ivp)."""
+    if callable(cfg):
+        r = cfg(agg_i, agg_j, start)
+        return {k: r[k] for k in ("outcome", "steps", "evaluations", "wall_s", "cpu_s", "min_gap_m", "max_y_dev",
+                                  "strain_end")}
+    return run_one(agg_i, agg_j, start, cfg)
+
+
 def summarise(rows, a: float):
     import pandas as pd
     df = pd.DataFrame(rows)
@@ -121,7 +135,8 @@ def meta(args, base, n_points, old_points, t_start, done, complete) -> dict:
                 canonical=dataclasses.asdict(CANONICAL), points=n_points, old_points=old_points,
                 reference=dataclasses.asdict(REFERENCE), reference_check=dataclasses.asdict(REFERENCE_CHECK),
                 old=dataclasses.asdict(OLD), seeds=dict(aggregate_i=1, aggregate_j=2, points="100 + case index"),
-                far_gap_a=args.far, cases_done=list(done), complete=complete,
+                far_gap_a=args.far, solve_ivp=dict(run=bool(args.solve_ivp), rtol=IVP_RTOL, atol_a=IVP_ATOL),
+                cases_done=list(done), complete=complete,
                 date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
                 machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
                              load_at_end=os.getloadavg()))
@@ -156,6 +171,9 @@ def main(argv=None):
     p.add_argument("--loosened", action="store_true",
                    help=f"also run the gap-loosened tolerance (StepControl max_loosen={LOOSE.max_loosen:g}, "
                         f"gap_scale={LOOSE.gap_scale:g} a) on every point")
+    p.add_argument("--solve-ivp", action="store_true",
+                   help=f"also run the library baseline, scipy solve_ivp RK45 and DOP853 at rtol {IVP_RTOL:g}, "
+                        f"atol {IVP_ATOL:g} a (bench/ivp_baseline.py), on every point")
     p.add_argument("--far", type=float, default=None, metavar="GAP",
                    help="also run the default with the body-level far field beyond this gap (HydroModel."
                         "body_far_gap, units of a) on every point")
@@ -177,6 +195,11 @@ def main(argv=None):
     settings = [("default", base), ("heun", dataclasses.replace(base, control=OLD))]
     if args.loosened:
         settings.append(("loosened", dataclasses.replace(base, control=LOOSE)))
+    if args.solve_ivp:
+        from ivp_baseline import run_solve_ivp
+        for method in ("RK45", "DOP853"):
+            settings.append((f"ivp-{method}", functools.partial(run_solve_ivp, cfg=base, method=method,
+                                                                rtol=IVP_RTOL, atol_a=IVP_ATOL)))
     if args.far is not None:
         settings.append((f"far{args.far:g}", dataclasses.replace(
             base, hydro=dataclasses.replace(base.hydro, body_far_gap=args.far))))
@@ -194,7 +217,7 @@ def main(argv=None):
             canon.append(("reference check", REFERENCE_CHECK,
                           run_one(ai, aj, CANONICAL, dataclasses.replace(base, control=REFERENCE_CHECK))))
         for label, cfg in settings:
-            canon.append((label, cfg, run_one(ai, aj, CANONICAL, cfg)))
+            canon.append((label, cfg, run_setting(cfg, ai, aj, CANONICAL)))
         for label, _, r in canon:
             rows.append(dict(case=name, kind="canonical", point=-1, setting=label, **r,
                              outcome_ref=ref["outcome"], min_gap_ref_m=ref["min_gap_m"],
@@ -210,7 +233,7 @@ def main(argv=None):
             for label, cfg in settings:
                 if label == "heun" and i >= old_points:
                     continue
-                r = run_one(ai, aj, start, cfg)
+                r = run_setting(cfg, ai, aj, start)
                 rows.append(dict(case=name, kind="sampled", point=i, setting=label, **r, outcome_ref=ref["outcome"],
                                  min_gap_ref_m=ref["min_gap_m"], max_y_dev_ref=ref["max_y_dev"],
                                  x0=start.x0, y0=start.y0))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -133,18 +135,35 @@ def test_adaptive_rk_meets_its_tolerance():
         assert np.abs(run.state - ref).max() < 10 * tol * run.steps
 
 
-def test_dense_output_is_third_order():
-    """The cubic Hermite dense output inside one step: error vs an exact sub-step falls like h^4."""
+@pytest.mark.parametrize("scheme,local_order", [("rk3", 4), ("rk5", 5)])
+def test_dense_output_order(scheme, local_order):
+    """Dense output inside one step against a fine integration: the error falls like h^4 (rk3's
+    cubic Hermite, third order) and h^5 (rk5's continuous extension, fourth order)."""
     from engines.dynamics import advance
     errs = []
-    for h in (0.2, 0.1):
-        toy = _Toy(StepControl(scheme="rk5", dt=h, tol=1e6, max_strain_step=h))
+    for h in (0.4, 0.2, 0.1):
+        toy = _Toy(StepControl(scheme=scheme, dt=h, tol=1e6, max_strain_step=h))
         step = advance(toy, X0, h)
-        mid = positions_at(step, toy, X0, 0.5 * h)
-        fine = integrate(_Toy(StepControl(scheme="rk5", dt=h / 50, tol=1e6, max_strain_step=h / 50)),
-                         X0, 0.5 * h).state
-        errs.append(np.abs(mid - fine).max())
-    assert np.log2(errs[0] / errs[1]) > 3.4, errs
+        fine = integrate(_Toy(StepControl(scheme="rk5", dt=h / 200, tol=1e6, max_strain_step=h / 200)),
+                         X0, 0.37 * h).state
+        errs.append(np.abs(positions_at(step, toy, X0, 0.37 * h) - fine).max())
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(rates > local_order - 0.6), (errs, rates)
+    if scheme == "rk5":   # the continuous extension, not the end points' Hermite cubic (30 x larger here)
+        from engines.dynamics.rk import Dense
+        herm = Dense(*(getattr(step.dense, k) for k in ("h", "dX", "th", "U0", "K0", "U1", "K1")))
+        herm_step = dataclasses.replace(step, dense=herm)
+        herm_err = np.abs(positions_at(herm_step, toy, X0, 0.37 * h) - fine).max()
+        assert errs[-1] < 0.2 * herm_err, (errs[-1], herm_err)
+
+
+def test_dp5_continuous_extension_ends_at_the_step_and_matches_scipy():
+    """b_i(1) = b_i (the interpolant ends at the step's state), b_i(0) = 0, and the coefficients are
+    scipy's RK45 ones (the same Dormand-Prince tableau)."""
+    P = np.array(DP5.dense)
+    np.testing.assert_allclose(P.sum(axis=1), DP5.b, atol=1e-15)
+    rk45 = pytest.importorskip("scipy.integrate._ivp.rk").RK45
+    np.testing.assert_allclose(P, rk45.P, rtol=1e-15, atol=1e-15)
 
 
 def test_tableaux_are_consistent():

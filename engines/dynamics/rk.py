@@ -33,9 +33,12 @@ matters at a gap of 0.01 a, less at 10 a.  Steps: h_new = h min(5, max(0.2, 0.9 
 system may also cap the first trial step (``step_cap(state, start)``: the rigid system's gap
 closing rate), so that the guard rarely has to reject.
 
-Dense output: a cubic Hermite interpolant of (dX, theta) between the step's end points
-(both derivatives are known: the FSAL stage), third-order accurate, used to locate events
-(contact, the miss plane) inside a step (:class:`Dense`).
+Dense output, used to locate events (contact, the miss plane) and the smallest gap inside a
+step (:class:`Dense`): rk5, the free fourth-order continuous extension of Dormand-Prince
+(Shampine 1986) on (dX, theta); rk3, the cubic Hermite interpolant of the end points (both
+derivatives are known: the FSAL stage), third order.  (The Hermite interpolant on rk5 steps
+left the min gap of close misses up to 1 % off at tol 1e-4 a: the interpolant, not the step,
+set the error.)
 
 Step-size control: a PI controller (Gustafsson 1991; Hairer & Wanner, Solving ODEs II, sec
 IV.2), h_new = h 0.9 r_n^(-0.7/k) r_(n-1)^(0.4/k), k = q + 1, r the error ratio err/tol_eff
@@ -47,6 +50,8 @@ says how far the initial guess was from the tolerance).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
+
 import numpy as np
 
 __all__ = ["Tableau", "TABLEAUX", "Dense", "dexpinv", "rk_advance", "RK_MAX_GROWTH", "RK_MAX_SHRINK"]
@@ -67,6 +72,7 @@ class Tableau:
     b: tuple          # weights of the higher-order solution (propagated)
     b_low: tuple      # weights of the embedded lower-order solution
     order_low: int    # q: the error estimate is O(h^(q+1))
+    dense: Optional[tuple] = None   # continuous extension: rows P[i] with b_i(s) = sum_j P[i][j] s^(j+1)
 
     @property
     def stages(self) -> int:
@@ -90,6 +96,15 @@ DP5 = Tableau(
     b=(35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0),
     b_low=(5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40),
     order_low=4,
+    # the free fourth-order continuous extension of Dormand-Prince 5(4) (Shampine 1986, Math. Comp.
+    # 46, 135; Hairer, Norsett & Wanner, Solving ODEs I, sec II.6): b_i(s), b_i(1) = b_i
+    dense=((1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432),
+           (0.0, 0.0, 0.0, 0.0),
+           (0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799),
+           (0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072),
+           (0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632),
+           (0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844),
+           (0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423)),
 )
 
 TABLEAUX = {t.name: t for t in (BS3, DP5)}
@@ -118,11 +133,14 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Dense:
-    """Cubic Hermite interpolant of one step: per unit, translation dX(tau) and rotation vector theta(tau).
+    """Dense output of one step: per unit, translation dX(tau) and rotation vector theta(tau).
 
     h: the step (s); dX, th: the increments over the whole step; U0, K0 and U1, K1: dX/dt and
-    d theta/dt at the start and at the end.  :meth:`velocities` gives the constant velocities
-    that carry the start state to the interpolated state at tau (for the system's ``move``).
+    d theta/dt at the start and at the end.  With ``stages`` (the tableau's continuous extension P
+    and every stage's (U, K)): dX(tau) = h sum_i b_i(s) U_i, s = tau/h (rk5: fourth order);
+    otherwise the cubic Hermite interpolant of the end points (third order; rk3).
+    :meth:`velocities` gives the constant velocities that carry the start state to the
+    interpolated state at tau (for the system's ``move``).
     """
 
     h: float
@@ -132,10 +150,15 @@ class Dense:
     K0: np.ndarray
     U1: np.ndarray
     K1: np.ndarray
+    stages: Optional[tuple] = None   # (P (S, 4), Us (S, K, 3), Ks (S, K, 3))
 
     def increments(self, tau: float):
         """(dX(tau), theta(tau)) per unit."""
         s = tau / self.h
+        if self.stages is not None:
+            P, Us, Ks = self.stages
+            w = self.h * (P @ np.array([s, s * s, s ** 3, s ** 4]))
+            return np.tensordot(w, Us, axes=1), np.tensordot(w, Ks, axes=1)
         h10 = (s ** 3 - 2 * s ** 2 + s) * self.h
         h01 = -2 * s ** 3 + 3 * s ** 2
         h11 = (s ** 3 - s ** 2) * self.h
@@ -238,7 +261,8 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
                 fac = min(RK_MAX_GROWTH, max(RK_MAX_SHRINK, fac))
             if rejected:
                 fac = min(fac, 1.0)        # no growth right after a rejection
-            dense = Dense(h, dX, th, U1, W1, Us[-1], Ks[-1])
+            ext = None if tableau.dense is None else (np.asarray(tableau.dense), np.asarray(Us), np.asarray(Ks))
+            dense = Dense(h, dX, th, U1, W1, Us[-1], Ks[-1], ext)
             return Step(h, dX / h, th / h, err * tol, min(h * fac, system.dt_max), rejected, evaluations, v1,
                         dense=dense, end=vs[-1], end_state=trial, ratio=err)
         h *= max(RK_MAX_SHRINK, RK_SAFETY * err ** (-1.0 / k))
