@@ -43,8 +43,8 @@ from scipy.linalg import lapack
 
 from . import farfield
 from .basis import BASIS
-from .lubrication import pair_correction_blocks, rotation_5
-from .resistance import HydroModel, OverlapError, _two_sphere_resistance, correction_weight
+from .lubrication import _templates, pair_correction_blocks, rotation_5, rotation_taking_z_to
+from .resistance import HydroModel, OverlapError, _two_sphere_layout, correction_weight, two_sphere_scalars
 from .solve import _cross_matrix
 
 __all__ = ["RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
@@ -78,8 +78,8 @@ def kabsch_rotations(ref: np.ndarray, cur: np.ndarray, inv: np.ndarray, n_bodies
     the centres (round-off in, round-off out): the smallest rotation taking the reference axis
     onto the current one (the identity for one sphere).
     """
-    H = np.zeros((n_bodies, 3, 3))
-    np.add.at(H, inv, ref[:, :, None] * cur[:, None, :])
+    onehot = (inv[None, :] == np.arange(n_bodies)[:, None]).astype(float)     # (B, N)
+    H = (onehot @ (ref[:, :, None] * cur[:, None, :]).reshape(-1, 9)).reshape(n_bodies, 3, 3)
     U, S, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(np.swapaxes(Vt, 1, 2) @ np.swapaxes(U, 1, 2)))
     d[d == 0] = 1.0
@@ -129,14 +129,10 @@ def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.
     f = np.einsum("pab,pb->pa", blocks[:, :12, :], w)        # (P, 12)
     fb = np.einsum("pba,pb->pa", J, f)                      # J^T f
     B = n_bodies
-    K = np.zeros((B * B, 6, 6))
-    for (sa, ba), (sb, bb) in (((slice(0, 6), bi), (slice(0, 6), bi)), ((slice(0, 6), bi), (slice(6, 12), bj)),
-                               ((slice(6, 12), bj), (slice(0, 6), bi)), ((slice(6, 12), bj), (slice(6, 12), bj))):
-        np.add.at(K, ba * B + bb, Kp[:, sa, sb])
-    rhs = np.zeros((B, 6))
-    np.add.at(rhs, bi, fb[:, :6])
-    np.add.at(rhs, bj, fb[:, 6:])
-    return K.reshape(B, B, 6, 6).transpose(0, 2, 1, 3), rhs
+    O = (np.stack([bi, bj], axis=1)[:, :, None] == np.arange(B)).astype(float)    # (P, 2, B) one-hot bodies
+    K = np.einsum("psa,ptb,psitj->aibj", O, O, Kp.reshape(P, 2, 6, 2, 6))        # (B, 6, B, 6)
+    rhs = np.einsum("psa,psi->ai", O, fb.reshape(P, 2, 6))
+    return K, rhs
 
 
 def _pair_blocks(x: np.ndarray, pairs: np.ndarray, floor: float, model: HydroModel) -> np.ndarray:
@@ -182,6 +178,7 @@ class RigidBodyHydro:
         self.n = x.shape[0]
         self.n_bodies = B = int(inv.max()) + 1
         self.counts = np.bincount(inv, minlength=B).astype(float)
+        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
         self.ref = x - self._centres(x)[inv]
         same = inv[:, None] == inv[None, :]
         iu, ju = np.triu_indices(self.n, 1)
@@ -223,9 +220,7 @@ class RigidBodyHydro:
         return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
 
     def _centres(self, x: np.ndarray) -> np.ndarray:
-        c = np.zeros((self.n_bodies, 3))
-        np.add.at(c, self.inv, x)
-        return c / self.counts[:, None]
+        return (self._onehot @ x) / self.counts[:, None]
 
     def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
         """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N,3).
@@ -283,8 +278,7 @@ class RigidBodyHydro:
         load = z[n5:].reshape(n, 6).copy()
         load[:, :3] += forces
         b = np.einsum("nka,nk->na", J, load)
-        rhs = np.zeros((B, 6))
-        np.add.at(rhs, inv, b)
+        rhs = self._onehot @ b
         # --- intra-body corrections, rotated from the body frames
         T = np.zeros((B, 6, 6))
         T[:, :3, :3] = Q
@@ -313,20 +307,28 @@ class RigidBodyHydro:
         return BodySolution(W[:, :3], W[:, 3:], Xb, res, int(pairs.shape[0]))
 
     def _two_spheres(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
-        """Two one-sphere bodies: R is the closed-form two-sphere resistance (no far-field inversion,
-        ``resistance._two_sphere_resistance``; equal to the general path, DBB eq 2.17 for N = 2)."""
+        """Two one-sphere bodies: the closed-form two-sphere resistance (no far-field inversion,
+        ``resistance.two_sphere_scalars``; equal to the general path, DBB eq 2.17 for N = 2),
+        solved in the pair's own frame (line of centres along e_z: the blocks need no rotation;
+        E and the forces are rotated in, the velocities out)."""
         if self.inv[0] == self.inv[1]:
             raise AssertionError("two spheres in two bodies expected")
         order = np.argsort(self.inv)
         xs = x[order]
-        R = _two_sphere_resistance(xs, self.model, np.arange(2)).matrix
-        e5 = np.einsum("mij,ij->m", BASIS, E)
+        rvec = xs[1] - xs[0]
+        r = float(np.sqrt(rvec @ rvec))
+        Q = rotation_taking_z_to((rvec / r)[None, :])[0]          # pair frame -> world
+        sc, lubricated = two_sphere_scalars(r, self.model)
+        blocks = (sc @ _templates()).reshape(22, 22)
+        src, dst = _two_sphere_layout("FTS")
+        R = np.empty((22, 22))
+        R[dst] = blocks[src]
+        e5 = np.einsum("mij,ij->m", BASIS, Q.T @ E @ Q)
         b = R[:12, 12:] @ np.tile(e5, 2)
-        b[[0, 1, 2, 6, 7, 8]] += np.asarray(forces, dtype=float)[order].ravel()
+        b[[0, 1, 2, 6, 7, 8]] += (np.asarray(forces, dtype=float)[order] @ Q).ravel()
         K = R[:12, :12]
         y = sla.cho_solve(sla.cho_factor(K, lower=False, check_finite=False), b, check_finite=False)
         nb = np.linalg.norm(b)
         res = float(np.linalg.norm(K @ y - b) / nb) if nb > 0 else 0.0
         W = y.reshape(2, 6)
-        return BodySolution(W[:, :3], W[:, 3:], xs, res, 1 if np.linalg.norm(xs[1] - xs[0]) - 2.0
-                            < self.model.lubrication_cutoff else 0)
+        return BodySolution(W[:, :3] @ Q.T, W[:, 3:] @ Q.T, xs, res, int(lubricated))

@@ -98,6 +98,7 @@ class BodyFarField:
         self.n = x.shape[0]
         self.n_bodies = B = int(inv.max()) + 1
         self.counts = np.bincount(inv, minlength=B).astype(float)
+        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
         centres = self._centres(x)
         self.ref = x - centres[inv]
         parts = [body_grand_resistance(x[inv == b], model) for b in range(B)]
@@ -112,9 +113,7 @@ class BodyFarField:
     SHAPE_TOL = 1e-8
 
     def _centres(self, x: np.ndarray) -> np.ndarray:
-        c = np.zeros((self.n_bodies, 3))
-        np.add.at(c, self.inv, x)
-        return c / self.counts[:, None]
+        return (self._onehot @ x) / self.counts[:, None]
 
     def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
         """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N,3).
@@ -141,9 +140,7 @@ class BodyFarField:
         M[idx[:, :, None], idx[:, None, :]] = T @ self.M_far @ Tt
         RC = T @ self.R_corr @ Tt                                            # (B, 11, 11) world frame
         f = np.asarray(forces, dtype=float)
-        ft = np.zeros((B, 6))
-        np.add.at(ft[:, :3], inv, f)
-        np.add.at(ft[:, 3:], inv, np.cross(r, f))
+        ft = np.hstack([self._onehot @ f, self._onehot @ np.cross(r, f)])
         e5 = np.einsum("mij,ij->m", BASIS, E)
         # unknowns [dW (6B); Pi (11B, layout FT then S)]; equations z = M Pi (11B) and the force balance (6B)
         n6, n11 = 6 * B, 11 * B

@@ -240,40 +240,42 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
     lvl = model.level
     rvec = x[1] - x[0]
     r = float(np.sqrt(rvec @ rvec))
-    d = (rvec / r)[None, :]
+    same = bodies is not None and np.asarray(bodies)[0] == np.asarray(bodies)[1]
+    sc, lubricated = two_sphere_scalars(r, model, same)
+    pairs = np.array([[0, 1]], dtype=np.intp) if lubricated else np.zeros((0, 2), dtype=np.intp)
+    gaps = np.array([r - 2.0]) if lubricated else np.zeros(0)
+    floor = model.rigid_min_gap if same else model.min_gap
+    n_reg = int(lubricated and r - 2.0 < floor)
+    blocks = pair_blocks_from_scalars(sc, (rvec / r)[None, :])[0]
+    src, dst = _two_sphere_layout(lvl)
+    R = np.empty((src[0].size, src[0].size))
+    R[dst] = blocks[src]
+    return GrandResistance(R, lvl, pairs, gaps, n_reg)
+
+
+def two_sphere_scalars(r: float, model: HydroModel, same_body: bool = False):
+    """(sc (1, 22), lubricated): the J&O scalars of the two-sphere resistance R2B_inf(r) [+ the
+    weighted correction at the regularised separation] at centre distance r (units of a), as
+    :func:`_two_sphere_resistance` uses them (``same_body``: the rigid-body gap floor)."""
+    lvl = model.level
     gap = r - 2.0
-    pairs = np.zeros((0, 2), dtype=np.intp)
-    gaps = np.zeros(0)
-    n_reg = 0
-    lubricated = model.lubrication and gap < model.lubrication_cutoff
-    if lubricated:
-        floor = model.min_gap
-        if bodies is not None and np.asarray(bodies)[0] == np.asarray(bodies)[1]:
-            floor = model.rigid_min_gap
-        r_eff = max(r, 2.0 + floor)
-        pairs = np.array([[0, 1]], dtype=np.intp)
-        gaps = np.array([gap])
-        n_reg = int(gap < floor)
+    lubricated = bool(model.lubrication and gap < model.lubrication_cutoff)
     tab = correction_table(lvl)
+    r_eff = max(r, 2.0 + (model.rigid_min_gap if same_body else model.min_gap))
 
     def tabulated(sep: float) -> bool:
         return XI_LO <= sep - 2.0 <= XI_HI
 
     if lubricated and tabulated(r) and tabulated(r_eff):   # one table lookup: far field at r, correction at r_eff
         both = tab.evaluate(np.array([r, r_eff]), slice(0, 44))
-        sc = both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22]
-    else:
-        s = np.array([r])
-        sc = tab.farfield(s) if tabulated(r) else farfield_scalars_direct(s, lvl)
-        if lubricated:
-            s_eff = np.array([r_eff])
-            sc = sc + correction_weight(gap, model) * (tab(s_eff) if s_eff[0] - 2.0 <= XI_HI
-                                                       else correction_scalars_direct(s_eff, lvl))
-    blocks = pair_blocks_from_scalars(sc, d)[0]
-    src, dst = _two_sphere_layout(lvl)
-    R = np.empty((src[0].size, src[0].size))
-    R[dst] = blocks[src]
-    return GrandResistance(R, lvl, pairs, gaps, n_reg)
+        return both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22], lubricated
+    s = np.array([r])
+    sc = tab.farfield(s) if tabulated(r) else farfield_scalars_direct(s, lvl)
+    if lubricated:
+        s_eff = np.array([r_eff])
+        sc = sc + correction_weight(gap, model) * (tab(s_eff) if s_eff[0] - 2.0 <= XI_HI
+                                                   else correction_scalars_direct(s_eff, lvl))
+    return sc, lubricated
 
 
 _LAYOUT2: dict = {}
