@@ -18,7 +18,7 @@ from .flows import FLOWS, LinearFlow, SimpleShear, named_flow
 from .hydrodynamics import HydroModel
 from .outputs import plain
 
-__all__ = ["RunConfig"]
+__all__ = ["RunConfig", "dataclass_record", "dataclass_from_record"]
 
 
 @dataclass(frozen=True)
@@ -78,3 +78,50 @@ class RunConfig:
             "hydro": plain(dataclasses.asdict(self.hydro)),
             "control": plain(dataclasses.asdict(self.control)),
         }
+
+
+def dataclass_record(obj) -> dict:
+    """Every init field of a (nested) frozen dataclass as a JSON-ready dict, exactly: nested
+    dataclasses as dicts, tuples as lists, floats unchanged (inf/NaN stay floats; the sidecar
+    writer keeps them).  :func:`dataclass_from_record` rebuilds the object."""
+    def value(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            return dataclass_record(v)
+        if isinstance(v, (tuple, list)):
+            return [value(x) for x in v]
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v
+    return {f.name: value(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.init}
+
+
+def dataclass_from_record(cls, record: dict, where: str = "") -> tuple:
+    """(instance of ``cls``, fields not in the record) from a :func:`dataclass_record` dict.
+
+    Nested dataclass fields are rebuilt with the type of their default; lists become tuples.
+    A recorded field that ``cls`` no longer has is refused (ValueError naming it); a field of
+    ``cls`` that the record lacks (added after it was written) takes its default and is
+    returned by its dotted name, so a caller can say which parameters were not recorded.
+    """
+    if not isinstance(record, dict):
+        raise ValueError(f"parameter record {where or cls.__name__} is not a dict: {record!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(record) - set(fields))
+    if unknown:
+        raise ValueError(f"recorded parameter {where + '.' if where else ''}{unknown[0]} is not a field of "
+                         f"{cls.__name__} any more")
+    kwargs, missing = {}, []
+    for name, f in fields.items():
+        sub = f"{where}.{name}" if where else name
+        if name not in record:
+            missing.append(sub)
+            continue
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        v = record[name]
+        if dataclasses.is_dataclass(default) and not isinstance(default, type):
+            v, more = dataclass_from_record(type(default), v, sub)
+            missing += more
+        elif isinstance(v, list):
+            v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+        kwargs[name] = v
+    return cls(**kwargs), missing

@@ -12,10 +12,18 @@ geometry) or instant (ballistic hit-and-stick).  With --fill-sizes the process c
 every size 2..--max-size has formed.  Output folder: agg_n<N>_id<id>.csv (every aggregate
 formed), summary.csv (+ .json: every parameter, statistics, timings), events.csv, figures/
 (sa_vs_n, rg_vs_n, aggregates; + .json).  Method and formats: engines/studies/aggregate_library.py.
-The same --seed and options give an identical library (wall times only in the sidecar).
+The same --seed and options give an identical library (wall times only in the sidecar), for
+any --jobs (the events after a running one are realised speculatively on the other workers; a
+merge discards them) and across interruptions: every realisation is journalled in
+DIR/events.journal, and the same command resumes a killed run (Ctrl-C, SIGTERM, SIGKILL:
+only the realisations in flight are lost); other parameters are refused with the first
+differing one named (--restart moves the old journal aside).
+--from-record DIR/summary.csv.json takes every parameter of the library from that sidecar
+(none from today's defaults: make aggregates); --compare DIR then says "identical" or
+"differs: ..." (exit 1).
 Inputs and the output folder are checked before the run; every file is written atomically.
-Exit status: 0 done (a warning names sizes that could not be formed), 2 bad input (one line
-on stderr), 130 interrupted.
+Exit status: 0 done (a warning names sizes that could not be formed), 1 differs (--compare),
+2 bad input (one line on stderr), 130 interrupted, 143 / 129 terminated (SIGTERM / SIGHUP).
 """
 import os
 import sys
@@ -42,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("aggregation process")
     add_dataclass_options(p, LibrarySpec, only=("out", "seed", "realisation", "fill_sizes", "max_rounds"), group=g)
+    g.add_argument("--from-record", metavar="SIDECAR", default=None,
+                   help="every library parameter from this summary.csv.json (the other library options are "
+                        "refused; only --out, --jobs, --restart, progress and output options apply)")
+    g.add_argument("--compare", metavar="DIR", default=None,
+                   help="after generating, compare with the library in DIR: prints identical / differs: ...")
     add_dataclass_options(p, MonteCarloParams, only=_MC_OPTIONS, group=g, defaults={"n_particles": 200})
     d = p.add_argument_group("DEM encounter (--realisation dem)")
     add_stop_options(p, group=d)
@@ -49,24 +62,62 @@ def build_parser() -> argparse.ArgumentParser:
     o = p.add_argument_group("output")
     o.add_argument("--figures", type=str2bool, default=True, help="write DIR/figures (true/false)")
     o.add_argument("--n-draw", type=int, default=4, help="aggregates drawn in figures/aggregates.png")
-    add_dataclass_options(p, LibrarySpec, only=("quiet",), group=o)
+    add_dataclass_options(p, LibrarySpec, only=("jobs", "restart", "progress_interval_s", "quiet"), group=o)
     add_run_options(p)
     return p
 
 
+#: options that run a library without changing it (allowed with --from-record)
+_RUN_ONLY = ("out", "jobs", "restart", "progress_interval_s", "quiet", "from_record", "compare", "figures", "n_draw")
+
+
+def _spec_from_record(parser, argv, args):
+    """The LibrarySpec of --from-record; refuses options that would change the recorded library."""
+    import json
+
+    from engines.studies.aggregate_library import spec_from_record
+    def name(dest):
+        return dest.split("__")[-1]
+
+    changed = sorted(k for k, v in vars(args).items()
+                     if name(k) not in _RUN_ONLY and not k.startswith("__fields__") and v != parser.get_default(k))
+    if changed:
+        raise InputError(f"--from-record takes every library parameter from the record; do not also set "
+                         f"--{'-'.join(p for p in changed[0].split('__') if p).replace('_', '-')}")
+    run = {k: getattr(args, "__" + k) for k in ("out", "jobs", "restart", "quiet", "progress_interval_s")}
+    try:
+        with open(args.from_record) as fh:
+            record = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"--from-record {args.from_record}: cannot read it ({exc})") from None
+    with input_errors(f"--from-record {args.from_record}: "):
+        spec, missing = spec_from_record(record, argv=tuple(argv), **run)
+    if missing:
+        print(f"generate_aggregates.py: warning: not in the record (today's defaults used): {', '.join(missing)}",
+              file=sys.stderr)
+    return spec
+
+
 def _main(argv) -> int:
+    from engines.campaign import CampaignError, Terminated, terminate_as_interrupt
     from engines.outputs import check_writable
 
     parser = build_parser()
     argv = yade_argv(argv)
     args = parser.parse_args(argv)
-    with input_errors():
-        cfg = config_from_args(args)
-        upstream, stop = stop_from_args(args)
-        spec = dataclass_from_args(
-            LibrarySpec, args, config=cfg, argv=tuple(argv),
-            monte_carlo=dataclass_from_args(MonteCarloParams, args, radius=cfg.radius, shear_rate=cfg.shear_rate),
-            dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
+    if args.from_record is not None:
+        spec = _spec_from_record(parser, argv, args)
+        cfg, upstream, stop = spec.config, spec.dem.upstream, spec.dem.stop
+    else:
+        with input_errors():
+            cfg = config_from_args(args)
+            upstream, stop = stop_from_args(args)
+            spec = dataclass_from_args(
+                LibrarySpec, args, config=cfg, argv=tuple(argv),
+                monte_carlo=dataclass_from_args(MonteCarloParams, args, radius=cfg.radius, shear_rate=cfg.shear_rate),
+                dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
+    if args.compare is not None and not os.path.isfile(os.path.join(args.compare, "summary.csv.json")):
+        raise InputError(f"--compare {args.compare}: no library there (summary.csv.json missing)")
     if args.n_draw < 0:
         raise InputError(f"--n-draw must be >= 0, got {args.n_draw}")
     if spec.realisation == "dem":
@@ -84,7 +135,24 @@ def _main(argv) -> int:
     def figures(fig_dir, rows, aggs, radius, meta):
         from postproc.library import write_figures   # matplotlib only when figures are wanted
         return write_figures(fig_dir, rows, aggs, radius, meta, args.n_draw)
-    generate_library(spec, figures=figures if args.figures else None)
+    try:
+        with terminate_as_interrupt():
+            generate_library(spec, figures=figures if args.figures else None)
+    except CampaignError as exc:
+        raise InputError(str(exc)) from None
+    except Terminated as exc:
+        print(f"generate_aggregates.py: terminated ({exc}); finished events are in {spec.out}/events.journal: "
+              "run the same command again to resume", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:
+        print(f"generate_aggregates.py: interrupted; finished events are in {spec.out}/events.journal: "
+              "run the same command again to resume", file=sys.stderr)
+        return 130
+    if args.compare is not None:
+        from engines.studies.aggregate_library import compare_libraries
+        diffs = compare_libraries(spec.out, args.compare)
+        print(f"{spec.out} vs {args.compare}: " + ("identical" if not diffs else "differs: " + "; ".join(diffs)))
+        return 1 if diffs else 0
     return 0
 
 

@@ -44,8 +44,11 @@ R_out,i + R_out,j.
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 import pandas as pd
@@ -54,7 +57,7 @@ from ..encounter import StartPlacement, StopCriteria
 from .geometry import Aggregate
 
 __all__ = ["DemRealisationOptions", "sample_impact_point", "close_contact_gap", "grow_aggregates",
-           "GrowthResult", "FormedAggregate", "REGIONS", "EVENT_COLUMNS", "GROWTH_EVENT_COLUMNS"]
+           "GrowthResult", "FormedAggregate", "RealiseTask", "realise_task", "event_key", "REGIONS", "EVENT_COLUMNS", "GROWTH_EVENT_COLUMNS"]
 
 REGIONS = ("quadrant", "half")
 
@@ -183,6 +186,7 @@ class GrowthResult:
         "max_size" when size filling is off.
     rounds: number of Monte Carlo rounds.  missing_sizes: sizes 2..max_size never formed.
     final_time_s: time of the last event, s.
+    results: the realisation of every event (:func:`realise_task`'s dicts: centres, record, wall_s), in order.
     """
 
     events: pd.DataFrame
@@ -192,6 +196,7 @@ class GrowthResult:
     rounds: int
     missing_sizes: tuple
     final_time_s: float
+    results: tuple = ()
 
     @property
     def n_events(self) -> int:
@@ -232,14 +237,136 @@ def _subset_sums(sizes) -> int:
     return bits
 
 
-def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
-                    max_rounds: int = 1000) -> GrowthResult:
+def event_key(index: int, id_i: int, id_j: int) -> str:
+    """Journal key of the realisation of event ``index`` (global number) between aggregates id_i, id_j."""
+    return f"e{int(index):07d}:{int(id_i)}:{int(id_j)}"
+
+
+@dataclass(frozen=True)
+class RealiseTask:
+    """One realisation to run (picklable: sent to a worker).  Its random stream is
+    ``task_rng(seed, 1, index)``: a function of the seed and the event number only, so the
+    result does not depend on where, when or in which order it runs."""
+
+    key: str
+    index: int
+    seed: int
+    agg_i: Aggregate
+    agg_j: Aggregate
+
+
+def realise_task(realise, task: RealiseTask) -> dict:
+    """Run ``realise(agg_i, agg_j, rng)`` for ``task`` (in a worker or in this process).
+
+    ``realise`` returns an Aggregate, None (a miss), or (Aggregate | None, record dict).  The result
+    is JSON-ready: ``{"centres": merged centres (list) or None, "record": dict, "wall_s": float}``
+    (floats exact through the journal's JSON, so a journalled result replays bit for bit)."""
+    from ..campaign.journal import task_rng
+    t0 = time.perf_counter()
+    out = realise(task.agg_i, task.agg_j, task_rng(task.seed, 1, task.index))
+    rec: dict = {}
+    if isinstance(out, tuple):
+        out, rec = out
+    return {"centres": None if out is None else np.asarray(out.centres, dtype=float).tolist(),
+            "record": dict(rec), "wall_s": time.perf_counter() - t0}
+
+
+class _Realisations:
+    """Submits realisations (memo from a journal, inline, or to an executor) and journals each
+    finished one once (``on_result(key, result)``), speculative ones included."""
+
+    def __init__(self, realise, executor, memo, on_result):
+        self.realise, self.executor = realise, executor
+        self.memo = memo if memo is not None else {}
+        self.on_result = on_result
+        self.running: dict = {}          # future -> key, not yet collected
+
+    def submit(self, task: RealiseTask) -> Future:
+        f: Future = Future()
+        if task.key in self.memo:
+            f.set_result(self.memo[task.key])
+            return f
+        if self.executor is None:
+            f.set_result(realise_task(self.realise, task))      # an error propagates at once
+        else:
+            f = self.executor.submit(realise_task, self.realise, task)
+        self.running[f] = task.key
+        return f
+
+    def collect(self) -> None:
+        for f in [f for f in self.running if f.done()]:
+            key = self.running.pop(f)
+            if not f.cancelled() and f.exception() is None:
+                self.memo[key] = f.result()
+                if self.on_result is not None:
+                    self.on_result(key, f.result())
+
+    def wait(self) -> None:
+        if self.running:
+            wait(list(self.running), return_when=FIRST_COMPLETED)
+        self.collect()
+
+    def discard(self, f: Future) -> None:
+        if f.cancel():
+            self.running.pop(f, None)
+
+
+def _run_round(proc, rng, calls: _Realisations, seed: int, k0: int, gid, jobs: int, radius: float, commit):
+    """Run one Monte Carlo round to its stop; return the stop reason.
+
+    Speculation: while the next event's realisation runs, the events after it are sampled on the
+    assumption that it misses (a miss leaves the population and the rates unchanged, so these are
+    exactly the events the serial process would sample next) and realised on the free workers.
+    When an event merges, the speculative events after it are discarded (their results stay in
+    the journal), the random stream is rewound to the state right after the merged event's draws,
+    and sampling goes on from the new population: the history is the serial one, draw for draw.
+    """
+    pending: deque = deque()            # (proposal, future), the first = the next event
+    tail_stop = None
+    max_depth = 4 * jobs
+    while True:
+        calls.collect()
+        while (tail_stop is None and len(pending) < max_depth
+               and (not pending or len(calls.running) < jobs)):
+            prop = proc.propose(rng, pending[-1][0] if pending else None)
+            if isinstance(prop, str):
+                tail_stop = prop
+                break
+            k = k0 + prop.index
+            task = RealiseTask(event_key(k, gid(prop.id_i), gid(prop.id_j)), k, seed, prop.agg_i, prop.agg_j)
+            pending.append((prop, calls.submit(task)))
+        if not pending:
+            return tail_stop
+        prop, fut = pending[0]
+        if not fut.done():
+            calls.wait()
+            continue
+        res = fut.result()                  # a failed realisation of the next event stops the run
+        pending.popleft()
+        out = None if res["centres"] is None else Aggregate(res["centres"], radius)
+        proc.commit(prop, out)
+        commit(prop, res, out)
+        if out is not None:
+            for _, f in pending:
+                calls.discard(f)
+            pending.clear()
+            rng.bit_generator.state = prop.rng_state
+            tail_stop = None
+
+
+def grow_aggregates(params, realise, seed: int = 0, fill_sizes: bool = True, max_rounds: int = 1000, *,
+                    executor=None, jobs: int = 1, memo: Optional[dict] = None,
+                    on_result: Optional[Callable] = None, on_event: Optional[Callable] = None) -> GrowthResult:
     """Run the Monte Carlo of sec 2.2 (eq 10 kernel, constant volume) and keep every merge product.
 
     params: engines.aggregates.montecarlo.MonteCarloParams (N0 monomers of radius a at volume fraction phi;
         V = N0 / n0 fixed; a round stops when the largest aggregate has >= max_size primaries).
-    realise: ``realise(agg_i, agg_j, rng) -> Aggregate | None`` (DemRealiser or instant_sticking).
-    seed: int or numpy Generator (one stream feeds the Monte Carlo and the realisations).
+    realise: ``realise(agg_i, agg_j, rng) -> Aggregate | None`` or ``-> (Aggregate | None, record)``
+        (DemRealiser-based, instant_sticking; picklable when an executor runs it).
+    seed: integer >= 0.  Two streams: the Monte Carlo draws (waiting times, pairs) come from
+        ``task_rng(seed, 0)``, the realisation of event k (global number 0, 1, ...) from
+        ``task_rng(seed, 1, k)`` (:func:`realise_task`), so a realisation's result depends only
+        on (seed, k, the pair) and can run anywhere, ahead of time or from a journal.
     fill_sizes: the shear kernel (eq 10, k ~ R_out^3 ~ N^(3/D_f)) makes the largest aggregate
         run away in jumps, so one run rarely forms every size up to max_size.  With
         fill_sizes, after each round the aggregates of >= max_size primaries go to a *sink*
@@ -249,45 +376,29 @@ def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
         ``max_rounds``.  Round 1 is the unmodified process; later rounds censor only the
         collisions with sunk aggregates (pair choice among the active ones keeps the eq 10
         weights).  Each product records its round.
+    executor: a concurrent.futures executor for the realisations (None: in this process, one at
+        a time); jobs: realisations in flight (the workers); the events after a running one are
+        realised speculatively (see :func:`_run_round`); the history is the same for every jobs.
+    memo: key -> result of realisations already done (a resumed journal: :func:`event_key`,
+        :func:`realise_task`); on_result(key, result): called once per new finished realisation
+        (journal it); on_event(info): called after every event with a progress dict (index,
+        round, outcome, size_i, size_j, result, events, merges, largest, missing, replayed).
     """
-    from .montecarlo import run_monte_carlo
+    from .montecarlo import MonteCarloProcess
 
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    products: list = []
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if not (isinstance(jobs, (int, np.integer)) and jobs >= 1):
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    from ..campaign.journal import task_rng
+    rng = task_rng(seed, 0)
+    calls = _Realisations(realise, executor, memo, on_result)
+    memo_keys = frozenset(calls.memo)
     events: list = []
     formed: list = []
-
-    def recording(ai, aj, r):
-        out = realise(ai, aj, r)
-        if out is not None:
-            products.append(out)
-        return out
-
-    def absorb(res, base, t_off, next_id, rnd):
-        """Append res's events with global ids; return (next_id, local -> global id map)."""
-        new_ids: dict = {}
-
-        def l2g(k):
-            return new_ids[k] if k in new_ids else base(k)
-
-        for e in res.events:
-            gi, gj = l2g(e.i), l2g(e.j)
-            nid = -1
-            if e.outcome == "merge":
-                nid = next_id
-                next_id += 1
-                new_ids[e.new_id] = nid
-                agg = products[len(formed)]
-                if agg.n != e.size_i + e.size_j:  # pragma: no cover - guarded by run_monte_carlo
-                    raise RuntimeError("merge products out of step with the Monte Carlo events")
-                formed.append(FormedAggregate(nid, t_off + e.time, (gi, gj), (e.size_i, e.size_j), rnd,
-                                              agg.centred()))
-            events.append({"round": rnd, "time_s": t_off + e.time, "i": gi, "j": gj, "size_i": e.size_i,
-                           "size_j": e.size_j, "outcome": e.outcome, "new_id": nid,
-                           "n_aggregates": e.n_aggregates})
-        return next_id, l2g
-
+    records: list = []
     target = set(range(2, params.max_size + 1))
+    sizes_formed: set = set()
     pop, pop_ids = None, list(range(params.n_particles))
     sunk_ids: list = []
     next_id = params.n_particles
@@ -295,20 +406,44 @@ def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
     rnd = 0
     while True:
         rnd += 1
-        res = run_monte_carlo(params, recording, seed=rng, initial=pop)
-        base = list(pop_ids)
-        next_id, l2g = absorb(res, base.__getitem__, t_off, next_id, rnd)
-        if res.events:
-            t_off += res.final_time
-        ids_now = [l2g(k) for k in res.ids]
-        keep = [k for k, x in enumerate(res.aggregates) if x.n < params.max_size]
-        sunk_ids += [ids_now[k] for k, x in enumerate(res.aggregates) if x.n >= params.max_size]
-        pop = [res.aggregates[k] for k in keep]
+        proc = MonteCarloProcess(params, initial=pop)
+        M, base, id0 = proc.initial_count, list(pop_ids), next_id
+
+        def gid(local, M=M, base=base, id0=id0):
+            return base[local] if local < M else id0 + (local - M)
+
+        def commit(prop, res, out, rnd=rnd, gid=gid, t_off=t_off):
+            nonlocal next_id
+            gi, gj = gid(prop.id_i), gid(prop.id_j)
+            ai, aj = prop.agg_i, prop.agg_j
+            nid = -1
+            if out is not None:
+                nid = next_id
+                next_id += 1
+                formed.append(FormedAggregate(nid, t_off + prop.time, (gi, gj), (ai.n, aj.n), rnd, out.centred()))
+                sizes_formed.add(out.n)
+            events.append({"round": rnd, "time_s": t_off + prop.time, "i": gi, "j": gj, "size_i": ai.n,
+                           "size_j": aj.n, "outcome": "miss" if out is None else "merge", "new_id": nid,
+                           "n_aggregates": proc.m})
+            records.append(res)
+            if on_event is not None:
+                on_event({"index": len(events) - 1, "round": rnd, "outcome": events[-1]["outcome"],
+                          "size_i": ai.n, "size_j": aj.n, "result": res, "events": len(events),
+                          "merges": len(formed), "largest": max(sizes_formed, default=1),
+                          "missing": tuple(sorted(target - sizes_formed)),
+                          "replayed": event_key(len(events) - 1, gi, gj) in memo_keys})
+
+        stop = _run_round(proc, rng, calls, seed, len(events), gid, int(jobs), params.radius, commit)
+        if proc.events:
+            t_off += proc.events[-1].time
+        ids_now = [gid(k) for k in proc.ids]
+        keep = [k for k, x in enumerate(proc.aggs) if x.n < params.max_size]
+        sunk_ids += [ids_now[k] for k, x in enumerate(proc.aggs) if x.n >= params.max_size]
+        pop = [proc.aggs[k] for k in keep]
         pop_ids = [ids_now[k] for k in keep]
-        stop = res.stop_reason
         if stop != "max_size" or not fill_sizes:
             break
-        missing = target - {f.aggregate.n for f in formed}
+        missing = target - sizes_formed
         if not missing:
             stop = "covered"
             break
@@ -319,8 +454,10 @@ def grow_aggregates(params, realise, seed=None, fill_sizes: bool = True,
         if rnd >= max_rounds:
             stop = "max_rounds"
             break
-    missing = tuple(sorted(target - {f.aggregate.n for f in formed}))
+    calls.collect()
+    missing = tuple(sorted(target - sizes_formed))
     events = pd.DataFrame(events, columns=list(GROWTH_EVENT_COLUMNS))
     return GrowthResult(events=events, formed=tuple(formed), final_ids=tuple(sorted(pop_ids + sunk_ids)),
                         stop_reason=stop, rounds=rnd, missing_sizes=missing,
-                        final_time_s=float(events["time_s"].iloc[-1] if len(events) else 0.0))
+                        final_time_s=float(events["time_s"].iloc[-1] if len(events) else 0.0),
+                        results=tuple(records))

@@ -68,6 +68,8 @@ __all__ = [
     "ConstantKernel",
     "Event",
     "MonteCarloResult",
+    "MonteCarloProcess",
+    "Proposal",
     "number_density",
     "run_monte_carlo",
     "instant_sticking",
@@ -245,6 +247,184 @@ def _outer_radius(agg: Aggregate) -> float:
     return enclosing_sphere(agg.centres, agg.radius).radius
 
 
+@dataclass(frozen=True)
+class Proposal:
+    """The next sampled encounter of a :class:`MonteCarloProcess` (not yet realised).
+
+    index: event number in this run (0, 1, ...).  time: s.  i, j: slots in the population
+    (i < j).  agg_i, agg_j: the aggregates; id_i, id_j: their ids.  depth: 0 for the next
+    event of the state when it was sampled, d > 0 for a speculative event that assumes the d
+    uncommitted events before it miss.  rng_state: the generator's bit-generator state right after this event's
+    draws (a speculation whose precondition fails rewinds the stream to the last committed
+    event's ``rng_state``).
+    """
+
+    index: int
+    time: float
+    i: int
+    j: int
+    id_i: int
+    id_j: int
+    agg_i: Aggregate
+    agg_j: Aggregate
+    depth: int
+    rng_state: dict
+
+
+class MonteCarloProcess:
+    """The state of one Monte Carlo run, advanced one event at a time (the core of
+    :func:`run_monte_carlo`; see it for the parameters).
+
+    ``propose(rng, after)`` samples the next event (the waiting time, then the pair), or returns
+    the stop reason; ``after`` = the last of a chain of proposals assumed to miss: a miss changes
+    neither the population nor the rates, so the event after a miss is sampled from the same
+    state with the clock of the miss, exactly as the serial process samples it.  ``commit(p, out)``
+    records the realised outcome of the next event (``out`` None = miss) and updates the
+    population and the rate matrix.  Stop rules are checked before each draw, in the order of the
+    serial loop (consecutive misses, max_size, min_aggregates, max_events, no_rate, t_max).
+    """
+
+    def __init__(self, params: MonteCarloParams, kernel: Kernel | None = None,
+                 initial: Sequence[Aggregate] | None = None, check_consistency: bool = False):
+        if not isinstance(params, MonteCarloParams):
+            raise TypeError("params must be a MonteCarloParams")
+        self.params = params
+        self.kernel = kernel if kernel is not None else ShearKernel(params.shear_rate)
+        self.check_consistency = check_consistency
+        self.V = params.volume
+        if initial is None:
+            mono = builtin_aggregate("monomer", params.radius)
+            aggs = [mono] * params.n_particles
+        else:
+            aggs = list(initial)
+            if len(aggs) < 1 or not all(isinstance(x, Aggregate) for x in aggs):
+                raise ValueError("initial must be a non-empty sequence of Aggregate")
+        M = len(aggs)
+        self.aggs, self.ids, self.next_id, self.initial_count = aggs, list(range(M)), M, M
+        self.n = np.array([x.n for x in aggs], dtype=float)
+        cache: dict = {}                    # identical objects (N0 monomers) share one R_out
+        self.R = np.array([cache[id(x)] if id(x) in cache else cache.setdefault(id(x), _outer_radius(x))
+                           for x in aggs], dtype=float)
+        n, R = self.n, self.R
+        K = np.asarray(self.kernel(R[:, None], R[None, :], n[:, None], n[None, :]), dtype=float)
+        K = np.array(np.broadcast_to(K, (M, M)), dtype=float)
+        np.fill_diagonal(K, 0.0)
+        if not np.all(np.isfinite(K)) or np.any(K < 0):
+            raise ValueError("kernel returned negative or non-finite rates")
+        self.K, self.S = K, K.sum(axis=1)
+        self.m = M
+        self.t = 0.0
+        self.events: list[Event] = []
+        self.misses_in_row = 0
+        self.since_refresh = 0
+
+    def propose(self, rng: np.random.Generator, after: Optional[Proposal] = None):
+        """The next event (a :class:`Proposal`) after the committed state, or after ``after`` and
+        the misses before it; or the stop reason (a string)."""
+        p, m = self.params, self.m
+        depth = 0 if after is None else after.index + 1 - len(self.events)   # uncommitted misses before it
+        if self.misses_in_row + depth >= p.max_consecutive_misses:
+            return "misses"
+        if self.n[:m].max() >= p.max_size:
+            return "max_size"
+        if m <= p.min_aggregates or m < 2:
+            return "min_aggregates"
+        if p.max_events is not None and len(self.events) + depth >= p.max_events:
+            return "max_events"
+        Sm = np.clip(self.S[:m], 0.0, None)
+        tot = Sm.sum()                  # = 2 sum_{i<j} k_ij
+        if tot <= 0.0:
+            return "no_rate"
+        W = 0.5 * tot / self.V          # events / s in V
+        t = (self.t if after is None else after.time) + rng.exponential(1.0 / W)
+        if t > p.t_max:
+            return "t_max"
+        # pair selection: P(i) = S_i / sum S, P(j | i) = k_ij / S_i
+        # => P({i, j}) = 2 k_ij / sum S = k_ij / sum_{i<j} k_ij
+        i = int(min(np.searchsorted(np.cumsum(Sm), rng.random() * tot, side="right"), m - 1))
+        row = self.K[i, :m]
+        crow = np.cumsum(row)
+        j = int(min(np.searchsorted(crow, rng.random() * crow[-1], side="right"), m - 1))
+        if j == i or row[j] <= 0.0:     # only reachable through round-off at a cumsum edge
+            j = int(np.flatnonzero(row > 0)[-1])
+        if i > j:
+            i, j = j, i
+        return Proposal(len(self.events) + depth, t, i, j, self.ids[i], self.ids[j], self.aggs[i], self.aggs[j],
+                        depth, rng.bit_generator.state)
+
+    def commit(self, prop: Proposal, out: Optional[Aggregate]) -> None:
+        """Record the outcome of the next event ``prop`` (depth 0 of the current state)."""
+        if prop.index != len(self.events):
+            raise ValueError(f"commit takes the next event (number {len(self.events)}), got event {prop.index}")
+        i, j, m = prop.i, prop.j, self.m
+        ai, aj = self.aggs[i], self.aggs[j]
+        self.t = prop.time
+        if out is None:
+            self.events.append(Event(prop.time, self.ids[i], self.ids[j], ai.n, aj.n, "miss", -1, m))
+            self.misses_in_row += 1
+            return
+        self.misses_in_row = 0
+        if not isinstance(out, Aggregate) or out.n != ai.n + aj.n:
+            raise ValueError(f"realise must return None or an Aggregate of {ai.n + aj.n} primaries")
+        K, S, n, R, aggs, ids = self.K, self.S, self.n, self.R, self.aggs, self.ids
+        # merged aggregate replaces i; j is removed (the last row moves into j)
+        nid = self.next_id
+        self.next_id += 1
+        self.events.append(Event(prop.time, ids[i], ids[j], ai.n, aj.n, "merge", nid, m - 1))
+        S[:m] -= K[:m, i] + K[:m, j]
+        aggs[i], ids[i] = out, nid
+        n[i] = out.n
+        R[i] = _outer_radius(out)
+        knew = np.asarray(self.kernel(R[i], R[:m], n[i], n[:m]), dtype=float)
+        knew = np.array(np.broadcast_to(knew, (m,)), dtype=float)
+        knew[i] = 0.0
+        knew[j] = 0.0
+        if not np.all(np.isfinite(knew)) or np.any(knew < 0):
+            raise ValueError("kernel returned negative or non-finite rates")
+        K[i, :m] = knew
+        K[:m, i] = knew
+        S[:m] += knew
+        S[i] = knew.sum()
+        last = m - 1
+        if j != last:
+            K[j, :m] = K[last, :m]
+            K[:m, j] = K[:m, last]
+            K[j, j] = 0.0
+            S[j] = S[last]
+            n[j], R[j] = n[last], R[last]
+            aggs[j], ids[j] = aggs[last], ids[last]
+        aggs.pop()
+        ids.pop()
+        m -= 1
+        self.m = m
+        K[m, :] = 0.0
+        K[:, m] = 0.0
+        self.since_refresh += 1
+        if self.since_refresh >= 64:    # remove round-off drift of the row sums
+            S[:m] = K[:m, :m].sum(axis=1)
+            self.since_refresh = 0
+        if self.check_consistency:
+            self._check()
+
+    def _check(self) -> None:
+        m, kern = self.m, self.kernel
+        Rm, nm = self.R[:m], self.n[:m]
+        Kf = np.array(np.broadcast_to(kern(Rm[:, None], Rm[None, :], nm[:, None], nm[None, :]), (m, m)), dtype=float)
+        np.fill_diagonal(Kf, 0.0)
+        ok_R = np.allclose(Rm, [_outer_radius(x) for x in self.aggs], rtol=1e-12, atol=0)
+        ok_n = np.array_equal(nm, [x.n for x in self.aggs])
+        ok_K = np.allclose(self.K[:m, :m], Kf, rtol=1e-12, atol=0)
+        ok_S = np.allclose(self.S[:m], Kf.sum(axis=1), rtol=1e-9, atol=1e-12 * Kf.max(initial=0.0))
+        if not (ok_R and ok_n and ok_K and ok_S and len(self.aggs) == m == len(self.ids)):
+            raise RuntimeError("incremental rate matrix inconsistent with the population")
+
+    def result(self, stop: str) -> "MonteCarloResult":
+        ev = self.events
+        return MonteCarloResult(params=self.params, events=tuple(ev), aggregates=tuple(self.aggs),
+                                ids=tuple(self.ids), final_time=float(ev[-1].time if ev else 0.0),
+                                stop_reason=stop, initial_count=self.initial_count)
+
+
 def run_monte_carlo(params: MonteCarloParams,
                     realise: Realise,
                     seed: int | np.random.Generator | None = None,
@@ -267,129 +447,13 @@ def run_monte_carlo(params: MonteCarloParams,
         matrix from scratch and raise RuntimeError if the incrementally
         updated matrix or row sums differ (O(M^2) per event).
     """
-    if not isinstance(params, MonteCarloParams):
-        raise TypeError("params must be a MonteCarloParams")
+    proc = MonteCarloProcess(params, kernel, initial, check_consistency)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    kern = kernel if kernel is not None else ShearKernel(params.shear_rate)
-    V = params.volume
-    if initial is None:
-        mono = builtin_aggregate("monomer", params.radius)
-        aggs = [mono] * params.n_particles
-    else:
-        aggs = list(initial)
-        if len(aggs) < 1 or not all(isinstance(x, Aggregate) for x in aggs):
-            raise ValueError("initial must be a non-empty sequence of Aggregate")
-    M = len(aggs)
-    ids = list(range(M))
-    next_id = M
-    n = np.array([x.n for x in aggs], dtype=float)
-    cache: dict = {}                    # identical objects (N0 monomers) share one R_out
-    R = np.array([cache[id(x)] if id(x) in cache else cache.setdefault(id(x), _outer_radius(x))
-                  for x in aggs], dtype=float)
-    K = np.asarray(kern(R[:, None], R[None, :], n[:, None], n[None, :]), dtype=float)
-    K = np.array(np.broadcast_to(K, (M, M)), dtype=float)
-    np.fill_diagonal(K, 0.0)
-    if not np.all(np.isfinite(K)) or np.any(K < 0):
-        raise ValueError("kernel returned negative or non-finite rates")
-    S = K.sum(axis=1)
-    m = M
-    t = 0.0
-    events: list[Event] = []
-    misses_in_row = 0
-    since_refresh = 0
-    stop = None
     while True:
-        if n[:m].max() >= params.max_size:
-            stop = "max_size"
-            break
-        if m <= params.min_aggregates or m < 2:
-            stop = "min_aggregates"
-            break
-        if params.max_events is not None and len(events) >= params.max_events:
-            stop = "max_events"
-            break
-        if since_refresh >= 64:         # remove round-off drift of the row sums
-            S[:m] = K[:m, :m].sum(axis=1)
-            since_refresh = 0
-        Sm = np.clip(S[:m], 0.0, None)
-        tot = Sm.sum()                  # = 2 sum_{i<j} k_ij
-        if tot <= 0.0:
-            stop = "no_rate"
-            break
-        W = 0.5 * tot / V               # events / s in V
-        dt = rng.exponential(1.0 / W)
-        if t + dt > params.t_max:
-            stop = "t_max"
-            break
-        t += dt
-        # pair selection: P(i) = S_i / sum S, P(j | i) = k_ij / S_i
-        # => P({i, j}) = 2 k_ij / sum S = k_ij / sum_{i<j} k_ij
-        i = int(min(np.searchsorted(np.cumsum(Sm), rng.random() * tot, side="right"), m - 1))
-        row = K[i, :m]
-        crow = np.cumsum(row)
-        j = int(min(np.searchsorted(crow, rng.random() * crow[-1], side="right"), m - 1))
-        if j == i or row[j] <= 0.0:     # only reachable through round-off at a cumsum edge
-            j = int(np.flatnonzero(row > 0)[-1])
-        if i > j:
-            i, j = j, i
-        ai, aj = aggs[i], aggs[j]
-        out = realise(ai, aj, rng)
-        if out is None:
-            events.append(Event(t, ids[i], ids[j], ai.n, aj.n, "miss", -1, m))
-            misses_in_row += 1
-            if misses_in_row >= params.max_consecutive_misses:
-                stop = "misses"
-                break
-            continue
-        misses_in_row = 0
-        if not isinstance(out, Aggregate) or out.n != ai.n + aj.n:
-            raise ValueError(f"realise must return None or an Aggregate of {ai.n + aj.n} primaries")
-        # merged aggregate replaces i; j is removed (the last row moves into j)
-        nid = next_id
-        next_id += 1
-        events.append(Event(t, ids[i], ids[j], ai.n, aj.n, "merge", nid, m - 1))
-        S[:m] -= K[:m, i] + K[:m, j]
-        aggs[i], ids[i] = out, nid
-        n[i] = out.n
-        R[i] = _outer_radius(out)
-        knew = np.asarray(kern(R[i], R[:m], n[i], n[:m]), dtype=float)
-        knew = np.array(np.broadcast_to(knew, (m,)), dtype=float)
-        knew[i] = 0.0
-        knew[j] = 0.0
-        if not np.all(np.isfinite(knew)) or np.any(knew < 0):
-            raise ValueError("kernel returned negative or non-finite rates")
-        K[i, :m] = knew
-        K[:m, i] = knew
-        S[:m] += knew
-        S[i] = knew.sum()
-        last = m - 1
-        if j != last:
-            K[j, :m] = K[last, :m]
-            K[:m, j] = K[:m, last]
-            K[j, j] = 0.0
-            S[j] = S[last]
-            n[j], R[j] = n[last], R[last]
-            aggs[j], ids[j] = aggs[last], ids[last]
-        aggs.pop()
-        ids.pop()
-        m -= 1
-        K[m, :] = 0.0
-        K[:, m] = 0.0
-        since_refresh += 1
-        if check_consistency:
-            Rm, nm = R[:m], n[:m]
-            Kf = np.array(np.broadcast_to(
-                kern(Rm[:, None], Rm[None, :], nm[:, None], nm[None, :]), (m, m)), dtype=float)
-            np.fill_diagonal(Kf, 0.0)
-            ok_R = np.allclose(Rm, [_outer_radius(x) for x in aggs], rtol=1e-12, atol=0)
-            ok_n = np.array_equal(nm, [x.n for x in aggs])
-            ok_K = np.allclose(K[:m, :m], Kf, rtol=1e-12, atol=0)
-            ok_S = np.allclose(S[:m], Kf.sum(axis=1), rtol=1e-9, atol=1e-12 * Kf.max(initial=0.0))
-            if not (ok_R and ok_n and ok_K and ok_S and len(aggs) == m == len(ids)):
-                raise RuntimeError("incremental rate matrix inconsistent with the population")
-    return MonteCarloResult(params=params, events=tuple(events), aggregates=tuple(aggs),
-                            ids=tuple(ids), final_time=float(events[-1].time if events else 0.0),
-                            stop_reason=stop, initial_count=M)
+        prop = proc.propose(rng)
+        if isinstance(prop, str):
+            return proc.result(prop)
+        proc.commit(prop, realise(prop.agg_i, prop.agg_j, rng))
 
 
 def instant_sticking(agg_i: Aggregate, agg_j: Aggregate, rng: np.random.Generator,

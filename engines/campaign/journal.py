@@ -39,7 +39,7 @@ import numpy as np
 from ..outputs import json_default
 
 __all__ = ["CampaignError", "task_key", "task_digest", "fingerprint", "task_rng", "journal_path",
-           "read_journal", "Journal", "JOURNAL_FORMAT"]
+           "read_journal", "Journal", "JOURNAL_FORMAT", "first_difference"]
 
 JOURNAL_FORMAT = 1
 _JOURNAL_MAGIC = "shearagg-campaign-journal"
@@ -200,6 +200,30 @@ def _take_over_stale_lock(fh, path: str) -> Optional[str]:
             time.sleep(0.05)
 
 
+def first_difference(old, new, path: str = "") -> Optional[str]:
+    """The first parameter (dotted path) whose value differs between two parameter records, as
+    ``"path: old -> new"``; None if they are equal (canonical JSON: tuples as lists)."""
+    old, new = json.loads(_canonical(old)), json.loads(_canonical(new))
+
+    def walk(a, b, where):
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b)):
+                sub = f"{where}.{k}" if where else str(k)
+                if k not in a:
+                    return f"{sub}: (not recorded) -> {b[k]!r}"
+                if k not in b:
+                    return f"{sub}: {a[k]!r} -> (absent now)"
+                d = walk(a[k], b[k], sub)
+                if d is not None:
+                    return d
+            return None
+        if a != b:
+            return f"{where or '(record)'}: {a!r} -> {b!r}"
+        return None
+
+    return walk(old, new, path)
+
+
 _OPEN_JOURNALS: "weakref.WeakSet[Journal]" = weakref.WeakSet()
 
 
@@ -255,8 +279,10 @@ class Journal:
                                 f"move it away or choose another output")
         if header is not None and header.get("fingerprint") != self.fp:
             if not restart:
+                diff = first_difference(header.get("meta"), self.meta) if "meta" in header else None
                 raise CampaignError(
-                    f"{self.path} was written with different parameters (fingerprint "
+                    f"{self.path} was written with different parameters ("
+                    + (f"{diff}; " if diff else "") + "fingerprint "
                     f"{str(header.get('fingerprint'))[:12]}..., now {self.fp[:12]}...); "
                     f"use another output, or restart (--restart) to move it to .journal.old")
             self._fh.close()

@@ -31,12 +31,36 @@ statistics (events, merges, misses, miss rate, DEM outcomes), timings.
 DIR/events.csv: one row per sampled encounter (DEM columns too with the DEM
 realisation).  Figures (optional, a callback: ``postproc.library``).
 
-The same seed and options give an identical library (wall times only in the sidecar).
+The same seed and options give an identical library (wall times only in the sidecar), for
+any ``jobs`` and across interruptions:
+
+* **Random streams**: the Monte Carlo draws from ``task_rng(seed, 0)``, the realisation of
+  event k from ``task_rng(seed, 1, k)`` (engines.aggregates.growth), so each realisation is a
+  pure function of (seed, k, the two aggregates).
+* **Journal** (DIR/events.journal, the campaign journal of engines.campaign.journal): every
+  finished realisation (merged centres, DEM record) is appended, flushed and fsync'ed.  A
+  killed run (Ctrl-C, SIGTERM, SIGKILL) loses only the realisations in flight; the same
+  command resumes: the Monte Carlo is replayed from the start with the journalled
+  realisations (exact floats) and goes on where it stopped.  A journal written with other
+  parameters (:func:`library_parameters`, its fingerprint) is refused with the first
+  differing parameter named; ``restart`` moves it to events.journal.old.
+* **Both cores** (``jobs`` > 1, engines.campaign.ExecutorPool workers): the events after the
+  running one are sampled on the assumption that it misses and realised speculatively;
+  a merge discards them and rewinds the Monte Carlo stream (growth._run_round): the
+  history is the serial one.
+* **Progress**: one line per event (or per ``progress_interval_s``): events, merges, largest
+  size, sizes still missing, elapsed, ETA (from the fraction of the size range formed).
+* **Record**: the sidecar's ``parameters`` (:func:`library_parameters`: seed, Monte Carlo,
+  fill rule, DEM options, the complete RunConfig, all fields exact) rebuilds the spec
+  (:func:`spec_from_record`), so a library is regenerated with what it recorded, whatever the
+  defaults are now; :func:`compare_libraries` says whether two libraries are identical.
 """
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
+import platform
 import sys
 import time
 from dataclasses import dataclass, field
@@ -47,13 +71,21 @@ import pandas as pd
 
 from .. import __version__
 from ..aggregates import Aggregate, save_aggregate
-from ..aggregates.growth import DemRealisationOptions, GrowthResult, grow_aggregates
+from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResult, grow_aggregates
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
-from ..config import RunConfig
-from ..outputs import plain, write_frame, write_sidecar
+from ..campaign import ExecutorPool, Journal
+from ..config import RunConfig, dataclass_from_record, dataclass_record
+from ..outputs import plain, sidecar_path, write_frame, write_sidecar
 
-__all__ = ["SUMMARY_COLUMNS", "REALISATIONS", "LibrarySpec", "LibraryResult", "library_rows", "generate_library"]
+__all__ = ["SUMMARY_COLUMNS", "REALISATIONS", "LibrarySpec", "LibraryResult", "LibraryRealise", "library_rows",
+           "library_parameters", "spec_from_record", "generate_library", "compare_libraries", "JOURNAL_NAME",
+           "RECORD_FORMAT"]
+
+#: the journal of a library, in its folder
+JOURNAL_NAME = "events.journal"
+#: version of the parameter record (the sidecar's ``parameters``) and of the random streams
+RECORD_FORMAT = 2
 
 #: columns of DIR/summary.csv, one row per aggregate
 SUMMARY_COLUMNS = ("file", "n", "r_out_m", "sa", "rg_m", "id", "formed_at_s", "parent_i", "parent_j",
@@ -72,7 +104,12 @@ class LibrarySpec:
     fill_sizes: sink aggregates of >= max_size and continue until sizes 2..max_size are formed.
     max_rounds: most Monte Carlo rounds with fill_sizes.
     dem: DemRealisationOptions (start plane, stop criteria, impact region) for "dem".
-    config: physics and numerics of the DEM encounters (its radius and shear rate match monte_carlo).
+    config: physics and numerics of the DEM encounters (its radius and shear rate match monte_carlo);
+        step scheme "auto" is pinned to what it means for rigid encounters ("rk5"), so the record
+        never depends on what "auto" may mean later.
+    jobs: realisations in flight (worker processes; 1 = in this process); the library is the same.
+    restart: move a journal written with other parameters aside (events.journal.old) and start afresh.
+    progress_interval_s: seconds between progress lines (0: one per event).
     quiet: no progress lines.
     argv: the command line, recorded in the sidecar.
     """
@@ -85,12 +122,22 @@ class LibrarySpec:
     max_rounds: int = 1000
     dem: DemRealisationOptions = field(default_factory=DemRealisationOptions)
     config: RunConfig = field(default_factory=RunConfig)
+    jobs: int = 1
+    restart: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
+    progress_interval_s: float = field(default=0.0, metadata={"option": "progress-interval"})
     quiet: bool = field(default=False, metadata={"argparse": {"action": "store_true"}})
     argv: tuple = ()
 
     def __post_init__(self) -> None:
         if not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not (isinstance(self.jobs, (int, np.integer)) and self.jobs >= 1):
+            raise ValueError(f"jobs must be an integer >= 1, got {self.jobs!r}")
+        if not (self.progress_interval_s >= 0):
+            raise ValueError(f"progress_interval_s must be >= 0, got {self.progress_interval_s!r}")
+        if self.config.control.scheme == "auto":      # rigid encounters: auto = rk5 (engines.dynamics.control)
+            object.__setattr__(self, "config", dataclasses.replace(
+                self.config, control=dataclasses.replace(self.config.control, scheme="rk5")))
         if self.realisation not in REALISATIONS:
             raise ValueError(f"realisation must be one of {REALISATIONS}, got {self.realisation!r}")
         self.config.require_simple_shear("an aggregate library (the kernel of eq 10 and its encounters)")
@@ -132,60 +179,177 @@ def library_rows(growth: GrowthResult, radius: float, seed: int, realisation: st
     return out
 
 
-def _realiser(spec: LibrarySpec):
-    """(realise callback with progress lines, DEM realiser or None)."""
-    dem = None
-    if spec.realisation == "dem":
+@dataclass(frozen=True)
+class LibraryRealise:
+    """The realisation of one event, picklable (sent to the workers): ``(ai, aj, rng) ->
+    (merged Aggregate | None, record)``; "dem": one DEM encounter (engines.yade.realise: yade
+    is imported in the process that runs it, after engines.yade.prepare_import()), record =
+    its EVENT_COLUMNS; "instant": ballistic hit-and-stick, empty record."""
+
+    realisation: str
+    config: RunConfig
+    dem: DemRealisationOptions
+
+    def __call__(self, ai: Aggregate, aj: Aggregate, rng: np.random.Generator):
+        if self.realisation == "instant":
+            return instant_sticking(ai, aj, rng), {}
         from ..yade import prepare_import
         prepare_import()
         from ..yade.realise import DemRealiser   # imports yade
-        dem = DemRealiser(spec.config, spec.dem)
-        base = dem
-    else:
-        base = instant_sticking
-    count = {"events": 0}
-
-    def realise(ai, aj, rng):
-        out = base(ai, aj, rng)
-        count["events"] += 1
-        if dem is not None and not spec.quiet:
-            r = dem.records[-1]
-            print(f"event {count['events']}: {ai.n} + {aj.n} at (x0, y0) = ({r['x0']:.3f}, {r['y0']:.3f}) -> "
-                  f"{r['dem_outcome']} ({r['steps']} steps, {r['wall_s']:.2f} s)", flush=True)
-        return out
-
-    return realise, dem
+        dem = DemRealiser(self.config, self.dem)
+        out = dem(ai, aj, rng)
+        return out, dem.records[-1]
 
 
-def _dem_statistics(dem) -> tuple:
-    """(DEM outcome counts, timing dict) of a DEM realiser's records."""
-    w = np.array([r["wall_s"] for r in dem.records])
+def library_parameters(spec: LibrarySpec) -> dict:
+    """Every parameter that determines the library, exactly (the journal fingerprint and the
+    sidecar's ``parameters``; :func:`spec_from_record` rebuilds the spec from it)."""
+    return {"format": RECORD_FORMAT, "version": __version__, "seed": int(spec.seed),
+            "realisation": spec.realisation, "fill_sizes": bool(spec.fill_sizes), "max_rounds": int(spec.max_rounds),
+            "monte_carlo": dataclass_record(spec.monte_carlo),
+            "dem": dataclass_record(spec.dem) if spec.realisation == "dem" else None,
+            "run_config": dataclass_record(spec.config),
+            "random_streams": "Monte Carlo: task_rng(seed, 0); realisation of event k: task_rng(seed, 1, k)"}
+
+
+def spec_from_record(record: dict, out: str, **overrides) -> tuple:
+    """(LibrarySpec, parameters not in the record) from a library sidecar (``summary.csv.json``) or
+    its ``parameters``.  Every parameter comes from the record, none from today's defaults; a field
+    added to a dataclass after the record was written takes its default and is named in the
+    second item.  ``overrides``: LibrarySpec fields that do not change the library (jobs, quiet,
+    restart, progress_interval_s, argv), or ``max_events`` (a prefix of the history: tests)."""
+    rec = record.get("parameters", record)
+    if not isinstance(rec, dict) or rec.get("format") != RECORD_FORMAT:
+        raise ValueError(f"not a library parameter record of format {RECORD_FORMAT} "
+                         f"(format {rec.get('format') if isinstance(rec, dict) else None!r})")
+    mc_rec = dict(rec["monte_carlo"])
+    if "max_events" in overrides:
+        mc_rec["max_events"] = overrides.pop("max_events")
+    mc, missing = dataclass_from_record(MonteCarloParams, mc_rec, "monte_carlo")
+    cfg, m2 = dataclass_from_record(RunConfig, rec["run_config"], "run_config")
+    dem, m3 = (dataclass_from_record(DemRealisationOptions, rec["dem"], "dem") if rec.get("dem") is not None
+               else (DemRealisationOptions(), []))
+    spec = LibrarySpec(out=out, seed=rec["seed"], monte_carlo=mc, realisation=rec["realisation"],
+                       fill_sizes=rec["fill_sizes"], max_rounds=rec["max_rounds"], dem=dem, config=cfg, **overrides)
+    return spec, missing + m2 + m3
+
+
+def _fmt_s(s: float) -> str:
+    if not np.isfinite(s):
+        return "?"
+    s = int(round(s))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}h{m:02d}m{sec:02d}s" if h else (f"{m}m{sec:02d}s" if m else f"{sec}s")
+
+
+class _Progress:
+    """Progress lines of a growth (stderr): the event, events, merges, largest size, sizes still
+    missing, elapsed, ETA.  ETA: the part of the size range 2..max_size formed (weighted by size,
+    the later sizes cost more) extrapolated at the rate of this invocation; a rough guide."""
+
+    def __init__(self, spec: LibrarySpec):
+        self.spec, self.t0, self.last = spec, time.monotonic(), -np.inf
+        self.target = sum(range(2, spec.monte_carlo.max_size + 1))
+        self.f0 = None
+        self.replayed = 0
+
+    def __call__(self, info: dict) -> None:
+        if info["replayed"]:
+            self.replayed += 1
+            return
+        done = 1.0 - sum(info["missing"]) / self.target
+        if self.f0 is None:
+            self.f0 = done
+            if self.replayed and not self.spec.quiet:
+                print(f"[library] resumed: {self.replayed} events replayed from the journal", file=sys.stderr,
+                      flush=True)
+        now = time.monotonic()
+        if self.spec.quiet or now - self.last < self.spec.progress_interval_s:
+            return
+        self.last = now
+        el = now - self.t0
+        eta = el * (1.0 - done) / (done - self.f0) if done > self.f0 else (0.0 if done >= 1 else np.inf)
+        rec = info["result"]["record"]
+        what = info["outcome"]
+        if rec:
+            what = (f"{rec['dem_outcome']} at (x0, y0) = ({rec['x0']:.3f}, {rec['y0']:.3f}), {rec['steps']} steps, "
+                    f"{rec['wall_s']:.1f} s")
+        miss = info["missing"]
+        ms = (",".join(map(str, miss)) if len(miss) <= 8 else f"{len(miss)} sizes") if miss else "none"
+        print(f"[library] event {info['index'] + 1} (round {info['round']}): {info['size_i']} + {info['size_j']} -> "
+              f"{what}; {info['events']} events, {info['merges']} merges, largest {info['largest']}, missing {ms}, "
+              f"elapsed {_fmt_s(el)}, ETA ~{_fmt_s(eta)}", file=sys.stderr, flush=True)
+
+
+def _dem_statistics(records: list) -> tuple:
+    """(DEM outcome counts, timing dict) of the DEM records of the events."""
+    from ..encounter import OUTCOMES
+    w = np.array([r["wall_s"] for r in records])
     timing = {"dem_event_wall_s": {"total": float(w.sum()), "mean": float(w.mean()) if w.size else None,
                                    "median": float(np.median(w)) if w.size else None,
                                    "max": float(w.max()) if w.size else None}}
     by: dict = {}
-    for r in dem.records:
+    for r in records:
         by.setdefault(r["size_i"] + r["size_j"], []).append(r["wall_s"])
     timing["dem_mean_wall_s_by_combined_size"] = {str(k): float(np.mean(v)) for k, v in sorted(by.items())}
-    return dem.counts(), timing
+    counts = dict.fromkeys(OUTCOMES, 0)
+    for r in records:
+        counts[r["dem_outcome"]] = counts.get(r["dem_outcome"], 0) + 1
+    return counts, timing
 
 
-def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None) -> LibraryResult:
+def _machine() -> dict:
+    cpu = None
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), None)
+    except OSError:
+        pass
+    return {"host": platform.node(), "cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+
+
+def _grow(spec: LibrarySpec, realise, journal: Journal) -> GrowthResult:
+    memo = {k: e["row"] for k, e in journal.entries.items() if e.get("status") == "ok"}
+    kw = dict(seed=spec.seed, fill_sizes=spec.fill_sizes, max_rounds=spec.max_rounds, jobs=spec.jobs, memo=memo,
+              on_result=lambda key, res: journal.append(key, "", res, None), on_event=_Progress(spec))
+    if spec.jobs == 1:
+        return grow_aggregates(spec.monte_carlo, realise, **kw)
+    with ExecutorPool("local", spec.jobs) as pool:       # an exception kills the workers
+        return grow_aggregates(spec.monte_carlo, realise, executor=pool.get(spec.jobs)[0], **kw)
+
+
+def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, realise=None) -> LibraryResult:
     """Grow the library of ``spec`` and write it to ``spec.out`` (see the module docstring).
 
     figures: optional ``figures(fig_dir, rows, aggregates, radius, meta) -> [paths]`` (e.g.
     ``postproc.library.write_figures``), called with the library before the summary sidecar is
     written (which lists the figures).
-    The DEM realisation runs YADE in this process: ``engines.yade.prepare_import()`` first (it sets
-    OMP_NUM_THREADS=1 unless set, and ``__main__.__builtins__``), then a YADE scene per event.
+    realise: another realisation than :class:`LibraryRealise` (tests: a picklable fake; its repr is
+    part of the parameters).
+    The DEM realisation runs YADE in the process that realises (this one with jobs = 1, else the
+    workers): ``engines.yade.prepare_import()`` first (it sets OMP_NUM_THREADS=1 unless set, and
+    ``__main__.__builtins__``).  Raises engines.campaign.CampaignError for a journal of other
+    parameters (or locked by a running generation).
     """
     t_start = time.perf_counter()
     os.makedirs(spec.out, exist_ok=True)
-    realise, dem = _realiser(spec)
-    growth = grow_aggregates(spec.monte_carlo, realise, seed=spec.seed, fill_sizes=spec.fill_sizes,
-                             max_rounds=spec.max_rounds)
+    params = library_parameters(spec)
+    if realise is not None:
+        params["realise"] = repr(realise)
+    else:
+        realise = LibraryRealise(spec.realisation, spec.config, spec.dem)
+    journal = Journal(os.path.join(spec.out, JOURNAL_NAME), params, restart=spec.restart)
+    try:
+        growth = _grow(spec, realise, journal)
+    finally:
+        journal.close()
     a = spec.config.radius
     lib = library_rows(growth, a, spec.seed, spec.realisation)
+    keep = {name for name, _, _ in lib}
+    for name in os.listdir(spec.out):           # aggregates of an earlier library in this folder
+        if name.startswith("agg_n") and name.endswith(".csv") and name not in keep:
+            os.unlink(os.path.join(spec.out, name))
     for name, agg, _ in lib:
         save_aggregate(os.path.join(spec.out, name), agg)
     rows = [r for _, _, r in lib]
@@ -193,8 +357,10 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None) -> L
     summary = pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
     write_frame(summary_csv, summary)
     ev = growth.events
-    if dem is not None:
-        ev = pd.concat([ev, dem.table], axis=1)
+    records = [r["record"] for r in growth.results]
+    dem = spec.realisation == "dem" and all(records)
+    if dem:
+        ev = pd.concat([ev, pd.DataFrame(records, columns=list(EVENT_COLUMNS))], axis=1)
     events_csv = os.path.join(spec.out, "events.csv")
     write_frame(events_csv, ev)
 
@@ -203,23 +369,30 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None) -> L
              "miss_rate": growth.miss_rate, "stop_reason": growth.stop_reason, "rounds": growth.rounds,
              "final_time_s": growth.final_time_s, "n_final_population": len(growth.final_ids),
              "missing_sizes": list(growth.missing_sizes)}
-    timing = {"wall_s": None}
-    if dem is not None:
-        stats["dem_outcomes"], dem_timing = _dem_statistics(dem)
+    wall_events = float(sum(r["wall_s"] for r in growth.results))
+    timing = {"wall_s": None, "realisation_wall_s_total": wall_events, "jobs": spec.jobs, "machine": _machine()}
+    if dem:
+        stats["dem_outcomes"], dem_timing = _dem_statistics(records)
         timing.update(dem_timing)
+    by_n = summary.groupby("n").size()
     meta = {"script": "generate_aggregates.py", "version": __version__, "seed": spec.seed,
-            "realisation": spec.realisation, "argv": list(spec.argv),
+            "realisation": spec.realisation,
+            "realisation_note": ("every aggregate realised by DEM encounters (SD + van der Waals)" if spec.realisation
+                                 == "dem" else "INSTANT (ballistic hit-and-stick, efficiency 1, no hydrodynamics): "
+                                 "not DEM-realised"),
+            "argv": list(spec.argv), "parameters": params,
             "monte_carlo": plain(dataclasses.asdict(spec.monte_carlo)), "fill_sizes": spec.fill_sizes,
             "max_rounds": spec.max_rounds,
             "kernel": "eq 10 with outer radii: k_ij = (4/3) gamma (R_out,i + R_out,j)^3 (m^3/s), constant volume",
             "impact_sampling": "density proportional to y over the quadrant x, y > 0 of the disc of radius "
                                "R_out,i + R_out,j" if spec.dem.region == "quadrant" else
                                "density proportional to y over the half disc y > 0",
-            "dem": spec.dem.to_dict() if dem is not None else None,
+            "dem": spec.dem.to_dict() if spec.realisation == "dem" else None,
             "config": spec.config.to_dict(), "statistics": stats,
             "library": {"n_files": len(rows), "sizes": sizes,
+                        "aggregates_per_size": {str(int(k)): int(v) for k, v in by_n.items()},
                         "selection": "every aggregate formed (merge products, as formed)"},
-            "timing": timing}
+            "journal": JOURNAL_NAME, "timing": timing}
     figs = []
     if figures is not None and rows:
         figs = figures(os.path.join(spec.out, "figures"), rows, [agg for _, agg, _ in lib], a,
@@ -236,3 +409,44 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None) -> L
     if growth.missing_sizes:
         print(f"warning: sizes never formed: {list(growth.missing_sizes)} (raise --n-particles)", file=sys.stderr)
     return LibraryResult(summary, growth, meta, tuple(figs), wall)
+
+
+def _read_json(path: str) -> dict:
+    with open(path) as fh:
+        return json.load(fh)
+
+
+#: columns of events.csv that vary between identical runs (not compared)
+_WALL_COLUMNS = ("wall_s",)
+
+
+def compare_libraries(a: str, b: str) -> list:
+    """Differences between the libraries in folders ``a`` and ``b`` (empty: identical): the file
+    lists, summary.csv and every aggregate file byte for byte, events.csv apart from its wall
+    times, and the sidecars' parameters."""
+    diffs = []
+
+    def files(d):
+        return sorted(f for f in os.listdir(d) if f.startswith("agg_n") and f.endswith(".csv"))
+
+    fa, fb = files(a), files(b)
+    if fa != fb:
+        only_a, only_b = sorted(set(fa) - set(fb)), sorted(set(fb) - set(fa))
+        diffs.append(f"aggregate files differ: {len(only_a)} only in {a} {only_a[:3]}, "
+                     f"{len(only_b)} only in {b} {only_b[:3]}")
+    for name in ["summary.csv"] + sorted(set(fa) & set(fb)):
+        with open(os.path.join(a, name), "rb") as ha, open(os.path.join(b, name), "rb") as hb:
+            if ha.read() != hb.read():
+                diffs.append(f"{name} differs")
+    ea, eb = (pd.read_csv(os.path.join(d, "events.csv")) for d in (a, b))
+    ea, eb = (e.drop(columns=[c for c in _WALL_COLUMNS if c in e.columns]) for e in (ea, eb))
+    if list(ea.columns) != list(eb.columns) or len(ea) != len(eb) or not ea.equals(eb):
+        n = min(len(ea), len(eb))
+        first = next((k for k in range(n) if not ea.iloc[k].equals(eb.iloc[k])), n) if list(ea.columns) == list(
+            eb.columns) else 0
+        diffs.append(f"events.csv differs ({len(ea)} vs {len(eb)} events; first difference at event {first + 1})")
+    pa, pb = (_read_json(sidecar_path(os.path.join(d, "summary.csv"))).get("parameters") for d in (a, b))
+    if pa != pb:
+        from ..campaign.journal import first_difference
+        diffs.append(f"parameters differ ({first_difference(pa, pb)})")
+    return diffs
