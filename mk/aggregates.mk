@@ -1,21 +1,39 @@
 # Aggregate library by Monte Carlo + DEM shear aggregation (paper sec 2.2; yade_scripts/generate_aggregates.py).
 #
-#   make aggregates [AGG_OUT=$(OUT)/aggregates] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=200]
-#                   [AGG_REALISATION=dem|instant] [ARGS="--volume-fraction 1e-4 --shear-rate 10 ..."]
-#        -> AGG_OUT/agg_n<N>_id<id>.csv (one aggregate each), summary.csv (+ .json sidecar),
-#           events.csv, figures/{sa_vs_n,rg_vs_n,aggregates}.png (+ .json)
+#   make aggregates [JOBS=K]
+#        regenerates the committed library data/aggregates from its recorded seed and parameters
+#        (data/aggregates/summary.csv.json: every parameter, none from today's defaults) into
+#        $(OUT)/aggregates, then compares: prints "identical" or "differs: ..." (and fails).
+#        Resumable: a killed run resumes from $(OUT)/aggregates/events.journal (same command).
+#   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only
+#   make aggregates-new [AGG_OUT=$(OUT)/aggregates-new] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=150]
+#                       [AGG_REALISATION=dem|instant] [JOBS=K] [ARGS="--volume-fraction 1e-4 --restart ..."]
+#        a new library -> AGG_OUT/agg_n<N>_id<id>.csv (one aggregate each), summary.csv (+ .json sidecar),
+#           events.csv (+ .json), events.journal, figures/{sa_vs_n,rg_vs_n,aggregates}.png (+ .json)
 #   AGG_REALISATION=instant: ballistic hit-and-stick, seconds (e.g. AGG_MAX_SIZE=100 AGG_N0=1000);
 #   dem (default): one DEM encounter per sampled event, minutes to hours.
-.PHONY: aggregates
+.PHONY: aggregates aggregates-check aggregates-new
 
-AGG_OUT         ?= $(OUT)/aggregates
+AGG_LIBRARY     ?= data/aggregates
+AGG_REGEN       ?= $(OUT)/aggregates
+AGG_OUT         ?= $(OUT)/aggregates-new
 AGG_SEED        ?= 0
 AGG_MAX_SIZE    ?= 20
-AGG_N0          ?= 200
+AGG_N0          ?= 150
 AGG_REALISATION ?= dem
 AGG_ENV         := env OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
+AGG_CMD         := $(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py
 
 aggregates: setup
+	@mkdir -p $(AGG_REGEN)
+	$(AGG_CMD) --from-record $(AGG_LIBRARY)/summary.csv.json --out $(AGG_REGEN) --jobs $(JOBS) \
+	  --compare $(AGG_LIBRARY) $(ARGS)
+
+aggregates-check:
+	$(AGG_ENV) $(PY) -c "import sys; from engines.studies.aggregate_library import compare_libraries as c; \
+	d = c('$(AGG_REGEN)', '$(AGG_LIBRARY)'); print('identical' if not d else 'differs: ' + '; '.join(d)); sys.exit(bool(d))"
+
+aggregates-new: setup
 	@mkdir -p $(AGG_OUT)
-	$(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py --out $(AGG_OUT) --seed $(AGG_SEED) \
-	  --max-size $(AGG_MAX_SIZE) --n-particles $(AGG_N0) --realisation $(AGG_REALISATION) $(ARGS)
+	$(AGG_CMD) --out $(AGG_OUT) --seed $(AGG_SEED) --max-size $(AGG_MAX_SIZE) --n-particles $(AGG_N0) \
+	  --realisation $(AGG_REALISATION) --jobs $(JOBS) $(ARGS)

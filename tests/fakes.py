@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 from engines.campaign import task_rng
 
-__all__ = ["FAKE_COLUMNS", "FakeTask", "FakeJob", "fake_tasks", "fake_error_row", "disk_encounter", "DISK_RADIUS"]
+__all__ = ["FlakySticking", "FAKE_COLUMNS", "FakeTask", "FakeJob", "fake_tasks", "fake_error_row", "disk_encounter", "DISK_RADIUS"]
 
 
 FAKE_COLUMNS = ("key", "ix", "iy", "rep", "u", "qx", "outcome", "wall_s")
@@ -92,3 +92,21 @@ def disk_encounter(job, task) -> dict:
     row.update(outcome="aggregated" if hit else "missed", steps=1, strain=1.0, t_end_s=0.1, wall_s=0.0,
                min_gap_m=1e-9, max_y_dev=0.0)
     return row
+
+
+@dataclass(frozen=True)
+class FlakySticking:
+    """A picklable fake realisation of a Monte Carlo event (no physics): a miss with probability
+    ``miss`` (drawn from the event's own stream), else ballistic hit-and-stick; ``sleep_s`` per call
+    (so a test can kill a generation between events)."""
+
+    miss: float = 0.7
+    sleep_s: float = field(default=0.0, repr=False)      # not part of the results (nor of the record)
+
+    def __call__(self, ai, aj, rng):
+        from engines.aggregates.montecarlo import instant_sticking
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        if rng.random() < self.miss:
+            return None
+        return instant_sticking(ai, aj, rng)

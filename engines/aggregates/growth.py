@@ -272,8 +272,9 @@ def realise_task(realise, task: RealiseTask) -> dict:
 
 
 class _Realisations:
-    """Submits realisations (memo from a journal, inline, or to an executor) and journals each
-    finished one once (``on_result(key, result)``), speculative ones included."""
+    """Submits realisations (memo from a journal, a running one of the same key, inline, or to an
+    executor) and journals each finished one once (``on_result(key, result)``), speculative ones
+    included."""
 
     def __init__(self, realise, executor, memo, on_result):
         self.realise, self.executor = realise, executor
@@ -286,6 +287,9 @@ class _Realisations:
         if task.key in self.memo:
             f.set_result(self.memo[task.key])
             return f
+        running = next((g for g, k in self.running.items() if k == task.key), None)
+        if running is not None:     # a discarded speculation that the resampled history needs after all
+            return running
         if self.executor is None:
             f.set_result(realise_task(self.realise, task))      # an error propagates at once
         else:
@@ -318,7 +322,8 @@ def _run_round(proc, rng, calls: _Realisations, seed: int, k0: int, gid, jobs: i
     assumption that it misses (a miss leaves the population and the rates unchanged, so these are
     exactly the events the serial process would sample next) and realised on the free workers.
     When an event merges, the speculative events after it are discarded (their results stay in
-    the journal), the random stream is rewound to the state right after the merged event's draws,
+    the journal, and one the resampled history needs after all, same event and pair, is reused),
+    the random stream is rewound to the state right after the merged event's draws,
     and sampling goes on from the new population: the history is the serial one, draw for draw.
     """
     pending: deque = deque()            # (proposal, future), the first = the next event
@@ -327,7 +332,7 @@ def _run_round(proc, rng, calls: _Realisations, seed: int, k0: int, gid, jobs: i
     while True:
         calls.collect()
         while (tail_stop is None and len(pending) < max_depth
-               and (not pending or len(calls.running) < jobs)):
+               and (not pending or (calls.executor is not None and len(calls.running) < jobs))):
             prop = proc.propose(rng, pending[-1][0] if pending else None)
             if isinstance(prop, str):
                 tail_stop = prop
