@@ -75,6 +75,7 @@ from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResu
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
 from ..campaign import ExecutorPool, Journal
+from ..campaign.runner import _fmt_s
 from ..config import RunConfig, dataclass_from_record, dataclass_record
 from ..outputs import plain, sidecar_path, write_frame, write_sidecar
 
@@ -232,15 +233,6 @@ def spec_from_record(record: dict, out: str, **overrides) -> tuple:
     spec = LibrarySpec(out=out, seed=rec["seed"], monte_carlo=mc, realisation=rec["realisation"],
                        fill_sizes=rec["fill_sizes"], max_rounds=rec["max_rounds"], dem=dem, config=cfg, **overrides)
     return spec, missing + m2 + m3
-
-
-def _fmt_s(s: float) -> str:
-    if not np.isfinite(s):
-        return "?"
-    s = int(round(s))
-    h, rem = divmod(s, 3600)
-    m, sec = divmod(rem, 60)
-    return f"{h}h{m:02d}m{sec:02d}s" if h else (f"{m}m{sec:02d}s" if m else f"{sec}s")
 
 
 class _Progress:
