@@ -35,6 +35,19 @@ SCRIPT = os.path.join(ROOT, "yade_scripts", "generate_aggregates.py")
 COMMITTED = os.path.join(ROOT, "data", "aggregates")
 
 
+GEN_SCRIPT = "yade_scripts/generate_aggregates.py"
+_INSTANT = ["--out", "{tmp}/lib", "--realisation", "instant", "--n-particles", "10", "--max-size", "3"]
+BAD_INPUTS = [
+    ("generate_aggregates.py --jobs 0", [GEN_SCRIPT, *_INSTANT, "--jobs", "0"], "jobs must be an integer >= 1"),
+    ("generate_aggregates.py --from-record with a library option", [GEN_SCRIPT, "--out", "{tmp}/lib", "--from-record",
+     "{tmp}/summary.csv.json", "--seed", "3"], "do not also set --seed"),
+    ("generate_aggregates.py --from-record of a missing sidecar", [GEN_SCRIPT, "--out", "{tmp}/lib", "--from-record",
+     "{tmp}/summary.csv.json"], "cannot read it"),
+    ("generate_aggregates.py --compare with no library there", [GEN_SCRIPT, *_INSTANT, "--compare", "{tmp}"],
+     "no library there"),
+]
+
+
 def history(g):
     """Everything of a growth that the library is made of (exact)."""
     return (g.events.to_csv(index=False), [(f.id, f.parents, f.round, f.aggregate.centres.tobytes()) for f in g.formed],
