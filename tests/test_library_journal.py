@@ -247,13 +247,14 @@ def test_committed_library_prefix_regenerates(tmp_path):
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     with open(os.path.join(COMMITTED, "summary.csv.json")) as fh:
         record = json.load(fh)
-    k = 8
+    k = 16                                  # the first merge of data/aggregates is event 11
     spec, missing = spec_from_record(record, str(tmp_path / "lib"), max_events=k, quiet=True)
     print(f"parameters not in the record (defaults used): {missing}")
     res = generate_library(spec)
     ours = pd.read_csv(os.path.join(spec.out, "events.csv")).drop(columns="wall_s")
     theirs = pd.read_csv(os.path.join(COMMITTED, "events.csv")).drop(columns="wall_s").iloc[:k]
     pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    assert len(res.summary) >= 1
     for name in res.summary["file"]:       # the aggregates formed in those events, exactly
         assert np.array_equal(load_aggregate(os.path.join(spec.out, name)).centres,
                               load_aggregate(os.path.join(COMMITTED, name)).centres)
