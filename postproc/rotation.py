@@ -14,8 +14,8 @@ vorticity x):
 * Jeffery's theory for a spheroid of aspect ratio r tumbling in the shear plane:
   :func:`jeffery_period` 2 pi (r + 1/r) (strain units), :func:`jeffery_fraction`
   2 atan(r tan 20 deg) / pi, :func:`jeffery_orbit` n1_z(strain) and omega_x / (gamma/2);
-  :func:`equivalent_aspect_ratio` r = a1 / sqrt(a2 a3) of the inertia-equivalent ellipsoid
-  (semi-axes from the principal moments, eq 14: engines.aggregates.morphology);
+  ``equivalent_aspect_ratio`` (engines.studies.rotation) r = a1 / sqrt(a2 a3) of the
+  inertia-equivalent ellipsoid (semi-axes from the principal moments, eq 14);
 * :func:`analyse_run` (one table -> one summary dict), :func:`rotation_figures` (Fig 7:
   omega_x / (gamma/2) against strain, Fig 8: n1_z against strain, rigid and flexible overlaid,
   Jeffery's spheroid dashed; PNG + JSON sidecar each), :func:`write_summary`
@@ -38,6 +38,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from engines.outputs import atomic_write_text, json_default, write_csv_rows, write_sidecar  # noqa: E402
+from engines.studies.rotation import equivalent_aspect_ratio  # noqa: E402
 
 __all__ = ["zero_crossings", "PeriodEstimate", "measure_period", "fraction_within", "jeffery_period",
            "jeffery_fraction", "jeffery_orbit", "equivalent_aspect_ratio", "analyse_run", "rotation_figures",
@@ -195,13 +196,6 @@ def _aspect(r) -> float:
     if not (np.isfinite(r) and r > 0):
         raise ValueError(f"aspect ratio must be finite and > 0, got {r}")
     return r
-
-
-def equivalent_aspect_ratio(semi_axes) -> float:
-    """Aspect ratio of the equivalent spheroid: a1 / sqrt(a2 a3), the semi-axes (a1 >= a2 >= a3) of
-    the inertia-equivalent ellipsoid (eq 14, from the principal radii of gyration; Morphology.semi_axes)."""
-    a1, a2, a3 = (float(v) for v in semi_axes)
-    return a1 / np.sqrt(a2 * a3)
 
 
 # --------------------------------------------------------------------------- one run
