@@ -27,7 +27,7 @@ from typing import Callable, Optional, Sequence, Type
 
 __all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
            "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv",
-           "input_errors", "run_script"]
+           "input_errors", "run_script", "add_vtk_options", "vtk_from_args"]
 
 
 class InputError(ValueError):
@@ -215,6 +215,29 @@ def stop_from_args(args: argparse.Namespace):
     from .encounter import StopCriteria
 
     return getattr(args, _dest("", "upstream")), dataclass_from_args(StopCriteria, args)
+
+
+def add_vtk_options(p) -> None:
+    """``--vtk DIR`` and ``--vtk-every N``: VTK frames of the run for ParaView (engines.yade.vtk)."""
+    g = p.add_argument_group("VTK output for ParaView (YADE's VTKRecorder convention: engines.yade.vtk)")
+    g.add_argument("--vtk", default=None, metavar="DIR",
+                   help="write DIR/frame-spheres.<iter>.vtu (radii, id, clumpId) and the time index DIR/frame.pvd")
+    g.add_argument("--vtk-every", type=int, default=1, metavar="N", help="a frame every N steps (and the last)")
+
+
+def vtk_from_args(args: argparse.Namespace):
+    """(folder, every) of :func:`add_vtk_options`, or None without ``--vtk``; InputError for a bad
+    ``--vtk-every`` or a folder that cannot be written."""
+    from .outputs import check_writable
+
+    if args.vtk is None:
+        if args.vtk_every != 1:
+            raise InputError("--vtk-every needs --vtk DIR")
+        return None
+    if args.vtk_every < 1:
+        raise InputError(f"--vtk-every must be >= 1, got {args.vtk_every}")
+    check_writable(args.vtk, "--vtk", folder=True)
+    return args.vtk, args.vtk_every
 
 
 def parse_quat(text: str, name: str = "quaternion") -> tuple:

@@ -10,7 +10,8 @@ Aggregate i sits with its centre of mass at the origin, j starts at
 at --max-strain / --max-steps ('undetermined').  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:
-j's centre of mass relative to i's).  Every input and output path is checked before the
+j's centre of mass relative to i's); --vtk DIR [--vtk-every N]: VTK frames for ParaView
+(YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu, time index DIR/frame.pvd).  Every input and output path is checked before the
 run (a start in contact or overlap, a solve too large for the memory, an output that
 cannot be written are refused); outputs are written atomically.
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
@@ -25,7 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
-                         config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, yade_argv)
+                         add_vtk_options, config_from_args, dataclass_from_args, input_errors, run_script,
+                         stop_from_args, vtk_from_args, yade_argv)
 from engines.encounter import StartPlacement  # noqa: E402
 
 
@@ -43,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--out", default=None, help="outcome CSV (one row) + JSON sidecar")
     o.add_argument("--trajectory", default=None, help="trajectory CSV of j relative to i")
     add_run_options(p)
+    add_vtk_options(p)
     return p
 
 
@@ -68,11 +71,17 @@ def _main(argv) -> int:
         raise InputError(f"--out and --trajectory name the same file {args.out!r}")
     check_writable(args.out, "--out")
     check_writable(args.trajectory, "--trajectory")
-    run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=args.trajectory is not None)
+    vtk = vtk_from_args(args)
+    meta = {"script": "encounter.py", "i": args.i, "j": args.j, "seed": args.seed,
+            "setup": dict(start.__dict__, **stop.__dict__), "config": cfg.to_dict()}
+    if vtk:
+        from engines.yade.vtk import VtkOptions
+        vtk = VtkOptions(*vtk, meta=meta)
+    run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=args.trajectory is not None, vtk=vtk)
     print(" ".join(f"{k}={v}" for k, v in run.outcome.as_row().items()))
-    run.save({"script": "encounter.py", "i": args.i, "j": args.j, "seed": args.seed,
-              "setup": dict(start.__dict__, **stop.__dict__), "config": cfg.to_dict()},
-             out=args.out, trajectory=args.trajectory)
+    if vtk:
+        print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
+    run.save(meta, out=args.out, trajectory=args.trajectory)
     return 0
 
 

@@ -11,6 +11,8 @@ t_s, omega_x, omega_y, omega_z (rad/s: the aggregate's angular velocity), n1_x,
 n1_y, n1_z (unit vector along the longest principal semi-axis, eqs 12-14; NaN
 for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
 n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
+--vtk DIR [--vtk-every N]: VTK frames for ParaView (YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu,
+time index DIR/frame.pvd).
 Inputs and the output path are checked before the run; the output is written atomically.
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
@@ -23,8 +25,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import (InputError, add_run_options, config_from_args, input_errors, parse_quat,  # noqa: E402
-                         run_script, yade_argv)
+from engines.cli import (InputError, add_run_options, add_vtk_options, config_from_args, input_errors,  # noqa: E402
+                         parse_quat, run_script, vtk_from_args, yade_argv)
 from engines.dynamics import MODES  # noqa: E402
 
 
@@ -39,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=tuple(MODES), default="rigid", help="rigid clump or bonded free spheres")
     p.add_argument("--out", default=None, help="time-series CSV (+ JSON sidecar)")
     add_run_options(p, flow=True)
+    add_vtk_options(p)
     return p
 
 
@@ -55,11 +58,18 @@ def _main(argv) -> int:
         cfg = config_from_args(args)
         agg = resolve_aggregate(args.agg, cfg.radius)
     check_writable(args.out, "--out")
-    run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat)
+    vtk = vtk_from_args(args)
+    meta = {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
+            "config": cfg.to_dict()}
+    if vtk:
+        from engines.yade.vtk import VtkOptions
+        vtk = VtkOptions(*vtk, meta=meta)
+    run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat, vtk=vtk)
     print(f"{args.agg} ({args.mode}): {run.summary()}")
+    if vtk:
+        print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
     if args.out:
-        run.save(args.out, {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
-                            "config": cfg.to_dict()})
+        run.save(args.out, meta)
     return 0
 
 

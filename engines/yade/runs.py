@@ -28,6 +28,7 @@ from ..outputs import write_frame, write_sidecar
 from ..resources import require_memory
 from . import engine as yade_engine
 from .scene import build_free_scene, build_rigid_scene
+from .vtk import VtkOptions, vtk_frames
 
 __all__ = ["run_encounter", "EncounterRun", "run_shear_single", "ShearRun", "MODES",
            "SHEAR_COLUMNS", "FLEXIBLE_COLUMNS"]
@@ -71,13 +72,14 @@ def _check_radius(cfg: RunConfig, *aggs: Aggregate) -> float:
 
 
 def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg: RunConfig,
-                  trajectory: bool = False, return_positions: bool = False) -> EncounterRun:
+                  trajectory: bool = False, return_positions: bool = False,
+                  vtk: Optional[VtkOptions] = None) -> EncounterRun:
     """One encounter of rigid aggregates i (centre at the origin) and j (paper section 2.3).
 
     setup: start placement and stop criteria (engines.encounter); cfg: physics and numerics.
     The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
     trajectory: also return j's path relative to i; return_positions: also return the final world
-    sphere centres (m) as ``EncounterRun.positions``.
+    sphere centres (m) as ``EncounterRun.positions``; vtk: VTK frames for ParaView (engines.yade.vtk).
     Refused before any work: bodies that start in contact or overlapping (engines.encounter.StartError),
     a solve that needs more memory than available (engines.resources.MemoryLimitError).
     Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine.install_engine).
@@ -116,10 +118,13 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
             rows.append((t, rel[0], rel[1], rel[2], gap))
         return mon.update(t, c[0], c[1], gap, steps)
 
+    frames = vtk_frames(vtk)
     out = observe(0.0, 0)
     while out is None:
         yade_engine.step()
+        frames.step(engine.steps)
         out = observe(O.time, engine.steps)
+    frames.close(outcome=out)
     res = EncounterOutcome(
         outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
         min_gap_m=float(mon.min_gap), max_y_dev=mon.max_y_dev(), wall_s=time.perf_counter() - t0,
@@ -213,13 +218,15 @@ class ShearRun:
 
 
 def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = "rigid",
-                     orientation: Optional[tuple] = None, max_steps: int = 10_000_000) -> ShearRun:
+                     orientation: Optional[tuple] = None, max_steps: int = 10_000_000,
+                     vtk: Optional[VtkOptions] = None) -> ShearRun:
     """One aggregate (centre of mass at the origin) in the run's flow for ``strain`` (rate x time).
 
     mode "rigid": a YADE clump (RigidStepper); "flexible": free spheres held by
     JKR bonds and Becker-Briesen springs, formed at the start wherever spheres
     touch (FlexibleStepper).  orientation: a quaternion (x, y, z, w) applied to the
-    aggregate about its centre of mass first (None: as given).  Rows are recorded at
+    aggregate about its centre of mass first (None: as given); vtk: VTK frames for ParaView
+    (engines.yade.vtk).  Rows are recorded at
     every step's start state; omega is the aggregate's angular velocity (rad/s), n1 its
     longest principal semi-axis direction (eq 14), sign kept continuous in time.
     A solve that needs more memory than available is refused first (engines.resources.MemoryLimitError).
@@ -242,6 +249,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     O.dt = cfg.control.dt
     rows = []
     n1_prev = None
+    frames = vtk_frames(vtk)
     t_end = strain / cfg.shear_rate
     while engine.steps < max_steps:
         x = scene.positions()
@@ -249,11 +257,13 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
         if t >= t_end * (1 - 1e-12):
             break
         yade_engine.step()
+        frames.step(engine.steps)
         om, extra = m.record(x, engine.last.start, a)
         n1 = morphology(x, a, reference_axis=n1_prev).n1 if agg.n > 1 else np.full(3, np.nan)
         n1_prev = n1 if agg.n > 1 else None
         rows.append((t, float(om[0]), float(om[1]), float(om[2]), float(n1[0]), float(n1[1]), float(n1[2]))
                     + extra)
+    frames.close(mode=mode, strain=strain)
     table = pd.DataFrame(rows, columns=list(SHEAR_COLUMNS + m.columns))
     return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0, morphology(agg.centres, a),
                     cfg.shear_rate)
