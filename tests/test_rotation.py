@@ -91,3 +91,127 @@ def test_summary_format(tmp_path):
     assert os.path.exists(path + ".json")
     csv = pd.read_csv(tmp_path / "rotation_summary.csv")
     assert list(csv.columns) == list(rot.SUMMARY_COLUMNS) and list(csv["mode"]) == ["rigid", "flexible"]
+
+
+# --------------------------------------------------------------------------- the study (picks, start, tasks)
+from engines.aggregates import Aggregate, builtin_aggregate, place_aggregate, save_aggregate  # noqa: E402
+from engines.aggregates.morphology import morphology  # noqa: E402
+from engines.config import RunConfig  # noqa: E402
+from engines.studies import rotation as study  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+A = 5e-7
+
+
+def _library(folder, specs):
+    """A library folder: the given builtins saved as CSVs and a summary.csv (file, n, sa)."""
+    os.makedirs(folder, exist_ok=True)
+    rows = []
+    for k, spec in enumerate(specs):
+        agg = builtin_aggregate(spec, A)
+        name = f"agg_{k}.csv"
+        save_aggregate(os.path.join(folder, name), agg)
+        rows.append({"file": name, "n": agg.n, "sa": morphology(agg.centres, A).shape_anisotropy})
+    pd.DataFrame(rows).to_csv(os.path.join(folder, "summary.csv"), index=False)
+    return str(folder)
+
+
+def test_pick_nearest_shape_anisotropy():
+    df = pd.DataFrame({"file": ["a.csv", "b.csv", "c.csv", "d.csv"], "n": [12, 12, 6, 12], "sa": [2.1, 3.4, 1.6, 4.5]})
+    got = study.pick_aggregate(df, "lib", study.TARGETS[0])
+    assert got == {"label": "rod-like", "file": os.path.join("lib", "b.csv"), "n": 12, "sa": 3.4}
+    assert study.pick_aggregate(df, "lib", study.TARGETS[1])["file"].endswith("c.csv")
+    with pytest.raises(ValueError, match="no 12-sphere aggregate"):
+        study.pick_aggregate(df[df["n"] == 6], "lib", study.TARGETS[0])
+
+
+def test_start_orientation_puts_n1_in_the_shear_plane():
+    rng = np.random.default_rng(3)
+    x = np.array([[0, 0, 0], [2, 0, 0], [4, 0, 0], [4, 2, 0], [6, 2, 0.3]], dtype=float) * A
+    x = Rotation.random(random_state=rng).apply(x)        # an arbitrary triaxial aggregate, arbitrarily turned
+    m = morphology(x, A)
+    q = study.start_quaternion(m.principal_axes, 70.0)
+    m2 = morphology(place_aggregate(x, Rotation.from_quat(q)), A)
+    t = np.radians(70.0)
+    assert abs(m2.n1 @ np.array([0.0, -np.sin(t), np.cos(t)])) == pytest.approx(1.0, abs=1e-9)
+    assert abs(m2.principal_axes[:, 0] @ np.array([1.0, 0.0, 0.0])) == pytest.approx(1.0, abs=1e-9)
+    assert m2.shape_anisotropy == pytest.approx(m.shape_anisotropy)
+
+
+def test_tasks_strain_and_reuse(tmp_path):
+    cfg = RunConfig()
+    agg = builtin_aggregate("rod:4", A)
+    m = morphology(agg.centres, A)
+    aggs = [{"label": "rod-like", "file": "x.csv", "morphology": m}]
+    tasks = study.rotation_tasks(aggs, cfg, study.SCALES["quick"], str(tmp_path))
+    r = study.equivalent_aspect_ratio(m.semi_axes)
+    by_mode = {t.mode: t for t in tasks}
+    assert by_mode["rigid"].strain == pytest.approx(3.0 * 1.15 * rot.jeffery_period(r), rel=1e-6)
+    assert by_mode["flexible"].strain == pytest.approx(1.0 * 1.15 * rot.jeffery_period(r), rel=1e-6)
+    assert by_mode["rigid"].cfg.control.max_strain_step == 0.1 and by_mode["flexible"].cfg == cfg
+    t = by_mode["rigid"]
+    assert not study.done(t)
+    os.makedirs(os.path.dirname(t.out))
+    pd.DataFrame({"t_s": [0.0]}).to_csv(t.out, index=False)
+    from engines.outputs import write_sidecar
+    write_sidecar(t.out, {"task": t.record()})
+    assert study.done(t)
+    write_sidecar(t.out, {"task": dict(t.record(), strain=1.0)})      # a table of another run is not reused
+    assert not study.done(t)
+
+
+def test_bad_scale():
+    with pytest.raises(ValueError, match="flexible_orbits"):
+        study.RotationScale("x", 1.0, 0.0)
+
+
+def _bad_library(tmp):
+    return ["yade_scripts/rotation.py", "--library", str(_library(tmp / "lib", ["rod:6"])), "--out", str(tmp / "o")]
+
+
+BAD_INPUTS = [
+    ("rotation.py: no library", ["yade_scripts/rotation.py", "--library", "{tmp}/none"], "no aggregate library at"),
+    ("rotation.py: library without a 12-sphere aggregate", _bad_library, "has no 12-sphere aggregate"),
+    ("rotation.py: --orbits not two numbers", ["yade_scripts/rotation.py", "--rod", "x.csv", "--round", "y.csv",
+                                               "--orbits", "3"], "--orbits: give two numbers"),
+    ("rotation.py: --jobs 0", ["yade_scripts/rotation.py", "--jobs", "0"], "--jobs must be >= 1"),
+    ("setup figure: bodies start in contact", ["-m", "postproc.setup_figure", "--i", "rod:6", "--j", "rod:6",
+                                               "--upstream", "0.1", "--out", "{tmp}/f.png"],
+     "the bodies start in contact or overlapping"),
+]
+
+
+def test_setup_figure(tmp_path):
+    from postproc.setup_figure import main
+    png = tmp_path / "fig2.png"
+    assert main(["--i", "rod:3", "--j", "doublet", "--x0", "0.3", "--y0", "0.6", "--out", str(png)]) == 0
+    meta = json.loads(open(str(png) + ".json").read())
+    assert png.stat().st_size > 10_000 and meta["start"]["x0"] == 0.3 and meta["n_i"] == 3
+    xj = np.array(meta["xj_m"])
+    R = meta["r_out_i_m"] + meta["r_out_j_m"]
+    assert np.allclose(xj.mean(axis=0), np.array([0.3, 0.6, -5.0]) * R)
+
+
+def test_rotation_script_end_to_end(tmp_path):
+    """yade_scripts/rotation.py on a tiny library, a fraction of an orbit: every output of the interface."""
+    pytest.importorskip("yade")
+    import importlib.util
+    lib = _library(tmp_path / "lib", ["rod:12", "rod:6", "tetrahedron"])
+    spec = importlib.util.spec_from_file_location("rotation_script", "yade_scripts/rotation.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "out"
+    argv = ["--library", lib, "--out", str(out), "--orbits", "0.02,0.001", "--jobs", "1"]
+    assert mod.main(argv) == 0
+    data = json.loads((out / "rotation_summary.json").read_text())
+    assert data["scale"] == "custom" and data["wall_s"] > 0
+    labels = [a["label"] for a in data["aggregates"]]
+    assert labels == ["rod-like", "round"]
+    for a in data["aggregates"]:
+        assert set(a["modes"]) == {"rigid", "flexible"} and a["n"] == (12 if a["label"] == "rod-like" else 6)
+        for f in a["figures"]:
+            assert (out / f).exists() and (out / (f + ".json")).exists()
+        assert (out / a["modes"]["rigid"]["table"]).exists()
+    mtime = (out / "tables" / "round_rigid.csv").stat().st_mtime_ns
+    assert mod.main(argv) == 0                                   # a rerun reuses the tables
+    assert (out / "tables" / "round_rigid.csv").stat().st_mtime_ns == mtime

@@ -99,10 +99,6 @@ def _main(argv) -> int:
 
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
-    with input_errors():
-        cfg = config_from_args(args)
-        aggs = _aggregates(args, cfg.radius)
-    check_writable(args.out, "--out", folder=True)
     scale = SCALES[args.scale]
     if args.orbits is not None:
         with input_errors("--orbits: "):
@@ -110,6 +106,10 @@ def _main(argv) -> int:
             if len(parts) != 2:
                 raise ValueError(f"give two numbers RIGID,FLEXIBLE, got {args.orbits!r}")
             scale = dataclasses.replace(scale, name="custom", rigid_orbits=parts[0], flexible_orbits=parts[1])
+    with input_errors():
+        cfg = config_from_args(args)
+        aggs = _aggregates(args, cfg.radius)
+    check_writable(args.out, "--out", folder=True)
     tasks = rotation_tasks(aggs, cfg, scale, args.out)
     _run(tasks, args.jobs)
 
