@@ -5,4 +5,6 @@
   tables of pairs, running on the generic ``engines.campaign`` machinery.
 * ``aggregate_library``: a library of aggregates grown by Monte Carlo shear aggregation
   (sec 2.2): its files, summary, events and sidecar.
+* ``rotation``: one aggregate tumbling in shear (Figs 7-8): the library's picks, the scales,
+  the start orientation, resumable rigid and flexible runs.
 """
