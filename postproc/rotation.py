@@ -10,7 +10,8 @@ vorticity x):
   say what they measured (twice the spacing of successive n1_z crossings; twice the period of
   omega_x, which repeats every half orbit);
 * :func:`fraction_within`: the fraction of the orbit that n1 spends within 20 degrees of the
-  flow direction (|n1_z| >= cos 20 deg), time-weighted over the complete orbits measured;
+  flow direction (|n1_z| >= cos 20 deg), time-weighted over the complete orbits measured (or,
+  short of one, the complete half orbits: each holds one aligned phase);
 * Jeffery's theory for a spheroid of aspect ratio r tumbling in the shear plane:
   :func:`jeffery_period` 2 pi (r + 1/r) (strain units), :func:`jeffery_fraction`
   2 atan(r tan 20 deg) / pi, :func:`jeffery_orbit` n1_z(strain) and omega_x / (gamma/2);
@@ -94,7 +95,8 @@ class PeriodEstimate:
     period: the period (units of x; NaN: none could be measured); sd: the standard deviation of
     the single-orbit periods (NaN with fewer than two); n_periods: the complete orbits between
     the first and last crossing of one direction (0 for a fallback); window: (x_a, x_b), the
-    complete orbits measured, or None; method: how it was measured, in words.
+    complete orbits measured, or with n_periods = 0 the complete half orbits, or None; method:
+    how it was measured, in words.
     """
 
     period: float
@@ -130,7 +132,7 @@ def measure_period(x, n1z, omega=None, hysteresis: float = 0.2) -> PeriodEstimat
             return PeriodEstimate(float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else float("nan"), int(n),
                                   window, f"mean spacing of same-direction n1_z zero crossings ({d.size} orbit(s))")
         half = np.diff(where)
-        return PeriodEstimate(float(2 * half.mean()), float("nan"), 0, None,
+        return PeriodEstimate(float(2 * half.mean()), float("nan"), 0, (float(where[0]), float(where[-1])),
                               f"twice the spacing of successive n1_z zero crossings ({half.size} half orbit(s))")
     if omega is not None:
         om = np.asarray(omega, dtype=float)
@@ -205,9 +207,11 @@ def analyse_run(table, rate: float, aspect_ratio: float, deg: float = ALIGN_DEG)
     g = table["t_s"].to_numpy(dtype=float) * rate
     n1z = table["n1_z"].to_numpy(dtype=float)
     est = measure_period(g, n1z, table["omega_x"].to_numpy(dtype=float))
-    window, label = est.window, "complete orbits measured"
+    window = est.window
     if window is None:
-        label = "whole record (no complete orbit measured)"
+        label = "whole record (no complete half orbit measured)"
+    else:
+        label = "complete orbits measured" if est.n_periods else "complete half orbits measured"
     strain = float(g[-1]) if g.size else 0.0
     return {
         "jeffery_period_strain": est.period, "period_sd_strain": est.sd, "period_method": est.method,

@@ -113,7 +113,7 @@ def _safe(name: str) -> str:
 
 def _main(argv) -> int:
     from engines.aggregates import random_quaternion, resolve_aggregate
-    from engines.cli import InputError, add_dataclass_options, dataclass_from_args, input_errors
+    from engines.cli import add_dataclass_options, dataclass_from_args, input_errors
     from engines.colloids import ColloidParams
     from engines.outputs import check_writable
 

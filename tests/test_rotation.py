@@ -33,6 +33,9 @@ def test_period_fallbacks_say_what_they_measured():
     x = np.linspace(0.0, 0.8 * T, 2000)              # one down and one up crossing of cos(2 pi x / T + 0.3)
     est = rot.measure_period(x, np.cos(2 * np.pi * x / T + 0.3))
     assert "twice the spacing" in est.method and est.period == pytest.approx(T, rel=1e-3)
+    assert est.n_periods == 0 and est.window[1] - est.window[0] == pytest.approx(T / 2, rel=1e-3)
+    # a half orbit holds one aligned phase: its fraction is the orbit's
+    assert rot.fraction_within(x, np.cos(2 * np.pi * x / T + 0.3), est.window) == pytest.approx(80 / 360, abs=1e-3)
     x = np.linspace(0.0, 0.45 * T, 2000)             # n1_z never crosses; omega_x has period T/2
     est = rot.measure_period(x, 0.5 + 0.4 * np.cos(2 * np.pi * x / T),
                              omega=np.cos(4 * np.pi * x / T + 0.2))
@@ -94,7 +97,7 @@ def test_summary_format(tmp_path):
 
 
 # --------------------------------------------------------------------------- the study (picks, start, tasks)
-from engines.aggregates import Aggregate, builtin_aggregate, place_aggregate, save_aggregate  # noqa: E402
+from engines.aggregates import builtin_aggregate, place_aggregate, save_aggregate  # noqa: E402
 from engines.aggregates.morphology import morphology  # noqa: E402
 from engines.config import RunConfig  # noqa: E402
 from engines.studies import rotation as study  # noqa: E402
@@ -147,7 +150,7 @@ def test_tasks_strain_and_reuse(tmp_path):
     r = study.equivalent_aspect_ratio(m.semi_axes)
     by_mode = {t.mode: t for t in tasks}
     assert by_mode["rigid"].strain == pytest.approx(3.0 * 1.15 * rot.jeffery_period(r), rel=1e-6)
-    assert by_mode["flexible"].strain == pytest.approx(1.0 * 1.15 * rot.jeffery_period(r), rel=1e-6)
+    assert by_mode["flexible"].strain == pytest.approx(0.6 * 1.15 * rot.jeffery_period(r), rel=1e-6)
     assert by_mode["rigid"].cfg.control.max_strain_step == 0.1 and by_mode["flexible"].cfg == cfg
     t = by_mode["rigid"]
     assert not study.done(t)
@@ -175,7 +178,7 @@ BAD_INPUTS = [
     ("rotation.py: --orbits not two numbers", ["yade_scripts/rotation.py", "--rod", "x.csv", "--round", "y.csv",
                                                "--orbits", "3"], "--orbits: give two numbers"),
     ("rotation.py: --jobs 0", ["yade_scripts/rotation.py", "--jobs", "0"], "--jobs must be >= 1"),
-    ("setup figure: bodies start in contact", ["-m", "postproc.setup_figure", "--i", "rod:6", "--j", "rod:6",
+    ("setup figure: bodies start in contact", ["-m", "postproc.setup_figure", "--x0", "0", "--y0", "0",
                                                "--upstream", "0.1", "--out", "{tmp}/f.png"],
      "the bodies start in contact or overlapping"),
 ]

@@ -7,7 +7,7 @@ From the library (summary.csv) the 12-sphere aggregate with S.A. nearest 3.3 ('r
 6-sphere one with S.A. nearest 1.5 ('round'); --rod FILE / --round FILE override the picks.  Each
 runs in simple shear as a rigid clump and as bonded free spheres (JKR + tangential springs) for
 the orbits of --scale (engines.studies.rotation.SCALES: full = 3 orbits in both modes, quick = 3
-rigid and 1 flexible, labelled), started with its longest axis in the shear plane 70 deg from the
+rigid and 0.6 flexible, i.e. one half orbit, labelled), started with its longest axis in the shear plane 70 deg from the
 flow.  Writes OUT/tables/<label>_<mode>.csv (time series, as shear_single.py), OUT/fig7_omega_x_<label>.png
 and OUT/fig8_n1_z_<label>.png (rigid and flexible overlaid, Jeffery's equivalent spheroid
 dashed), OUT/rotation_summary.json and .csv (per aggregate and mode: the period in strain units

@@ -6,7 +6,7 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
   round 6-sphere one (S.A. near 1.5); :func:`pick_aggregate` takes from a library's summary.csv
   the aggregate of that size whose S.A. is nearest (a file given by the user overrides it);
 * :class:`RotationScale`: how many Jeffery orbits each mode runs (``SCALES``: ``full`` three
-  orbits in both modes; ``quick`` three rigid, one flexible), with a margin on the equivalent
+  orbits in both modes; ``quick`` three rigid, 0.6 flexible: one half orbit), with a margin on the equivalent
   spheroid's period (the measured period may be longer);
 * :func:`start_quaternion`: the start orientation, longest axis n1 in the shear plane at
   ``tilt`` from the flow direction (towards the way it turns: the first flip comes at once, so
@@ -83,8 +83,9 @@ class RotationScale:
 SCALES = {
     "full": RotationScale("full", rigid_orbits=3.0, flexible_orbits=3.0),
     # the flexible runs cost about 9 s per unit strain on one core (bond springs bound the step):
-    # one orbit of each keeps `make rotation ROT_SCALE=quick` to a few minutes on 2 cores
-    "quick": RotationScale("quick", rigid_orbits=3.0, flexible_orbits=1.0),
+    # 0.6 orbit (one complete half orbit from the start at 70 deg) keeps `make rotation
+    # ROT_SCALE=quick` to a few minutes on 2 cores
+    "quick": RotationScale("quick", rigid_orbits=3.0, flexible_orbits=0.6),
 }
 
 
