@@ -130,7 +130,8 @@ def measure_period(x, n1z, omega=None, hysteresis: float = 0.2) -> PeriodEstimat
         d, window, n = _same_direction_periods(where, direction)
         if d.size:
             return PeriodEstimate(float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else float("nan"), int(n),
-                                  window, f"mean spacing of same-direction n1_z zero crossings ({d.size} orbit(s))")
+                                  window, f"mean spacing of same-direction n1_z zero crossings ({d.size} spacings, "
+                                  f"up and down pooled)")
         half = np.diff(where)
         return PeriodEstimate(float(2 * half.mean()), float("nan"), 0, (float(where[0]), float(where[-1])),
                               f"twice the spacing of successive n1_z zero crossings ({half.size} half orbit(s))")
