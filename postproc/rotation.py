@@ -276,8 +276,10 @@ def rotation_figures(agg: dict, tables: dict, rate: float, out_dir: str, meta: d
 # --------------------------------------------------------------------------- outputs
 def write_summary(out_dir: str, aggregates: Sequence[dict], scale: str, wall_s: float, meta: dict) -> str:
     """rotation_summary.json ({"aggregates": [...], "scale", "wall_s"}; the interface the report
-    builder reads) and rotation_summary.csv (SUMMARY_COLUMNS, one row per aggregate and mode), each
-    with a JSON sidecar of ``meta``.  Returns the JSON's path."""
+    builder reads: per aggregate label, file (as given or library folder + summary.csv's name),
+    n, sa, modes {mode: {jeffery_period_strain, frac_within_20deg, orbits, ...}}, figures (paths
+    relative to ``out_dir``); NaN as null) and rotation_summary.csv (SUMMARY_COLUMNS, one row per
+    aggregate and mode), each with a JSON sidecar of ``meta``.  Returns the JSON's path."""
     path = os.path.join(out_dir, "rotation_summary.json")
     payload = {"aggregates": list(aggregates), "scale": scale, "wall_s": float(wall_s)}
     atomic_write_text(path, json.dumps(_no_nan(payload), indent=2, default=json_default) + "\n")
