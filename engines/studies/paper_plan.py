@@ -1,0 +1,348 @@
+"""The plan of the paper's aggregate campaigns (issue 12 sections 4-5), chosen from a library.
+
+Pure and deterministic (no ``yade``, no randomness): the same library summary and
+:class:`PlanParams` give the same plan, row for row.
+
+* **Section 4, particle-cluster (Figs 5-6):** aggregates i of ``n_sizes`` sizes spanning the mass
+  ratio 1..``core_max`` (size 1 = the builtin ``monomer``: the monomer-monomer pair) chosen
+  geometrically (the available size nearest in log to each of ``geomspace(1, core_max, n_sizes)``,
+  no size twice), plus ``n_beyond`` sizes in (core_max, beyond_max] where the library has them;
+  ``per_size`` aggregates per size spread over its SA range (the aggregates at the evenly spaced
+  ranks of the size's SA order: the smallest and largest SA for two), each i against a monomer
+  j.  ``scatter_sizes`` (0: every size) limits the sizes that get ``per_size`` aggregates to
+  those with the widest SA range (the others get the median-SA one).
+* **Section 5, cluster-cluster (Fig 9):** central i = the ``rod-like`` aggregate of
+  ``rod_n`` spheres with SA nearest ``rod_sa`` (paper: 12, 3.3) and the ``round`` one of
+  ``round_n`` spheres with SA nearest ``round_sa`` (6, 1.5) (a library without that size: the
+  nearest size in log, with a note); against the same ``n_j`` aggregates j of sizes
+  ``j_sizes`` spanning SA (for each of ``linspace(min SA, max SA, n_j)`` the unused candidate of
+  nearest SA; ties: smaller n, then smaller id), the centrals themselves excluded.
+* **Estimator per pair** (:func:`choose_estimator`): the grid of ``grid_n`` x ``grid_n`` nodes x
+  ``reps`` orientations, or the adaptive estimator (``postproc.estimator``), whichever needs
+  fewer encounters for the grid's interval width, by the measured encounter ratios of
+  ``docs/paper_results.md`` (:data:`ADAPTIVE_RATIO`) and the adaptive design's pilot minimum.
+  Two monomers: about 0.28 of the grid's encounters (so the adaptive estimator at 20 x 20, the
+  grid at 6 x 6 where the pilot alone, 72, exceeds the grid's 36); aggregates: 1551-1561 of a
+  1600 budget and the target width reached in only 63-68 % of runs, i.e. never cheaper, so
+  aggregate pairs take the grid.  The rule and the numbers are recorded per pair.
+
+Outputs (:func:`write_plan`): ``plan.csv`` (:data:`PLAN_COLUMNS`, + sidecar with the parameters,
+the library's digest and the selection notes), ``grid_pairs.txt`` and ``adaptive_pairs.txt``
+(pair tables of ``yade_scripts/collision_map.py --table``: ``i j --pair-id ... --grid-n ...``;
+the adaptive rows carry ``--est-*`` options for ``yade_scripts/adaptive_map.py``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import shlex
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+import pandas as pd
+
+from postproc.estimator import EstimatorParams
+
+from .. import __version__
+from ..cli import InputError
+from ..outputs import atomic_write_text, file_sha256, write_frame, write_sidecar
+from .collision_map import default_pair_id
+
+__all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
+           "read_library", "choose_estimator", "select_particle_cluster", "select_centrals",
+           "select_cluster_cluster", "build_plan", "write_plan", "encounter_seconds"]
+
+SCALES = ("quick", "full")
+#: the columns a library summary must have (file relative to the library folder)
+LIBRARY_COLUMNS = ("file", "n", "r_out_m", "sa", "rg_m", "id")
+PLAN_COLUMNS = ("section", "pair_id", "i", "j", "n_i", "n_j", "mass_ratio", "sa_i", "sa_j", "role",
+                "estimator", "grid_n", "reps", "encounters", "encounters_grid", "encounters_adaptive",
+                "est_cpu_s", "rule", "scale")
+
+#: measured encounters of the adaptive estimator per grid encounter at the grid's interval width
+#: (docs/paper_results.md, synthetic maps): two monomers 111/400 and 103/400 (<= 0.28); aggregates
+#: 1551-1561 of a 1600 budget, target reached in 63-68 % of runs: not below 1
+ADAPTIVE_RATIO = {"orientation-free": 0.28, "aggregates": 1.0}
+
+
+@dataclass(frozen=True)
+class PlanParams:
+    """What the campaigns of sections 4-5 contain (module doc); :meth:`for_scale` gives the two scales.
+
+    scale: "quick" (coarse, labelled so in every output) or "full" (the paper's resolution).
+    grid_n, reps: grid nodes per side and orientations per node (monomer pairs: 1 orientation).
+    n_sizes: sizes of i in 1..core_max (section 4), size 1 (the monomer) included.
+    core_max: largest size of the paper's range (20).
+    n_beyond, beyond_max: further sizes in (core_max, beyond_max] where the library has them.
+    per_size: aggregates per size (morphology scatter); scatter_sizes: how many sizes get them (0: all).
+    rod_n, rod_sa, round_n, round_sa: the central aggregates of section 5 (paper: 12 / 3.3, 6 / 1.5).
+    n_j: aggregates j against each central; j_min, j_max: their size range.
+    target_half_width: the interval half-width an adaptive pair must reach (the grid's; None: its budget).
+    seed: orientation seed of every map.
+    """
+
+    scale: str = field(default="full", metadata={"choices": SCALES})
+    grid_n: int = 20
+    reps: int = 4
+    n_sizes: int = 10
+    core_max: int = 20
+    n_beyond: int = 4
+    beyond_max: int = 50
+    per_size: int = 2
+    scatter_sizes: int = 0
+    rod_n: int = 12
+    rod_sa: float = 3.3
+    round_n: int = 6
+    round_sa: float = 1.5
+    n_j: int = 8
+    j_min: int = 2
+    j_max: int = 20
+    target_half_width: Optional[float] = 0.057
+    seed: int = 0
+
+    @classmethod
+    def for_scale(cls, scale: str, **kw) -> "PlanParams":
+        """full: 20 x 20 x 4, 10 + 4 sizes x 2 aggregates, 8 j per central; quick: 6 x 6 x 2, 8 sizes
+        (2 aggregates at 2 of them), 5 j per central (about 20 pairs, 1400 encounters)."""
+        if scale not in SCALES:
+            raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
+        base = {} if scale == "full" else dict(grid_n=6, reps=2, n_sizes=8, n_beyond=0, scatter_sizes=2, n_j=5,
+                                              target_half_width=None)
+        base.update(kw)
+        return cls(scale=scale, **base)
+
+    def __post_init__(self) -> None:
+        def need(ok, what):
+            if not ok:
+                raise ValueError(f"PlanParams: {what}")
+        need(self.scale in SCALES, f"scale must be one of {SCALES}, got {self.scale!r}")
+        for name in ("grid_n", "reps", "n_sizes", "per_size", "n_j", "rod_n", "round_n", "j_min"):
+            need(int(getattr(self, name)) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        need(int(self.n_beyond) >= 0, f"n_beyond must be >= 0, got {self.n_beyond}")
+        need(self.core_max >= 2 and self.beyond_max >= self.core_max,
+             f"need 2 <= core_max <= beyond_max, got {self.core_max}, {self.beyond_max}")
+        need(self.j_max >= self.j_min, f"j_max ({self.j_max}) must be >= j_min ({self.j_min})")
+        need(int(self.scatter_sizes) >= 0, f"scatter_sizes must be >= 0 (0: all), got {self.scatter_sizes}")
+        for name in ("rod_sa", "round_sa"):
+            need(math.isfinite(getattr(self, name)) and getattr(self, name) >= 1, f"{name} must be >= 1")
+        need(self.target_half_width is None or (math.isfinite(self.target_half_width) and self.target_half_width > 0),
+             f"target_half_width must be > 0 or None, got {self.target_half_width}")
+        need(int(self.seed) >= 0, f"seed must be >= 0, got {self.seed}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# --------------------------------------------------------------------------- the library
+def read_library(folder: str) -> pd.DataFrame:
+    """The library's summary.csv (:data:`LIBRARY_COLUMNS`) with ``path`` = folder/file; InputError
+    for a missing summary, missing columns, bad values or a missing aggregate file."""
+    summary = os.path.join(folder, "summary.csv")
+    if not os.path.exists(summary):
+        raise InputError(f"no aggregate library at {folder!r} (no summary.csv): make aggregates AGG_OUT={folder}")
+    try:
+        lib = pd.read_csv(summary)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{summary}: cannot read it: {exc}") from None
+    missing = [c for c in LIBRARY_COLUMNS if c not in lib.columns]
+    if missing:
+        raise InputError(f"{summary}: missing columns {missing} (needs {list(LIBRARY_COLUMNS)})")
+    if lib.empty:
+        raise InputError(f"{summary}: no aggregates")
+    n = pd.to_numeric(lib["n"], errors="coerce")
+    sa = pd.to_numeric(lib["sa"], errors="coerce")
+    if n.isna().any() or (n < 1).any() or (n != n.round()).any():
+        raise InputError(f"{summary}: column n must hold whole numbers >= 1")
+    if sa.isna().any() or (sa < 1 - 1e-9).any():
+        raise InputError(f"{summary}: column sa must hold numbers >= 1 (eq 15)")
+    lib = lib.assign(n=n.astype(int), sa=sa.astype(float), path=[os.path.join(folder, str(f)) for f in lib["file"]])
+    absent = [p for p in lib["path"] if not os.path.exists(p)]
+    if absent:
+        raise InputError(f"{summary}: {len(absent)} aggregate file(s) missing, e.g. {absent[0]!r}")
+    return lib.sort_values(["n", "id"], kind="stable").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- estimator choice
+@dataclass(frozen=True)
+class EstimatorChoice:
+    """Which estimator a pair takes, the encounters each would need, and the rule in words."""
+
+    estimator: str
+    encounters_grid: int
+    encounters_adaptive: int
+    rule: str
+
+    @property
+    def encounters(self) -> int:
+        return self.encounters_grid if self.estimator == "grid" else self.encounters_adaptive
+
+
+def choose_estimator(n_i: int, n_j: int, grid_n: int, reps: int) -> EstimatorChoice:
+    """Grid or adaptive, whichever needs fewer encounters for the grid's width (module doc); a tie is the grid."""
+    free = n_i == 1 and n_j == 1
+    kind = "orientation-free" if free else "aggregates"
+    design = EstimatorParams.orientation_free() if free else EstimatorParams()
+    grid = int(grid_n) ** 2 * (1 if free else int(reps))
+    pilot = design.strata ** 2 * design.pilot
+    adaptive = max(pilot, int(math.ceil(ADAPTIVE_RATIO[kind] * grid)))
+    est = "adaptive" if adaptive < grid else "grid"
+    rule = (f"{kind}: adaptive needs max(pilot {pilot}, {ADAPTIVE_RATIO[kind]} x grid) = {adaptive} "
+            f"vs grid {grid}: {est}")
+    return EstimatorChoice(est, grid, adaptive, rule)
+
+
+def encounter_seconds(n_spheres) -> np.ndarray:
+    """CPU seconds of one encounter of n_i + n_j spheres (measured on the 2-core development box:
+    2 spheres 0.4 s, 13 spheres 1.1 s, 24 spheres 1.6 s; a budget, not a promise)."""
+    return 0.35 + 0.05 * np.asarray(n_spheres, float)
+
+
+# --------------------------------------------------------------------------- selection
+def _nearest_log(available: Sequence[int], targets, used=()) -> List[int]:
+    """For each target the available size nearest in log (ties: smaller), no size twice."""
+    chosen, pool = [], [int(a) for a in sorted(set(available)) if int(a) not in set(used)]
+    for t in targets:
+        if not pool:
+            break
+        best = min(pool, key=lambda a: (abs(math.log(a) - math.log(t)), a))
+        chosen.append(best)
+        pool.remove(best)
+    return sorted(chosen)
+
+
+def _spread_by_sa(rows: pd.DataFrame, k: int) -> pd.DataFrame:
+    """k aggregates of one size at evenly spaced ranks of their SA order (k = 1: the median)."""
+    s = rows.sort_values(["sa", "id"], kind="stable")
+    m = len(s)
+    if k >= m:
+        return s
+    idx = [(m - 1) // 2] if k == 1 else sorted(set(int(round(v)) for v in np.linspace(0, m - 1, k)))
+    return s.iloc[idx]
+
+
+def select_particle_cluster(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """Section 4's aggregates i (rows of the library; size 1 = a 'monomer' row), and notes."""
+    notes = []
+    sizes_core = [s for s in lib["n"].unique() if 2 <= s <= p.core_max]
+    core = _nearest_log([1] + sizes_core, np.geomspace(1, p.core_max, p.n_sizes))
+    if len(core) < p.n_sizes:
+        notes.append(f"section 4: the library has {len(core)} sizes in 1..{p.core_max}, fewer than {p.n_sizes}")
+    beyond_avail = [s for s in lib["n"].unique() if p.core_max < s <= p.beyond_max]
+    beyond = []
+    if p.n_beyond and beyond_avail:
+        lo = min(beyond_avail)
+        beyond = _nearest_log(beyond_avail, np.geomspace(lo, max(beyond_avail), p.n_beyond))
+    elif p.n_beyond:
+        notes.append(f"section 4: the library has no sizes in ({p.core_max}, {p.beyond_max}]")
+    sizes = [s for s in core + beyond if s > 1]
+    by_size = {s: lib[lib["n"] == s] for s in sizes}
+    ranges = sorted(sizes, key=lambda s: (-(by_size[s]["sa"].max() - by_size[s]["sa"].min()), s))
+    multi = [s for s in ranges if len(by_size[s]) > 1]
+    scatter = set(multi[:p.scatter_sizes] if p.scatter_sizes else multi)
+    parts = [_spread_by_sa(by_size[s], p.per_size if s in scatter else 1) for s in sizes]
+    short = [s for s in sizes if len(by_size[s]) < p.per_size and (s in scatter or not p.scatter_sizes)]
+    if short:
+        notes.append(f"section 4: sizes with fewer than {p.per_size} aggregates in the library: {short}")
+    out = pd.concat(parts) if parts else lib.iloc[:0]
+    if 1 in core:
+        mono = pd.DataFrame([{"file": "monomer", "n": 1, "sa": 1.0, "id": -1, "path": "monomer"}])
+        out = pd.concat([mono, out], ignore_index=True)
+    return out.reset_index(drop=True), notes
+
+
+def select_centrals(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """Section 5's central aggregates (rows with ``role`` rod-like / round), and notes."""
+    rows, notes = [], []
+    for role, n, sa in (("rod-like", p.rod_n, p.rod_sa), ("round", p.round_n, p.round_sa)):
+        sizes = [s for s in lib["n"].unique() if s >= 2]
+        if not sizes:
+            raise InputError("the library has no aggregate of 2 or more spheres")
+        size = _nearest_log(sizes, [n])[0]
+        if size != n:
+            notes.append(f"section 5: no {n}-sphere aggregate in the library; the {role} central has {size}")
+        cand = lib[lib["n"] == size].assign(dsa=lambda d: (d["sa"] - sa).abs())
+        best = cand.sort_values(["dsa", "id"], kind="stable").iloc[0]
+        rows.append(dict(best.drop("dsa"), role=role))
+    out = pd.DataFrame(rows)
+    if out["path"].nunique() < len(out):
+        raise InputError("section 5: the rod-like and the round central are the same aggregate (library too small)")
+    return out, notes
+
+
+def select_cluster_cluster(lib: pd.DataFrame, centrals: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """Section 5's aggregates j (the same for every central), spanning SA (module doc), and notes."""
+    cand = lib[(lib["n"] >= p.j_min) & (lib["n"] <= p.j_max) & ~lib["path"].isin(set(centrals["path"]))]
+    notes = []
+    if len(cand) < p.n_j:
+        notes.append(f"section 5: only {len(cand)} candidate aggregates j of {p.j_min}..{p.j_max} spheres "
+                     f"(asked for {p.n_j})")
+    if cand.empty:
+        return cand, notes
+    targets = np.linspace(cand["sa"].min(), cand["sa"].max(), min(p.n_j, len(cand)))
+    left, picked = cand.copy(), []
+    for t in targets:
+        k = left.assign(d=(left["sa"] - t).abs()).sort_values(["d", "n", "id"], kind="stable").index[0]
+        picked.append(left.loc[k])
+        left = left.drop(index=k)
+    return pd.DataFrame(picked).sort_values(["sa", "n", "id"], kind="stable").reset_index(drop=True), notes
+
+
+def _pair(section: str, ri, rj, p: PlanParams, role: str) -> dict:
+    c = choose_estimator(int(ri["n"]), int(rj["n"]), p.grid_n, p.reps)
+    reps = 1 if int(ri["n"]) == 1 and int(rj["n"]) == 1 else p.reps
+    n_sph = int(ri["n"]) + int(rj["n"])
+    return {"section": section, "pair_id": default_pair_id(str(ri["path"]), str(rj["path"])),
+            "i": str(ri["path"]), "j": str(rj["path"]), "n_i": int(ri["n"]), "n_j": int(rj["n"]),
+            "mass_ratio": int(ri["n"]) / int(rj["n"]), "sa_i": float(ri["sa"]), "sa_j": float(rj["sa"]),
+            "role": role, "estimator": c.estimator, "grid_n": p.grid_n, "reps": reps, "encounters": c.encounters,
+            "encounters_grid": c.encounters_grid, "encounters_adaptive": c.encounters_adaptive,
+            "est_cpu_s": float(c.encounters * encounter_seconds(n_sph)), "rule": c.rule, "scale": p.scale}
+
+
+def build_plan(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """The plan (:data:`PLAN_COLUMNS`, one row per pair: section 4 then 5) and the selection notes."""
+    monomer = {"path": "monomer", "n": 1, "sa": 1.0}
+    pc, n1 = select_particle_cluster(lib, p)
+    cen, n2 = select_centrals(lib, p)
+    js, n3 = select_cluster_cluster(lib, cen, p)
+    rows = [_pair("particle-cluster", r, monomer, p, "") for _, r in pc.iterrows()]
+    for _, c in cen.iterrows():
+        rows += [_pair("cluster-cluster", c, r, p, c["role"]) for _, r in js.iterrows()]
+    plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
+    if plan["pair_id"].duplicated().any():
+        raise InputError(f"the plan repeats pair ids {sorted(set(plan['pair_id'][plan['pair_id'].duplicated()]))}")
+    return plan, n1 + n2 + n3
+
+
+def _table_line(row, p: PlanParams) -> str:
+    opts = ["--pair-id", row["pair_id"]]
+    if row["estimator"] == "grid":
+        opts += ["--grid-n", str(row["grid_n"]), "--reps", str(row["reps"]), "--seed", str(p.seed)]
+    else:
+        opts += ["--est-max-encounters", str(row["encounters_grid"]), "--est-seed", str(p.seed)]
+        if p.target_half_width is not None:
+            opts += ["--est-target-half-width", repr(p.target_half_width)]
+    return " ".join(shlex.quote(str(t)) for t in [row["i"], row["j"]] + opts)
+
+
+def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, notes: Sequence[str] = ()) -> dict:
+    """plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt in out_dir; returns their paths."""
+    os.makedirs(out_dir, exist_ok=True)
+    paths = {"plan": os.path.join(out_dir, "plan.csv"), "grid": os.path.join(out_dir, "grid_pairs.txt"),
+             "adaptive": os.path.join(out_dir, "adaptive_pairs.txt")}
+    write_frame(paths["plan"], plan[list(PLAN_COLUMNS)])
+    for est in ("grid", "adaptive"):
+        lines = ["i j options"] + [_table_line(r, p) for _, r in plan[plan["estimator"] == est].iterrows()]
+        atomic_write_text(paths[est], "\n".join(lines) + "\n")
+    summary = os.path.join(library, "summary.csv")
+    side = {"what": "plan of the particle-cluster (sec 4) and cluster-cluster (sec 5) campaigns (issue 12), "
+                    "engines/studies/paper_plan.py", "version": __version__, "params": p.to_dict(),
+            "library": library, "library_summary_sha256": file_sha256(summary) if os.path.exists(summary) else None,
+            "n_pairs": int(len(plan)), "pairs_by_section": plan["section"].value_counts().to_dict(),
+            "pairs_by_estimator": plan["estimator"].value_counts().to_dict(),
+            "encounters": int(plan["encounters"].sum()), "est_cpu_s": float(plan["est_cpu_s"].sum()),
+            "adaptive_ratio": ADAPTIVE_RATIO, "notes": list(notes), "tables": paths}
+    write_sidecar(paths["plan"], side)
+    return paths
