@@ -8,16 +8,69 @@
 #        one row per collision map (grid or adaptive), + .json sidecar, and the fitted correlation
 #        <stem>.correlation.json (+ .json), or a plain statement why none could be fitted
 #        (CSV default: $(OUT)/campaign/*.csv, as make efficiency)
-.PHONY: adaptive-map alpha-table
+#   make paper [SCALE=quick|full] [PAPER_OUT=$(OUT)/paper] [PAPER_LIB=data/aggregates] [JOBS=K] [EXECUTOR=mpi]
+#        sections 1-8 of issue 12: the demo map (Figs 3-4; SCALE=quick: a 10 x 10 grid), the rotation runs
+#        (Figs 7-8) and the set-up picture (Fig 2) where this checkout has those targets, the plan of the
+#        particle-cluster and cluster-cluster campaigns from the library (paper-plan), the campaigns
+#        (paper-campaigns: grid pairs by collision_map.py --table, adaptive pairs by adaptive_map.py;
+#        resumable: run it again after a kill), the alpha table + correlation, the population balance,
+#        and PAPER_OUT/report.md (postproc/paper.py); the runs in PAPER_OUT/$(SCALE)/.  SCALE=quick (default): 6 x 6 x 2 grids and
+#        about 20 pairs, labelled quick everywhere; SCALE=full: 20 x 20 x 4, about 40 pairs.
+#        PAPER_ARGS: run options for every encounter (e.g. "--colloid-vdw-cutoff 3e-8");
+#        PLAN_ARGS: options of yade_scripts/paper_plan.py (e.g. "--n-j 8 --grid-n 8").
+#   make paper-plan / paper-campaigns: the steps alone (same variables)
+.PHONY: adaptive-map alpha-table paper paper-plan paper-campaigns
 
 ADAPTIVE_SCRIPT := yade_scripts/adaptive_map.py
+ADAPTIVE_CMD     = $(subst $(CAMPAIGN_SCRIPT),$(ADAPTIVE_SCRIPT),$(CAMPAIGN_CMD))
 ALPHA_TABLE     ?= $(OUT)/paper/alpha_table.csv
+SCALE           ?= quick
+PAPER_OUT       ?= $(OUT)/paper
+PAPER_LIB       ?= data/aggregates
+# the runs of each scale in their own folder (a map rerun at another resolution would be refused as
+# 'different parameters'); report.md, figures/, alpha_table.csv at PAPER_OUT
+PAPER_WORK       = $(PAPER_OUT)/$(SCALE)
+PAPER_PLAN       = $(PAPER_WORK)/plan
+PAPER_DEMO_GRID  = $(if $(filter quick,$(SCALE)),10,20)
+# a target another part of issue 12 provides (make rotation, make setup-figure): run it where it exists
+has_target = grep -qs '^$(1):' $(MAKEFILE_LIST)
 
 adaptive-map: setup
 	@if [ -z "$(I)" ] || [ -z "$(J)" ]; then \
 	  echo "usage: make adaptive-map I=<aggregate i> J=<aggregate j> [JOBS=K] [EXECUTOR=local|mpi|serial] [ARGS=...]" >&2; \
 	  echo "       aggregates: monomer, doublet, rod:N, tetrahedron, or an aggregate CSV file" >&2; exit 2; fi
-	$(subst $(CAMPAIGN_SCRIPT),$(ADAPTIVE_SCRIPT),$(CAMPAIGN_CMD)) --i '$(I)' --j '$(J)' --out-dir $(OUT)/adaptive $(ARGS)
+	$(ADAPTIVE_CMD) --i '$(I)' --j '$(J)' --out-dir $(OUT)/adaptive $(ARGS)
 
 alpha-table: setup
 	$(RUN) -m postproc.alpha_table $(CSV) --out $(ALPHA_TABLE)
+
+paper-plan: setup
+	@mkdir -p $(PAPER_PLAN)
+	$(RUN) yade_scripts/paper_plan.py --library $(PAPER_LIB) --out-dir $(PAPER_PLAN) --scale $(SCALE) --jobs $(JOBS) $(PLAN_ARGS)
+
+# collision_map.py exit status 3 (some encounter ended in 'error': the CSV is written, the table
+# counts them) does not stop the paper
+paper-campaigns: paper-plan
+	@if [ $$(wc -l < $(PAPER_PLAN)/grid_pairs.txt) -gt 1 ]; then \
+	  echo "$(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS)"; \
+	  $(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS) \
+	    || [ $$? -eq 3 ] || exit $$?; fi
+	@tail -n +2 $(PAPER_PLAN)/adaptive_pairs.txt | while IFS= read -r line; do \
+	  echo "$(ADAPTIVE_CMD) $$line --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
+	  eval "$(ADAPTIVE_CMD) $$line --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
+
+paper: setup
+	@mkdir -p $(PAPER_OUT)
+	@date +%s > $(PAPER_OUT)/started_at
+	$(MAKE) --no-print-directory demo DEMO_DIR=$(PAPER_WORK)/demo GRID_N=$(PAPER_DEMO_GRID)
+	@if $(call has_target,rotation); then \
+	  $(MAKE) --no-print-directory rotation ROT_LIB=$(PAPER_LIB) ROT_OUT=$(PAPER_WORK)/rotation ROT_SCALE=$(SCALE); \
+	else echo "make paper: no 'rotation' target in this checkout: Figs 7-8 not run"; fi
+	$(MAKE) --no-print-directory paper-campaigns
+	@if $(call has_target,setup-figure); then \
+	  $(MAKE) --no-print-directory setup-figure I="$$(cut -d' ' -f1 $(PAPER_PLAN)/setup_pair.txt)" \
+	    J="$$(cut -d' ' -f2 $(PAPER_PLAN)/setup_pair.txt)" SETUP_OUT=$(PAPER_WORK)/setup; \
+	else echo "make paper: no 'setup-figure' target in this checkout: Fig 2 not run"; fi
+	$(RUN) -m postproc.alpha_table $$(cat $(PAPER_PLAN)/maps.txt) --out $(PAPER_OUT)/alpha_table.csv
+	$(RUN) -m postproc.paper --out $(PAPER_OUT) --work $(PAPER_WORK) --scale $(SCALE) --library $(PAPER_LIB) \
+	  --started $$(cat $(PAPER_OUT)/started_at)

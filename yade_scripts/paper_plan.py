@@ -7,7 +7,9 @@ cluster-cluster pairs (sec 5, Fig 9), each with the estimator that is cheaper fo
 defaults of every other option (quick: 6 x 6 x 2 grids, fewer pairs; full: the paper's 20 x 20 x 4);
 the others change single parameters of it.  Selection rules and the estimator rule:
 engines/studies/paper_plan.py.  Output folder: plan.csv (+ .json sidecar), grid_pairs.txt (the pair
-table of collision_map.py --table) and adaptive_pairs.txt (one adaptive_map.py pair per line).
+table of collision_map.py --table), adaptive_pairs.txt (one adaptive_map.py pair per line), maps.txt
+(the map CSVs the campaigns write: MAPS_ROOT/campaign/ or MAPS_ROOT/adaptive/<pair_id>.csv) and
+setup_pair.txt (the pair of the set-up picture).
 Deterministic: the same library and options give the same plan.
 Exit status: 0 done, 2 bad input (one line on stderr).
 """
@@ -34,6 +36,8 @@ def build_parser(scale: str = "full") -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--library", default="data/aggregates", help="aggregate library folder (summary.csv)")
     p.add_argument("--out-dir", required=True, help="output folder of the plan")
+    p.add_argument("--maps-root", default=None,
+                   help="folder whose campaign/ and adaptive/ hold the maps (default: --out-dir's parent)")
     p.add_argument("--jobs", type=int, default=2, help="cores the campaigns will use (for the time estimate)")
     add_dataclass_options(p, pp.PlanParams, group=p.add_argument_group("plan (engines.studies.paper_plan.PlanParams)"),
                           defaults=pp.PlanParams.for_scale(scale).to_dict())
@@ -50,7 +54,7 @@ def _main(argv) -> int:
     lib = pp.read_library(args.library)
     check_writable(args.out_dir, "--out-dir", folder=True)
     plan, notes = pp.build_plan(lib, params)
-    paths = pp.write_plan(args.out_dir, plan, params, args.library, notes)
+    paths = pp.write_plan(args.out_dir, plan, params, args.library, notes, args.maps_root)
     by = plan["estimator"].value_counts().to_dict()
     print(f"plan ({params.scale}): {len(plan)} pairs ({', '.join(f'{k} {v}' for k, v in sorted(by.items()))}), "
           f"{int(plan['encounters'].sum())} encounters, about {plan['est_cpu_s'].sum() / args.jobs / 60:.0f} min "

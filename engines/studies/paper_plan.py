@@ -52,7 +52,7 @@ from .collision_map import default_pair_id
 
 __all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
            "read_library", "choose_estimator", "select_particle_cluster", "select_centrals",
-           "select_cluster_cluster", "build_plan", "write_plan", "encounter_seconds"]
+           "select_cluster_cluster", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds"]
 
 SCALES = ("quick", "full")
 #: the columns a library summary must have (file relative to the library folder)
@@ -327,15 +327,33 @@ def _table_line(row, p: PlanParams) -> str:
     return " ".join(shlex.quote(str(t)) for t in [row["i"], row["j"]] + opts)
 
 
-def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, notes: Sequence[str] = ()) -> dict:
-    """plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt in out_dir; returns their paths."""
+#: the folder (below the maps root) each estimator's CSVs go to
+MAP_DIRS = {"grid": "campaign", "adaptive": "adaptive"}
+
+
+def map_csv(maps_root: str, row) -> str:
+    """Where a plan row's collision map goes: MAPS_ROOT/campaign/<pair_id>.csv (grid) or .../adaptive/."""
+    return os.path.join(maps_root, MAP_DIRS[row["estimator"]], row["pair_id"] + ".csv")
+
+
+def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, notes: Sequence[str] = (),
+               maps_root: Optional[str] = None) -> dict:
+    """In out_dir: plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt (pair tables), maps.txt (the
+    map CSVs the campaigns write below maps_root, default out_dir's parent, one per line) and
+    setup_pair.txt ("i j" of the first cluster-cluster pair, for the set-up picture); returns the paths."""
     os.makedirs(out_dir, exist_ok=True)
-    paths = {"plan": os.path.join(out_dir, "plan.csv"), "grid": os.path.join(out_dir, "grid_pairs.txt"),
-             "adaptive": os.path.join(out_dir, "adaptive_pairs.txt")}
+    maps_root = maps_root if maps_root is not None else os.path.dirname(os.path.abspath(out_dir))
+    paths = {k: os.path.join(out_dir, f) for k, f in (("plan", "plan.csv"), ("grid", "grid_pairs.txt"),
+                                                      ("adaptive", "adaptive_pairs.txt"), ("maps", "maps.txt"),
+                                                      ("setup", "setup_pair.txt"))}
     write_frame(paths["plan"], plan[list(PLAN_COLUMNS)])
     for est in ("grid", "adaptive"):
         lines = ["i j options"] + [_table_line(r, p) for _, r in plan[plan["estimator"] == est].iterrows()]
         atomic_write_text(paths[est], "\n".join(lines) + "\n")
+    atomic_write_text(paths["maps"], "".join(map_csv(maps_root, r) + "\n" for _, r in plan.iterrows()))
+    cc = plan[plan["section"] == "cluster-cluster"]
+    first = cc.iloc[0] if len(cc) else (plan.iloc[-1] if len(plan) else None)
+    atomic_write_text(paths["setup"], "" if first is None else f"{shlex.quote(first['i'])} {shlex.quote(first['j'])}\n")
     summary = os.path.join(library, "summary.csv")
     side = {"what": "plan of the particle-cluster (sec 4) and cluster-cluster (sec 5) campaigns (issue 12), "
                     "engines/studies/paper_plan.py", "version": __version__, "params": p.to_dict(),
@@ -343,6 +361,6 @@ def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, no
             "n_pairs": int(len(plan)), "pairs_by_section": plan["section"].value_counts().to_dict(),
             "pairs_by_estimator": plan["estimator"].value_counts().to_dict(),
             "encounters": int(plan["encounters"].sum()), "est_cpu_s": float(plan["est_cpu_s"].sum()),
-            "adaptive_ratio": ADAPTIVE_RATIO, "notes": list(notes), "tables": paths}
+            "adaptive_ratio": ADAPTIVE_RATIO, "maps_root": maps_root, "notes": list(notes), "files": paths}
     write_sidecar(paths["plan"], side)
     return paths

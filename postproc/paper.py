@@ -1,0 +1,475 @@
+"""``out/paper/report.md``: the paper's results beside ours, from what ``make paper`` ran (issue 12 sec 8).
+
+Reads (every input optional: a section that did not run is reported as "not run", never an error):
+
+* the demo (``DEMO/monomer__monomer.csv``, ``DEMO/figures/``): Figs 3-4, the monomer alpha and the
+  Fig 4b fit of x0 = 0 runs (``*_deflection.csv.json``);
+* the rotation runs (``rotation_summary.json`` of ``make rotation``): Figs 7-8, Jeffery periods and
+  the fraction of the orbit within 20 degrees of the flow;
+* the set-up picture (PNGs of ``make setup-figure``): Fig 2;
+* the campaign plan (``plan/plan.csv``), the alpha table (``alpha_table.csv`` of
+  ``postproc.alpha_table``) and the collision-map CSVs: Figs 5, 6, 9 (``postproc.paper_figures``),
+  the correlation, the measured cost per pair;
+* the library (``summary.csv``): the R_out(n) law of the population balance (``postproc.pbe``:
+  mean size against gamma t with alpha = 1 and with alpha from the correlation, or from the
+  particle-cluster alphas when no correlation could be fitted).
+
+Claims (``postproc.report.Claim``): the deflection exponent (paper y0^-2.7), alpha falling with
+the mass ratio (Fig 5), the deflection growing with it (Fig 6), elongated aggregates aligned with
+the flow for longer (Figs 7-8), alpha falling with SA_j (Fig 9, per central) and with the
+anisotropy of i (rod-like vs round central), and the correlation's signs.  Where the numbers
+disagree, the claim carries the reason we can give from the data (the fit window and local slope,
+the scale, the library's realisation).
+
+Command line (``make paper`` runs it last)::
+
+    python3 -m postproc.paper --out out/paper --scale quick --library data/aggregates [--started EPOCH]
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence
+
+import numpy as np
+import pandas as pd
+
+from engines.aggregates.montecarlo import number_density
+from engines.outputs import write_sidecar
+
+from . import alpha_table as at
+from . import efficiency as eff
+from . import paper_figures as pf
+from . import pbe
+from .report import Claim, Figure, Table, build_report, verdict
+
+__all__ = ["PaperInputs", "collect", "fit_for_report", "pbe_alpha", "pbe_figure", "claims", "write_report", "main"]
+
+PAPER_EXPONENT = -2.7
+PBE_VOLUME_FRACTION = 1e-4     # the paper's suspension (sec 2.2)
+
+
+@dataclass(frozen=True)
+class PaperInputs:
+    """Where ``make paper`` put everything (defaults below ``out``); see the module doc."""
+
+    out: str
+    work: Optional[str] = None
+    scale: str = "quick"
+    library: str = "data/aggregates"
+    demo_dir: Optional[str] = None
+    rotation: Optional[str] = None
+    setup_dir: Optional[str] = None
+    plan: Optional[str] = None
+    alpha_table: Optional[str] = None
+    started: Optional[float] = None
+    pbe_k: int = 20
+
+    def path(self, name: str, default: str, top: bool = False) -> str:
+        """An input's path: as given, else ``default`` below the work folder (``top``: below out)."""
+        v = getattr(self, name)
+        return v if v else os.path.join(self.out if top or not self.work else self.work, default)
+
+
+@dataclass
+class Collected:
+    """What was found: figures, tables, claims' numbers, the status of each section."""
+
+    figures: List[Figure] = field(default_factory=list)
+    tables: List[Table] = field(default_factory=list)
+    status: List[dict] = field(default_factory=list)
+    numbers: dict = field(default_factory=dict)
+
+    def section(self, name: str, ran: bool, what: str) -> None:
+        self.status.append({"section": name, "status": "ran" if ran else "not run", "outputs / why": what})
+
+
+# --------------------------------------------------------------------------- the sections
+def _demo(inp: PaperInputs, c: Collected) -> None:
+    d = inp.path("demo_dir", "demo")
+    csv = os.path.join(d, "monomer__monomer.csv")
+    if not os.path.exists(csv):
+        c.section("1 demo (Figs 3-4)", False, f"no {csv}")
+        return
+    r = eff.collision_efficiency(eff.load_campaign(csv))
+    c.numbers["mono"] = {"alpha": r.alpha, "low": r.ci_low, "high": r.ci_high, "grid_n": r.grid_n,
+                         "interval": r.interval}
+    for suffix, cap in (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
+                        ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
+                        ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and "
+                                       "local slope")):
+        png = os.path.join(d, "figures", f"monomer__monomer_{suffix}.png")
+        if os.path.exists(png):
+            c.figures.append(Figure(png, cap))
+    side = os.path.join(d, "figures", "monomer__monomer_deflection.csv.json")
+    if os.path.exists(side):
+        with open(side) as fh:
+            d = json.load(fh)
+        c.numbers["fig4b"] = d.get("params", d)      # postproc.figures.write_table nests them under params
+    c.section("1 demo (Figs 3-4)", True, f"{csv}: alpha = {r.alpha:.4f} [{r.ci_low:.4f}, {r.ci_high:.4f}] "
+                                         f"({r.grid_n} x {r.grid_n} grid)")
+
+
+def _rotation(inp: PaperInputs, c: Collected) -> None:
+    path = inp.path("rotation", os.path.join("rotation", "rotation_summary.json"))
+    if not os.path.exists(path):
+        c.section("3 rotation (Figs 7-8)", False, f"no {path} (make rotation)")
+        return
+    with open(path) as fh:
+        rot = json.load(fh)
+    rows = []
+    for a in rot.get("aggregates", []):
+        for mode, m in sorted((a.get("modes") or {}).items()):
+            rows.append({"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"), "mode": mode,
+                         "Jeffery period (strain)": m.get("jeffery_period_strain"),
+                         "fraction within 20 deg of the flow": m.get("frac_within_20deg"), "orbits": m.get("orbits")})
+        for f in a.get("figures", []):
+            png = f if os.path.isabs(f) else os.path.join(os.path.dirname(path), f)
+            c.figures.append(Figure(png, f"Figs 7-8: {a.get('label')} aggregate ({a.get('n')} spheres, "
+                                         f"S.A. {a.get('sa')}): omega_x/(gamma/2) and n1_z over the orbits"))
+    c.tables.append(Table("Rotation in shear (Figs 7-8)", pd.DataFrame(rows),
+                          note=f"From {path} (scale {rot.get('scale')}, wall {rot.get('wall_s')} s)."))
+    c.numbers["rotation"] = rot
+    c.section("3 rotation (Figs 7-8)", True, path)
+
+
+def _setup(inp: PaperInputs, c: Collected) -> None:
+    d = inp.path("setup_dir", "setup")
+    pngs = sorted(glob.glob(os.path.join(d, "*.png")))
+    for p in pngs:
+        c.figures.insert(0, Figure(p, "Fig 2: the encounter set-up of a pair (start plane, grid, aggregates)"))
+    c.section("8 set-up picture (Fig 2)", bool(pngs), ", ".join(pngs) if pngs else f"no PNG in {d} (make setup-figure)")
+
+
+def fit_for_report(table: pd.DataFrame):
+    """The correlation of the whole table, or, when a pair's alpha is 0 or 1 (the logit cannot take
+    it), of the pairs with 0 < alpha < 1; returns (Correlation or None, note)."""
+    try:
+        return at.fit_correlation(table), "fitted on every pair"
+    except ValueError as exc:
+        first = str(exc)
+    inside = table[(table["alpha"] > 0) & (table["alpha"] < 1)]
+    out = sorted(set(table["pair_id"]) - set(inside["pair_id"]))
+    if not out:
+        return None, f"no correlation: {first}"
+    try:
+        return at.fit_correlation(inside), (f"fitted on the {len(inside)} pairs with 0 < alpha < 1; it does not "
+                                            f"hold for the {len(out)} pairs left out (alpha 0 or 1): {', '.join(out)}")
+    except ValueError as exc:
+        return None, f"no correlation: {first}; on the pairs with 0 < alpha < 1 either: {exc}"
+
+
+def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
+    plan_path = inp.path("plan", os.path.join("plan", "plan.csv"))
+    table_path = inp.path("alpha_table", "alpha_table.csv", top=True)
+    plan = pd.read_csv(plan_path) if os.path.exists(plan_path) else None
+    if plan is None or not os.path.exists(table_path):
+        c.section("4-5 campaigns (Figs 5, 6, 9)", False, f"no {plan_path} or {table_path}")
+        return None
+    table = at.read_table(table_path)
+    missing = sorted(set(plan["pair_id"]) - set(table["pair_id"]))
+    c.section("4-5 campaigns (Figs 5, 6, 9)", True,
+              f"{len(table)} pairs in {table_path}" + (f"; planned but absent: {', '.join(missing)}" if missing else ""))
+    fig_dir = os.path.join(inp.out, "figures")
+    meta = {"alpha_table": table_path, "plan": plan_path}
+    pc = pf.particle_cluster_data(table, plan)
+    o5 = pf.fig5(pc, os.path.join(fig_dir, "fig5_alpha_vs_mass_ratio.png"), inp.scale, meta)
+    defl = pf.deflection_data(table[table["pair_id"].isin(set(pc["pair_id"]))]["source_csv"])
+    o6 = pf.fig6(defl, os.path.join(fig_dir, "fig6_deflection_vs_mass_ratio.png"), inp.scale, meta)
+    cc = pf.cluster_cluster_data(table, plan)
+    o9 = pf.fig9(cc, os.path.join(fig_dir, "fig9_alpha_vs_sa_j.png"), inp.scale, meta)
+    c.figures += [Figure(o5.png, "Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass ratio, 95 % "
+                                 "intervals, colour S.A._i (morphology scatter), weighted trend in ln(mass ratio)"),
+                  Figure(o6.png, "Fig 6: mean ± SD of the monomer's max(y) - y0 (units of a) over missed "
+                                 "encounters against the mass ratio"),
+                  Figure(o9.png, "Fig 9: alpha against S.A._j for the rod-like and the round central aggregate, "
+                                 "95 % intervals")]
+    c.numbers.update(fig5=o5.params["trend"], fig6=o6.params["trend"], fig9=o9.params["trends"],
+                     anisotropy=o9.params["anisotropy"])
+    cols = ["pair_id", "n_i", "n_j", "mass_ratio", "sa_i", "sa_j", "alpha", "alpha_lo", "alpha_hi", "encounters",
+            "estimator"]
+    c.tables.append(Table("alpha table", table[cols],
+                          note=f"Every column (files, R_out, brackets, model hash): `{table_path}` (+ .json)."))
+    cost = _cost(table, plan)
+    c.tables.append(Table("Plan and measured cost per pair", cost,
+                          note="estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum "
+                               "of the encounters' wall times (one core each)."))
+    c.numbers["cost"] = cost
+    corr, note = fit_for_report(table)
+    c.numbers["correlation"] = (corr, note)
+    if corr is not None:
+        path = os.path.join(inp.out, "correlation.json")
+        corr.write(path)
+        write_sidecar(path, {"what": "the correlation of the report (postproc.paper.fit_for_report)", "note": note,
+                             "table": table_path})
+        rows = [{"term": t, "coefficient": b, "std error": s}
+                for t, b, s in zip(("intercept",) + tuple(corr.terms), corr.coef, corr.stderr)]
+        lq, sa = corr.ranges["ln_q"], corr.ranges["sa"]
+        c.tables.append(Table("Correlation logit alpha = b0 + b1 ln q + b2 (s_i + s_j) + b3 s_i s_j", pd.DataFrame(rows),
+                              note=f"{note}. Fitted on mass ratio {math.exp(lq[0]):.3g}..{math.exp(lq[1]):.3g}, "
+                                   f"S.A. {sa[0]:.3g}..{sa[1]:.3g} ({corr.n_pairs} pairs, chi2/dof "
+                                   f"{corr.chi2_dof:.3g}, rms residual {corr.rms_residual:.3g}); it does not hold "
+                                   f"outside that box. {' '.join(corr.notes)} File: `{path}`."))
+    else:
+        c.tables.append(Table("Correlation", pd.DataFrame([{"correlation": note}])))
+    c.numbers["tables"] = (table, plan)
+    return table
+
+
+def _cost(table: pd.DataFrame, plan: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for _, r in table.iterrows():
+        df = pd.read_csv(r["source_csv"], usecols=["wall_s"])
+        cpu = float(df["wall_s"].sum())
+        rows.append({"pair_id": r["pair_id"], "encounters": int(len(df)), "cpu_s": cpu,
+                     "s_per_encounter": cpu / max(len(df), 1)})
+    cost = pd.DataFrame(rows, columns=["pair_id", "encounters", "cpu_s", "s_per_encounter"])
+    keep = plan[["pair_id", "section", "estimator", "rule", "est_cpu_s"]]
+    return keep.merge(cost, on="pair_id", how="left")
+
+
+# --------------------------------------------------------------------------- population balance
+def pbe_alpha(lib: pd.DataFrame, K: int, corr=None, pc: Optional[pd.DataFrame] = None):
+    """alpha_ij for sizes 1..K: the correlation at the library's mean S.A. per size (clipped into the
+    fitted box: constant beyond it), else alpha_{max/min, 1} interpolated in ln(mass ratio) from the
+    particle-cluster pairs (constant beyond their range); returns (callable or None, how)."""
+    sa_by_n = lib.groupby("n")["sa"].mean()
+    sizes = np.arange(1, K + 1)
+    sa = np.interp(sizes, np.r_[1, sa_by_n.index.to_numpy(float)], np.r_[1.0, sa_by_n.to_numpy(float)])
+    if corr is not None:
+        lq, (s_lo, s_hi) = corr.ranges["ln_q"], corr.ranges["sa"]
+
+        def f(i, j):
+            q = np.exp(np.clip(np.abs(np.log(i / j)), lq[0], lq[1]))
+            return corr.predict(q, np.clip(sa[i - 1], s_lo, s_hi), np.clip(sa[j - 1], s_lo, s_hi))
+        return f, "the correlation at the library's mean S.A. per size (clipped to the fitted box)"
+    if pc is not None and len(pc) >= 2:
+        g = pc.groupby("mass_ratio")["alpha"].mean()
+        x, y = np.log(g.index.to_numpy(float)), g.to_numpy(float)
+
+        def h(i, j):
+            return np.interp(np.abs(np.log(i / j)), x, y)
+        return h, "alpha_{i,1} of the particle-cluster pairs interpolated in ln(mass ratio) (no correlation)"
+    return None, "no alpha data"
+
+
+def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) -> None:
+    summary = os.path.join(inp.library, "summary.csv")
+    if not os.path.exists(summary):
+        c.section("7 population balance", False, f"no {summary}")
+        return
+    lib = pd.read_csv(summary)
+    radius, gamma = 5e-7, 10.0
+    if table is not None and len(table):
+        with open(str(table["source_csv"].iloc[0]) + ".json") as fh:
+            cfg = json.load(fh).get("config") or {}
+        radius = float((cfg.get("colloids") or {}).get("radius", radius))
+        gamma = float(cfg.get("shear_rate", gamma))
+    law = pbe.fit_radius_law(lib["n"], lib["r_out_m"], radius)
+    corr = c.numbers.get("correlation", (None, ""))[0]
+    pc = pf.particle_cluster_data(*c.numbers["tables"]) if "tables" in c.numbers else None
+    alpha, how = pbe_alpha(lib, inp.pbe_k, corr, pc)
+    n0 = number_density(PBE_VOLUME_FRACTION, radius)
+    rate11 = 8 * PBE_VOLUME_FRACTION * gamma / math.pi        # beta_11 N0 at alpha = 1
+    kernels = {"alpha = 1": 1.0}
+    a_min = 1.0
+    if alpha is not None:
+        a = pbe.alpha_matrix(inp.pbe_k, alpha)
+        a_min = max(float(a[:5, :5].min()), 0.02)
+        kernels[f"alpha from the table ({how})"] = a
+    t = np.linspace(0.0, 12.0 / (rate11 * a_min), 300)
+    sols = {k: pbe.solve_pbe(pbe.shear_kernel(inp.pbe_k, gamma, law, v), n0, t) for k, v in kernels.items()}
+    png = os.path.join(inp.out, "figures", "pbe_growth.png")
+    side = pbe.growth_figure(png, sols, gamma, meta={"radius_law": law.__dict__, "K": inp.pbe_k,
+                                                     "volume_fraction": PBE_VOLUME_FRACTION, "alpha": how,
+                                                     "scale": inp.scale})
+    c.figures.append(Figure(png, f"Population balance (discrete Smoluchowski, shear kernel, K = {inp.pbe_k}, "
+                                 f"phi = {PBE_VOLUME_FRACTION:g}): mean size against gamma t, alpha = 1 and {how}"))
+    c.numbers["pbe"] = side["time_ratio_to_reference"]
+    c.section("7 population balance", True, f"{png}; alpha: {how}")
+
+
+# --------------------------------------------------------------------------- claims
+def _trend_claim(key, statement, kind, trend, source, why_disagree) -> Claim:
+    if not trend or trend.get("slope") is None:
+        return Claim(key, statement, kind=kind, reason=(trend or {}).get("note", "not run"), source=source)
+    t = Claim(key, statement, kind=kind, ours=trend["slope"], low=trend["low"], high=trend["high"], source=source)
+    note = why_disagree if verdict(t) == "disagree" else (f"{trend['n']} points" + (
+        f", chi2/dof {trend['chi2_dof']:.3g}" if trend.get("chi2_dof") is not None else ""))
+    return Claim(key, statement, kind=kind, ours=trend["slope"], low=trend["low"], high=trend["high"],
+                 reason=note, source=source)
+
+
+def claims(c: Collected, scale: str, library_note: str = "") -> List[Claim]:
+    """The paper's claims beside our numbers (module doc)."""
+    n = c.numbers
+    coarse = (f"at {scale} scale (coarse grids, few pairs) the sign may change at full scale; " if scale != "full"
+              else "")
+    out = []
+    f4 = (n.get("fig4b") or {}).get("fit")
+    if f4:
+        slopes = (n.get("fig4b") or {}).get("local_slope") or []
+        far = slopes[-1] if slopes else None
+        why = "no local slope"
+        if far:
+            close = abs(far["slope"] - PAPER_EXPONENT) <= 0.3
+            why = (f"one power law does not describe our deflection: the local slope changes with y0 (at y0 = "
+                   f"{far['y0']:.3g}: {far['slope']:.2f}), so the exponent depends on the fit window "
+                   f"[{f4['y0_min']:.3g}, {f4['y0_max']:.3g}]; " +
+                   ("the paper's -2.7 is within 0.3 of our far-field local slope" if close else
+                    "our far-field local slope differs from -2.7 as well"))
+        half = 1.96 * f4["exponent_se"]
+        out.append(Claim("fig4b-exponent", "the monomer's deflection decays as y0^-2.7 (Fig 4b, x0 = 0 runs)",
+                         paper_value=PAPER_EXPONENT, ours=f4["exponent"], low=f4["exponent"] - half,
+                         high=f4["exponent"] + half, reason=why, source="demo figures/*_deflection.csv.json"))
+    else:
+        out.append(Claim("fig4b-exponent", "the monomer's deflection decays as y0^-2.7 (Fig 4b)",
+                         paper_value=PAPER_EXPONENT, reason="not run (no x0 = 0 runs in the demo)"))
+    out.append(_trend_claim("fig5-mass-ratio", "alpha_{i,1} falls with the mass ratio (Fig 5): slope in ln q",
+                            "negative", n.get("fig5"), "figures/fig5_alpha_vs_mass_ratio.png.json",
+                            coarse + "our particle-cluster alphas do not fall with the mass ratio " + library_note))
+    out.append(_trend_claim("fig6-deflection", "a larger aggregate deflects the monomer more (Fig 6): slope of "
+                            "the mean max(y) - y0 in ln q", "positive", n.get("fig6"),
+                            "figures/fig6_deflection_vs_mass_ratio.png.json",
+                            coarse + "the mean over missed runs mixes start points: with R_out growing the grid "
+                                     "(in units of R_i + R_j) moves outwards " + library_note))
+    rot = n.get("rotation")
+    out.append(_alignment_claim(rot))
+    for role, t in sorted((n.get("fig9") or {}).items()):
+        out.append(_trend_claim(f"fig9-{role}", f"alpha falls with S.A._j (Fig 9), central i {role}: slope in S.A._j",
+                                "negative", t, "figures/fig9_alpha_vs_sa_j.png.json",
+                                coarse + "S.A._j and the size of j vary together in our selection " + library_note))
+    an = n.get("anisotropy")
+    if an and an.get("difference") is not None:
+        out.append(_trend_claim("fig9-anisotropy-i", "an elongated i aggregates less than a compact one with the "
+                                "same j (Fig 9): mean alpha(rod-like i) - alpha(round i)", "negative",
+                                {"slope": an["difference"], "low": an["low"], "high": an["high"], "n": an["n"]},
+                                "figures/fig9_alpha_vs_sa_j.png.json",
+                                coarse + "the rod-like central is larger (12 vs 6 spheres): its larger R_out "
+                                         "changes the mass ratio too " + library_note))
+    corr = (n.get("correlation") or (None, ""))[0]
+    if corr is not None:
+        for term, what in (("ln_q", "alpha falls with the mass ratio (correlation b1 < 0)"),
+                           ("sa_sum", "alpha falls with the anisotropy of either aggregate (correlation b2 < 0)")):
+            if term in corr.terms:
+                k = 1 + corr.terms.index(term)
+                b, s = corr.coef[k], corr.stderr[k]
+                out.append(_trend_claim(f"corr-{term}", what, "negative",
+                                        {"slope": b, "low": b - 1.96 * s, "high": b + 1.96 * s, "n": corr.n_pairs},
+                                        "correlation.json", coarse + "see the Fig 5 / Fig 9 rows " + library_note))
+    return out
+
+
+def _alignment_claim(rot) -> Claim:
+    key, st = "fig7-8-alignment", ("an elongated aggregate spends more of its Jeffery orbit aligned with the flow "
+                                   "(Figs 7-8): fraction within 20 deg, rod-like minus round, rigid mode")
+    if not rot:
+        return Claim(key, st, kind="positive", reason="not run (make rotation)")
+    frac = {a.get("label"): ((a.get("modes") or {}).get("rigid") or {}).get("frac_within_20deg")
+            for a in rot.get("aggregates", [])}
+    if frac.get("rod-like") is None or frac.get("round") is None:
+        return Claim(key, st, kind="positive", reason="the rotation summary lacks a rod-like or a round aggregate")
+    d = float(frac["rod-like"]) - float(frac["round"])
+    return Claim(key, st, kind="positive", ours=d, low=d, high=d,
+                 reason=("deterministic runs (no sampling interval): " + (
+                     "" if d > 0 else "our rod-like aggregate is not more aligned than the round one; its S.A. "
+                                      "and shape differ from the paper's")),
+                 source="rotation/rotation_summary.json")
+
+
+# --------------------------------------------------------------------------- the report
+def _machine() -> str:
+    model = ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), "")
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores{', ' + model if model else ''}; {platform.platform()}"
+
+
+def collect(inp: PaperInputs) -> Collected:
+    """Run the report's sections over what exists (module doc)."""
+    c = Collected()
+    _setup(inp, c)
+    _demo(inp, c)
+    _rotation(inp, c)
+    table = _campaigns(inp, c)
+    pbe_figure(inp, c, table)
+    return c
+
+
+def _library_note(library: str) -> str:
+    side = os.path.join(library, "summary.csv.json")
+    try:
+        with open(side) as fh:
+            real = json.load(fh).get("realisation")
+    except (OSError, ValueError):
+        return ""
+    return "(library realisation 'instant': ballistic hit-and-stick, not the paper's DEM-grown aggregates)" \
+        if real == "instant" else ""
+
+
+def write_report(inp: PaperInputs) -> str:
+    """Collect everything and write OUT/report.md (+ sidecar); returns its path."""
+    c = collect(inp)
+    cl = claims(c, inp.scale, _library_note(inp.library))
+    wall = None if inp.started is None else time.time() - inp.started
+    run_info = {"scale": inp.scale, "library": inp.library + " " + _library_note(inp.library),
+                "machine": _machine(),
+                "wall time of make paper": "–" if wall is None else f"{wall / 60:.1f} min ({wall:.0f} s)"}
+    if "mono" in c.numbers:
+        m = c.numbers["mono"]
+        run_info["monomer-monomer alpha"] = f"{m['alpha']:.4f} [{m['low']:.4f}, {m['high']:.4f}] ({m['interval']})"
+    if "cost" in c.numbers:
+        cost = c.numbers["cost"]
+        run_info["campaign encounters / cpu time"] = (f"{int(cost['encounters'].sum())} / "
+                                                      f"{cost['cpu_s'].sum() / 60:.1f} core-min")
+    tables = [Table("Status of the sections", pd.DataFrame(c.status))] + c.tables
+    path = os.path.join(inp.out, "report.md")
+    intro = ("Frungieri & Vanni's aggregate results reproduced with this code: each claim of the paper beside our "
+             "number and its 95 % interval (verdicts from the numbers: postproc/report.py). Methods: "
+             "docs/paper_results.md.")
+    return build_report(path, "The paper's results beside ours", cl, c.figures, tables, scale=inp.scale, intro=intro,
+                        run_info=run_info, meta={"inputs": inp.__dict__, "status": c.status})
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python3 -m postproc.paper", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True, help="the paper folder (report.md and figures/ go here)")
+    p.add_argument("--work", default=None, help="the runs' folder (demo/, plan/, rotation/, setup/; default: --out)")
+    p.add_argument("--scale", choices=("quick", "full"), default="quick")
+    p.add_argument("--library", default="data/aggregates")
+    for name in ("demo_dir", "rotation", "setup_dir", "plan", "alpha_table"):
+        p.add_argument("--" + name.replace("_", "-"), default=None, help=f"default: below --work ({name})")
+    p.add_argument("--started", type=float, default=None, help="epoch seconds make paper started (wall time)")
+    return p
+
+
+def _main(argv) -> int:
+    from engines.cli import InputError
+    a = build_parser().parse_args(argv)
+    if not os.path.isdir(a.out):
+        raise InputError(f"--out {a.out!r} is not a folder")
+    inp = PaperInputs(out=a.out, work=a.work, scale=a.scale, library=a.library, demo_dir=a.demo_dir, rotation=a.rotation,
+                      setup_dir=a.setup_dir, plan=a.plan, alpha_table=a.alpha_table, started=a.started)
+    path = write_report(inp)
+    print(f"wrote {path}")
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from engines.cli import run_script
+    return run_script("python3 -m postproc.paper", _main, argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
