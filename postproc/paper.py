@@ -54,6 +54,7 @@ __all__ = ["PaperInputs", "collect", "fit_for_report", "pbe_alpha", "pbe_figure"
 
 PAPER_EXPONENT = -2.7
 PBE_VOLUME_FRACTION = 1e-4     # the paper's suspension (sec 2.2)
+PBE_TARGETS = (1.25, 1.5, 2.0)  # mean sizes whose times the population balance compares
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class PaperInputs:
     plan: Optional[str] = None
     alpha_table: Optional[str] = None
     started: Optional[float] = None
-    pbe_k: int = 20
+    pbe_k: int = 50
 
     def path(self, name: str, default: str, top: bool = False) -> str:
         """An input's path: as given, else ``default`` below the work folder (``top``: below out)."""
@@ -279,20 +280,25 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
     n0 = number_density(PBE_VOLUME_FRACTION, radius)
     rate11 = 8 * PBE_VOLUME_FRACTION * gamma / math.pi        # beta_11 N0 at alpha = 1
     kernels = {"alpha = 1": 1.0}
-    a_min = 1.0
+    a11 = 1.0
     if alpha is not None:
         a = pbe.alpha_matrix(inp.pbe_k, alpha)
-        a_min = max(float(a[:5, :5].min()), 0.02)
-        kernels[f"alpha from the table ({how})"] = a
-    t = np.linspace(0.0, 12.0 / (rate11 * a_min), 300)
+        a11 = max(float(a[0, 0]), 0.05)
+        kernels["alpha from the table"] = a
+    t = np.linspace(0.0, 3.0 / (rate11 * a11), 300)       # three monomer-monomer collision times at alpha_11
     sols = {k: pbe.solve_pbe(pbe.shear_kernel(inp.pbe_k, gamma, law, v), n0, t) for k, v in kernels.items()}
     png = os.path.join(inp.out, "figures", "pbe_growth.png")
     side = pbe.growth_figure(png, sols, gamma, meta={"radius_law": law.__dict__, "K": inp.pbe_k,
                                                      "volume_fraction": PBE_VOLUME_FRACTION, "alpha": how,
-                                                     "scale": inp.scale})
+                                                     "scale": inp.scale}, target_sizes=PBE_TARGETS)
     c.figures.append(Figure(png, f"Population balance (discrete Smoluchowski, shear kernel, K = {inp.pbe_k}, "
                                  f"phi = {PBE_VOLUME_FRACTION:g}): mean size against gamma t, alpha = 1 and {how}"))
     c.numbers["pbe"] = side["time_ratio_to_reference"]
+    ratios = pd.DataFrame([{"kernel": k, **{f"mean size {m}": v for m, v in r.items()}}
+                           for k, r in side["time_ratio_to_reference"].items()])
+    c.tables.append(Table("Population balance: time to reach a mean size, relative to alpha = 1", ratios,
+                          note=f"alpha: {how}; R_out(n) = a {law.prefactor:.3g} n^{law.exponent:.3g} fitted on the "
+                               f"library's sizes {law.n_range}. Figure and curves: `{png}` (+ .json)."))
     c.section("7 population balance", True, f"{png}; alpha: {how}")
 
 

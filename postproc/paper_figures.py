@@ -198,7 +198,7 @@ def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
         col = f"C{k}"
         _errorbars(ax, d["sa_j"], d["alpha"], d["alpha_lo"], d["alpha_hi"], ecolor=col)
         sa_i, n_i = float(d["sa_i"].iloc[0]), int(d["n_i"].iloc[0])
-        ax.plot(d["sa_j"], d["alpha"], "o", color=col, label=f"i = {role} ({n_i} spheres, S.A. {sa_i:.2f})")
+        ax.plot(d["sa_j"], d["alpha"], "os^v"[k % 4], color=col, mfc="none" if k else col, label=f"i = {role} ({n_i} spheres, S.A. {sa_i:.2f})")
         _trend_line(ax, d["sa_j"], trends[role], r"d$\alpha$/dS.A.$_j$", color=col, lw=1, ls="--")
     if not len(data):
         ax.text(0.5, 0.5, "no cluster-cluster pairs", ha="center", transform=ax.transAxes)

@@ -143,7 +143,7 @@ def read_library(folder: str) -> pd.DataFrame:
     if not os.path.exists(summary):
         raise InputError(f"no aggregate library at {folder!r} (no summary.csv): make aggregates AGG_OUT={folder}")
     try:
-        lib = pd.read_csv(summary)
+        lib = pd.read_csv(summary, float_precision="round_trip")   # the exact SA: ties break the same way
     except (OSError, ValueError) as exc:
         raise InputError(f"{summary}: cannot read it: {exc}") from None
     missing = [c for c in LIBRARY_COLUMNS if c not in lib.columns]
@@ -186,7 +186,7 @@ def choose_estimator(n_i: int, n_j: int, grid_n: int, reps: int) -> EstimatorCho
     design = EstimatorParams.orientation_free() if free else EstimatorParams()
     grid = int(grid_n) ** 2 * (1 if free else int(reps))
     pilot = design.strata ** 2 * design.pilot
-    adaptive = max(pilot, int(math.ceil(ADAPTIVE_RATIO[kind] * grid)))
+    adaptive = max(pilot, int(math.ceil(round(ADAPTIVE_RATIO[kind] * grid, 9))))   # 0.28 x 400 = 112, not 113
     est = "adaptive" if adaptive < grid else "grid"
     rule = (f"{kind}: adaptive needs max(pilot {pilot}, {ADAPTIVE_RATIO[kind]} x grid) = {adaptive} "
             f"vs grid {grid}: {est}")

@@ -1,0 +1,313 @@
+"""The paper's campaigns (issue 12 secs 4-5, 8): the plan chosen from a library
+(engines/studies/paper_plan.py, yade_scripts/paper_plan.py), the data and figures of Figs 5, 6, 9
+(postproc/paper_figures.py), the report with its sections present or absent (postproc/paper.py) and
+the ``make paper`` entry point (dry run).  Synthetic libraries and maps: no yade, no encounters."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from engines.cli import InputError
+from engines.studies import collision_map as cm
+from engines.studies import paper_plan as pp
+from postproc import alpha_table as at
+from postproc import paper as paper
+from postproc import paper_figures as pf
+from postproc import synthetic as syn
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _library(folder, sizes=range(2, 23), per=3, seed=5):
+    """A summary.csv of `per` aggregates per size with SA spread over [1.2, 3.6] (files: empty placeholders)."""
+    rng = np.random.default_rng(seed)
+    rows, k = [], 0
+    for n in sizes:
+        for _ in range(per if n > 2 else 2):
+            sa = 2.449 if n == 2 else float(rng.uniform(1.2, 3.6))
+            f = f"agg_n{n:03d}_id{k:06d}.csv"
+            open(os.path.join(folder, f), "w").close()
+            rows.append({"file": f, "n": n, "r_out_m": 5e-7 * n ** 0.45 * 2, "sa": sa, "rg_m": 3e-7 * n ** 0.45, "id": k})
+            k += 1
+    pd.DataFrame(rows).to_csv(os.path.join(folder, "summary.csv"), index=False)
+    return str(folder)
+
+
+# --------------------------------------------------------------------------- the plan
+def test_quick_plan_selection(tmp_path):
+    lib = pp.read_library(_library(tmp_path))
+    plan, notes = pp.build_plan(lib, pp.PlanParams.for_scale("quick"))
+    s4 = plan[plan["section"] == "particle-cluster"]
+    # 8 sizes spanning mass ratio 1..20 (1 = the monomer pair), every i against a monomer
+    assert sorted(set(s4["n_i"]))[0] == 1 and max(s4["n_i"]) == 20 and s4["n_i"].nunique() == 8
+    assert set(s4["j"]) == {"monomer"} and list(s4["mass_ratio"]) == list(s4["n_i"])
+    # two aggregates at the two sizes with the widest SA range: the smallest and the largest SA there
+    twice = s4["n_i"].value_counts()
+    two = sorted(twice[twice == 2].index)
+    assert len(two) == 2
+    for n in two:
+        at_n = lib[lib["n"] == n]
+        assert sorted(s4[s4["n_i"] == n]["sa_i"]) == pytest.approx([at_n["sa"].min(), at_n["sa"].max()])
+    # section 5: the rod-like 12 (SA nearest 3.3) and the round 6 (SA nearest 1.5), the same j for both
+    s5 = plan[plan["section"] == "cluster-cluster"]
+    for role, n, sa in (("rod-like", 12, 3.3), ("round", 6, 1.5)):
+        rows = s5[s5["role"] == role]
+        cand = lib[lib["n"] == n]
+        assert set(rows["n_i"]) == {n}
+        assert rows["sa_i"].iloc[0] == pytest.approx(cand.loc[(cand["sa"] - sa).abs().idxmin(), "sa"])
+        assert len(rows) == 5
+    assert list(s5[s5["role"] == "rod-like"]["j"]) == list(s5[s5["role"] == "round"]["j"])
+    js = s5[s5["role"] == "round"]
+    cand = lib[(lib["n"] >= 2) & (lib["n"] <= 20) & ~lib["path"].isin(set(s5["i"]))]
+    assert js["sa_j"].min() == pytest.approx(cand["sa"].min()) and js["sa_j"].max() == pytest.approx(cand["sa"].max())
+    assert js["j"].nunique() == 5 and not set(js["j"]) & set(s5["i"])
+    # quick: every pair by the grid (the adaptive pilot alone exceeds a 6 x 6 grid), labelled quick
+    assert set(plan["estimator"]) == {"grid"} and set(plan["scale"]) == {"quick"}
+    assert plan.loc[plan["pair_id"] == "monomer__monomer", "encounters"].item() == 36
+    assert set(plan.loc[plan["pair_id"] != "monomer__monomer", "encounters"]) == {72}
+    assert notes == []
+
+
+def test_full_plan_and_determinism(tmp_path):
+    folder = _library(tmp_path, sizes=list(range(2, 21)) + [25, 30, 40, 50, 60])
+    lib = pp.read_library(folder)
+    p = pp.PlanParams.for_scale("full")
+    plan, _ = pp.build_plan(lib, p)
+    s4 = plan[plan["section"] == "particle-cluster"]
+    sizes = sorted(set(s4["n_i"]))
+    assert len([n for n in sizes if n <= 20]) >= 8 and [n for n in sizes if n > 20] == [25, 30, 40, 50]
+    counts = s4["n_i"].value_counts()
+    assert all(counts[n] == 2 for n in sizes if n > 1)             # two aggregates per size (the library has 3)
+    assert len(plan[plan["section"] == "cluster-cluster"]) == 16    # 8 j per central
+    mono = plan[plan["pair_id"] == "monomer__monomer"].iloc[0]      # two monomers: the adaptive design is cheaper
+    assert mono["estimator"] == "adaptive" and mono["encounters"] == 112 and mono["encounters_grid"] == 400
+    assert set(plan.loc[plan["pair_id"] != "monomer__monomer", "estimator"]) == {"grid"}
+    # the same library in another row order gives the same plan
+    shuffled = tmp_path / "shuffled"
+    shuffled.mkdir()
+    s = pd.read_csv(os.path.join(folder, "summary.csv"), float_precision="round_trip").sample(frac=1.0, random_state=3)
+    s["file"] = [os.path.join(folder, f) for f in s["file"]]
+    s.to_csv(shuffled / "summary.csv", index=False)
+    again, _ = pp.build_plan(pp.read_library(str(shuffled)), p)
+    assert again.drop(columns=["pair_id", "i", "j"]).equals(plan.drop(columns=["pair_id", "i", "j"]))
+    assert [os.path.basename(v) for v in again["i"]] == [os.path.basename(v) for v in plan["i"]]
+
+
+def test_estimator_rule():
+    c = pp.choose_estimator(1, 1, 20, 4)
+    assert (c.estimator, c.encounters_grid, c.encounters_adaptive) == ("adaptive", 400, 112)
+    assert "0.28" in c.rule and c.encounters == 112
+    assert pp.choose_estimator(1, 1, 6, 2).estimator == "grid"          # pilot 72 > 36
+    agg = pp.choose_estimator(12, 1, 20, 4)
+    assert (agg.estimator, agg.encounters_grid, agg.encounters_adaptive) == ("grid", 1600, 1600)
+
+
+def test_write_plan_tables(tmp_path):
+    lib_dir = tmp_path / "lib"
+    lib_dir.mkdir()
+    lib = pp.read_library(_library(lib_dir))
+    p = pp.PlanParams.for_scale("full")
+    plan, notes = pp.build_plan(lib, p)
+    paths = pp.write_plan(str(tmp_path / "paper" / "plan"), plan, p, str(lib_dir), notes)
+    rows = cm.read_table(paths["grid"])
+    assert len(rows) == (plan["estimator"] == "grid").sum()
+    _, i, j, tok = rows[1]
+    assert tok[:2] == ["--pair-id", plan[plan["estimator"] == "grid"]["pair_id"].iloc[1]] and "--grid-n" in tok
+    assert tok[tok.index("--reps") + 1] == "4"
+    ad = cm.read_table(paths["adaptive"])
+    assert [(r[1], r[2]) for r in ad] == [("monomer", "monomer")] and "--est-target-half-width" in ad[0][3]
+    maps = open(paths["maps"]).read().split()
+    root = str(tmp_path / "paper")
+    assert maps[0] == os.path.join(root, "adaptive", "monomer__monomer.csv")
+    assert maps[1] == os.path.join(root, "campaign", plan["pair_id"].iloc[1] + ".csv") and len(maps) == len(plan)
+    side = json.load(open(paths["plan"] + ".json"))
+    assert side["params"]["scale"] == "full" and side["n_pairs"] == len(plan) and side["library_summary_sha256"]
+    assert pd.read_csv(paths["plan"])["rule"].str.contains("grid").all()
+
+
+def test_bad_libraries(tmp_path, capsys):
+    with pytest.raises(InputError, match="no summary.csv"):
+        pp.read_library(str(tmp_path))
+    pd.DataFrame({"file": ["a.csv"], "n": [2]}).to_csv(tmp_path / "summary.csv", index=False)
+    with pytest.raises(InputError, match="missing columns"):
+        pp.read_library(str(tmp_path))
+    pd.DataFrame({"file": ["a.csv"], "n": [2], "r_out_m": [1e-6], "sa": [2.4], "rg_m": [5e-7], "id": [0]}).to_csv(
+        tmp_path / "summary.csv", index=False)
+    with pytest.raises(InputError, match="missing, e.g."):
+        pp.read_library(str(tmp_path))
+    spec = importlib.util.spec_from_file_location("_paper_plan", os.path.join(ROOT, "yade_scripts", "paper_plan.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--library", str(tmp_path), "--out-dir", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("paper_plan.py: error:") and "missing" in err and "\n" not in err
+    assert mod.main(["--library", str(tmp_path), "--out-dir", str(tmp_path / "o"), "--n-j", "0"]) == 2
+    assert "n_j must be >= 1" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- figures' data
+def test_weighted_trend_recovers_a_line():
+    x = np.array([0.0, 1.0, 2.0, 3.0])
+    t = pf.weighted_trend(x, 0.5 - 0.1 * x, np.full(4, 0.01))
+    assert t["slope"] == pytest.approx(-0.1) and t["low"] < -0.1 < t["high"] and t["intercept"] == pytest.approx(0.5)
+    assert pf.weighted_trend([1.0, 1.0, 1.0], [0.1, 0.2, 0.3], [0.1] * 3)["slope"] is None
+    assert pf.weighted_trend([1.0, 2.0], [0.1, 0.2], [0.1] * 2)["slope"] is None
+
+
+def _table_and_plan():
+    rows = []
+    for k, (n, sa, a) in enumerate([(1, 1.0, 0.28), (2, 2.45, 0.25), (5, 1.7, 0.2), (5, 3.5, 0.16), (20, 2.2, 0.08)]):
+        rows.append({"pair_id": f"p{k}", "n_i": n, "n_j": 1, "mass_ratio": float(n), "sa_i": sa, "sa_j": 1.0,
+                     "file_j": "monomer", "alpha": a, "alpha_lo": a - 0.02, "alpha_hi": a + 0.02, "level": 0.95,
+                     "estimator": "grid", "encounters": 1600, "section": "particle-cluster", "role": ""})
+    for role, n_i, sa_i, base in (("rod-like", 12, 3.3, 0.15), ("round", 6, 1.5, 0.25)):
+        for m, sa_j in enumerate([1.4, 2.0, 2.6, 3.2]):
+            a = base - 0.03 * (sa_j - 1.4)
+            rows.append({"pair_id": f"{role}{m}", "n_i": n_i, "n_j": 5, "mass_ratio": n_i / 5, "sa_i": sa_i,
+                         "sa_j": sa_j, "file_j": f"j{m}.csv", "alpha": a, "alpha_lo": a - 0.01, "alpha_hi": a + 0.01,
+                         "level": 0.95, "estimator": "grid", "encounters": 1600, "section": "cluster-cluster",
+                         "role": role})
+    df = pd.DataFrame(rows)
+    return df.drop(columns=["section", "role"]), df[["pair_id", "section", "role"]]
+
+
+def test_figure_data_and_files(tmp_path):
+    table, plan = _table_and_plan()
+    pc = pf.particle_cluster_data(table, plan)
+    assert list(pc["mass_ratio"]) == [1, 2, 5, 5, 20] and list(pc["sa_i"][2:4]) == [1.7, 3.5]
+    cc = pf.cluster_cluster_data(table, plan)
+    assert list(cc["role"]) == ["rod-like"] * 4 + ["round"] * 4
+    an = pf.anisotropy_effect(cc)
+    assert an["n"] == 4 and an["difference"] == pytest.approx(-0.10) and an["high"] < 0
+    o5 = pf.fig5(pc, str(tmp_path / "f5.png"), scale="quick")
+    assert o5.params["trend"]["slope"] < 0 and o5.params["trend"]["high"] < 0 and o5.params["scale"] == "quick"
+    o9 = pf.fig9(cc, str(tmp_path / "f9.png"))
+    assert o9.params["trends"]["round"]["slope"] == pytest.approx(-0.03)
+    side = json.load(open(str(tmp_path / "f9.png") + ".json"))
+    assert len(side["points"]) == 8 and side["anisotropy"]["n"] == 4
+    assert os.path.getsize(tmp_path / "f5.png") > 1000
+
+
+def _map(folder, i, j, pid, hit_radius, n_i, n_j):
+    df = syn.synthetic_campaign(grid_n=6, reps=2, hit_radius=hit_radius, i=i, j=j, seed=3)
+    df["pair_id"] = pid
+    df["max_y_dev"] = np.where(df["outcome"] == "missed", 0.1 * n_i + 0.01 * df["iy"], np.nan)
+    meta = syn.default_meta(6, 2)
+    meta.update(i=i, j=j, pair_id=pid, radius_m=500e-9, contact_gap_m=2e-9, miss_factor=1.0, max_strain=None,
+                max_steps=1000, upstream=5.0, agg_i={"n": n_i}, agg_j={"n": n_j})
+    return syn.write_campaign(os.path.join(folder, f"{pid}.csv"), df, meta)
+
+
+def test_deflection_data(tmp_path):
+    paths = [_map(str(tmp_path), "rod:3", "monomer", "r3m", 0.55, 3, 1),
+             _map(str(tmp_path), "monomer", "monomer", "mm", 0.65, 1, 1)]
+    d = pf.deflection_data(paths)
+    assert list(d["pair_id"]) == ["mm", "r3m"] and list(d["mass_ratio"]) == [1.0, 3.0]
+    df = pd.read_csv(paths[0])
+    miss = df[df["outcome"] == "missed"]["max_y_dev"]
+    row = d[d["pair_id"] == "r3m"].iloc[0]
+    assert row["mean_dev"] == pytest.approx(miss.mean()) and row["sd_dev"] == pytest.approx(miss.std())
+    assert row["n_missed"] == len(miss)
+    o = pf.fig6(d, str(tmp_path / "f6.png"))
+    assert o.params["trend"]["slope"] is None          # two maps: no trend, said so
+    assert "no trend" in o.params["trend"]["note"]
+
+
+# --------------------------------------------------------------------------- the report
+ROTATION = {"aggregates": [
+    {"label": "rod-like", "file": "a12.csv", "n": 12, "sa": 3.3,
+     "modes": {"rigid": {"jeffery_period_strain": 40.0, "frac_within_20deg": 0.7, "orbits": 3.2},
+               "flexible": {"jeffery_period_strain": 41.0, "frac_within_20deg": 0.68, "orbits": 3.1}},
+     "figures": ["rod.png"]},
+    {"label": "round", "file": "a6.csv", "n": 6, "sa": 1.5,
+     "modes": {"rigid": {"jeffery_period_strain": 14.0, "frac_within_20deg": 0.3, "orbits": 4.0}}, "figures": []}],
+    "scale": "quick", "wall_s": 12.0}
+
+
+def _paper_folder(tmp_path, rotation: bool):
+    out = tmp_path / "paper"
+    work = out / "quick"
+    (work / "plan").mkdir(parents=True)
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    _library(lib, sizes=range(2, 8), per=2)
+    maps = []
+    for i, j, pid, r, ni, nj in (("monomer", "monomer", "mm", 0.65, 1, 1), ("doublet", "monomer", "dm", 0.6, 2, 1),
+                                 ("rod:3", "monomer", "r3m", 0.55, 3, 1), ("rod:4", "monomer", "r4m", 0.45, 4, 1),
+                                 ("rod:4", "rod:3", "r4r3", 0.4, 4, 3), ("tetrahedron", "rod:3", "t4r3", 0.5, 4, 3)):
+        maps.append(_map(str(work), i, j, pid, r, ni, nj))
+    at.write_table(str(out / "alpha_table.csv"), at.build_table(maps, n_boot=50))
+    plan = pd.DataFrame({"pair_id": ["mm", "dm", "r3m", "r4m", "r4r3", "t4r3"],
+                         "section": ["particle-cluster"] * 4 + ["cluster-cluster"] * 2,
+                         "role": ["", "", "", "", "rod-like", "round"], "estimator": "grid", "rule": "r",
+                         "est_cpu_s": 1.0})
+    plan.to_csv(work / "plan" / "plan.csv", index=False)
+    if rotation:        # with it the demo (Figs 3-4): its map and the Fig 4b fit as postproc.figures writes them
+        (work / "demo" / "figures").mkdir(parents=True)
+        _map(str(work / "demo"), "monomer", "monomer", "monomer__monomer", 0.65, 1, 1)
+        (work / "demo" / "figures" / "monomer__monomer_map.png").write_bytes(b"png")
+        fit = {"exponent": -2.29, "exponent_se": 0.08, "y0_min": 1.0, "y0_max": 6.0}
+        (work / "demo" / "figures" / "monomer__monomer_deflection.csv.json").write_text(json.dumps(
+            {"columns": [], "params": {"fit": fit, "local_slope": [{"y0": 1.3, "slope": -1.9}, {"y0": 4.9, "slope": -2.8}]}}))
+        (work / "rotation").mkdir()
+        (work / "rotation" / "rod.png").write_bytes(b"png")
+        (work / "rotation" / "rotation_summary.json").write_text(json.dumps(ROTATION))
+    return paper.PaperInputs(out=str(out), work=str(work), scale="quick", library=str(lib), started=0.0)
+
+
+def test_report_with_and_without_rotation(tmp_path):
+    inp = _paper_folder(tmp_path, rotation=False)
+    text = open(paper.write_report(inp)).read()
+    assert "(SCALE=quick" in text.splitlines()[0]
+    assert "| 3 rotation (Figs 7-8) | not run |" in text and "| 8 set-up picture (Fig 2) | not run |" in text
+    assert "| 4-5 campaigns (Figs 5, 6, 9) | ran |" in text and "| 1 demo (Figs 3-4) | not run |" in text
+    for key in ("fig4b-exponent", "fig5-mass-ratio", "fig6-deflection", "fig7-8-alignment"):
+        assert f"**{key}**" in text
+    assert "not run (make rotation)" in text
+    for f in ("fig5_alpha_vs_mass_ratio.png", "fig6_deflection_vs_mass_ratio.png", "fig9_alpha_vs_sa_j.png",
+              "pbe_growth.png"):
+        assert f"](figures/{f})" in text and os.path.exists(os.path.join(inp.out, "figures", f))
+    assert "### alpha table (quick)" in text and "### Plan and measured cost per pair (quick)" in text
+    side = json.load(open(os.path.join(inp.out, "report.md.json")))
+    assert side["scale"] == "quick" and {s["status"] for s in side["status"]} == {"ran", "not run"}
+
+    inp = _paper_folder(tmp_path / "b", rotation=True)
+    text = open(paper.write_report(inp)).read()
+    assert "| 3 rotation (Figs 7-8) | ran |" in text and "### Rotation in shear (Figs 7-8) (quick)" in text
+    assert "](quick/rotation/rod.png)" in text and "](quick/demo/figures/monomer__monomer_map.png)" in text
+    claim = next(ln for ln in text.splitlines() if "**fig4b-exponent**" in ln)
+    assert "| -2.7 | -2.29 | [-2.447, -2.133] | **disagree** |" in claim and "at y0 = 4.9: -2.80" in claim
+    assert "within 0.3 of our far-field local slope" in claim
+    claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment**" in ln)
+    assert "| 0.4 | [0.4, 0.4] | **agree** |" in claim
+
+
+def test_correlation_without_the_pairs_it_cannot_take():
+    table, _ = _table_and_plan()
+    table = table.assign(model_hash="h", alpha=table["alpha"].where(table["pair_id"] != "p4", 0.0))
+    corr, note = paper.fit_for_report(table)
+    assert corr is not None and corr.n_pairs == len(table) - 1 and "p4" in note and "does not hold" in note
+
+
+def test_make_paper_dry_run(tmp_path):
+    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p",
+                        "PAPER_LIB=/nonexistent/lib", "JOBS=2", "EXECUTOR=mpi"], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    work = f"{tmp_path}/p/quick"
+    assert f"DEMO_DIR={work}/demo GRID_N=10" in out
+    assert f"paper_plan.py --library /nonexistent/lib --out-dir {work}/plan --scale quick --jobs 2" in out
+    assert "mpiexec" in out and f"collision_map.py --executor mpi --table {work}/plan/grid_pairs.txt" in out
+    assert "adaptive_map.py --executor mpi" in out
+    assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
+    assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib" in out
+    full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout and "paper_plan.py --library data/aggregates" in full.stdout
