@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import bad_inputs as bi
 from engines.cli import InputError
 from engines.studies import collision_map as cm
 from engines.studies import paper_plan as pp
@@ -22,6 +23,21 @@ from postproc import paper_figures as pf
 from postproc import synthetic as syn
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PLAN = "yade_scripts/paper_plan.py"
+BAD_INPUTS = [
+    ("campaign plan without a library (issue 12 sec 4)", [PLAN, "--library", "{tmp}/nolib", "--out-dir", "{tmp}/plan"],
+     "no aggregate library at"),
+    ("campaign plan with no aggregates j (issue 12 sec 5)",
+     [PLAN, "--library", "{tmp}", "--out-dir", "{tmp}/plan", "--n-j", "0"], "n_j must be >= 1"),
+    ("paper report into a folder that does not exist (issue 12 sec 8)", ["-m", "postproc.paper", "--out", "{tmp}/none"],
+     "is not a folder"),
+]
+
+
+@pytest.mark.parametrize("desc,case,expected", BAD_INPUTS, ids=[d for d, _, _ in BAD_INPUTS])
+def test_bad_input_is_one_line(desc, case, expected, tmp_path):
+    bi.check(bi.run_case(case, tmp_path), expected)
+    assert os.listdir(tmp_path) == [], f"bad input left files behind: {os.listdir(tmp_path)}"
 
 
 def _library(folder, sizes=range(2, 23), per=3, seed=5):
