@@ -12,7 +12,8 @@ the collision-map CSVs (issue 12 sections 4-5; methods: ``docs/paper_results.md`
   :func:`anisotropy_effect`: the mean over the common j of alpha(rod-like i) - alpha(round i).
 
 Trends (:func:`weighted_trend`): weighted least squares y = b0 + b1 x with sigma from each point's
-interval (half-width / z, floored), the slope's standard error scaled by sqrt(chi2/dof) when above 1
+interval (half-width / z, at least the rule-of-three 3/(1.645 N) of its N encounters: a map whose
+encounters all missed has a collapsed interval, not a certain alpha = 0), the slope's standard error scaled by sqrt(chi2/dof) when above 1
 (the scatter between pairs, e.g. morphology, is then part of the error), interval b1 -+ t sigma.
 Every figure: PNG + JSON sidecar with its data points and trend.  Pure pandas/matplotlib; no ``yade``.
 """
@@ -40,9 +41,13 @@ __all__ = ["weighted_trend", "particle_cluster_data", "deflection_data", "cluste
 SIGMA_FLOOR = 1e-4
 
 
-def _sigma(lo, hi, level: float = 0.95) -> np.ndarray:
+def _sigma(lo, hi, level: float = 0.95, encounters=None) -> np.ndarray:
+    """sigma of each point: interval half-width / z, at least the rule-of-three bound 3/(1.645 N) of
+    its N encounters (an interval that collapsed because all encounters agreed is not certainty)."""
     z = stats.norm.ppf(0.5 + level / 2)
-    return np.maximum((np.asarray(hi, float) - np.asarray(lo, float)) / (2 * z), SIGMA_FLOOR)
+    floor = SIGMA_FLOOR if encounters is None else np.maximum(3.0 / (1.645 * np.asarray(encounters, float)),
+                                                              SIGMA_FLOOR)
+    return np.maximum((np.asarray(hi, float) - np.asarray(lo, float)) / (2 * z), floor)
 
 
 def weighted_trend(x, y, sigma, level: float = 0.95) -> dict:
@@ -124,7 +129,8 @@ def anisotropy_effect(cc: pd.DataFrame, elongated: str = "rod-like", compact: st
         return {"difference": None, "low": None, "high": None, "n": 0, "note": "no aggregate j met both centrals"}
     a, b = a.loc[common], b.loc[common]
     d = a["alpha"].to_numpy(float) - b["alpha"].to_numpy(float)
-    var = _sigma(a["alpha_lo"], a["alpha_hi"], level) ** 2 + _sigma(b["alpha_lo"], b["alpha_hi"], level) ** 2
+    var = (_sigma(a["alpha_lo"], a["alpha_hi"], level, a["encounters"]) ** 2
+           + _sigma(b["alpha_lo"], b["alpha_hi"], level, b["encounters"]) ** 2)
     m = float(d.mean())
     half = stats.norm.ppf(0.5 + level / 2) * math.sqrt(var.sum()) / len(d)
     return {"difference": m, "low": m - half, "high": m + half, "n": len(d), "level": level, "note": ""}
@@ -150,7 +156,7 @@ def _trend_line(ax, xs, trend, what: str, transform=lambda v: v, **kw):
 def fig5(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict] = None, dpi: int = 130) -> FigureOutput:
     """Fig 5: alpha_{i,1} vs mass ratio (log axis), intervals, colour = SA_i, trend in ln(mass ratio)."""
     trend = weighted_trend(np.log(data["mass_ratio"]), data["alpha"],
-                           _sigma(data["alpha_lo"], data["alpha_hi"], _level(data)), _level(data))
+                           _sigma(data["alpha_lo"], data["alpha_hi"], _level(data), data["encounters"]), _level(data))
     fig, ax = plt.subplots(figsize=(5.6, 4.2))
     if len(data):
         _errorbars(ax, data["mass_ratio"], data["alpha"], data["alpha_lo"], data["alpha_hi"])
@@ -194,7 +200,8 @@ def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
     trends = {}
     for k, (role, d) in enumerate(data.groupby("role", sort=True)):
         lev = _level(d)
-        trends[role] = weighted_trend(d["sa_j"], d["alpha"], _sigma(d["alpha_lo"], d["alpha_hi"], lev), lev)
+        trends[role] = weighted_trend(d["sa_j"], d["alpha"], _sigma(d["alpha_lo"], d["alpha_hi"], lev, d["encounters"]),
+                                      lev)
         col = f"C{k}"
         _errorbars(ax, d["sa_j"], d["alpha"], d["alpha_lo"], d["alpha_hi"], ecolor=col)
         sa_i, n_i = float(d["sa_i"].iloc[0]), int(d["n_i"].iloc[0])

@@ -176,6 +176,19 @@ def test_weighted_trend_recovers_a_line():
     assert pf.weighted_trend([1.0, 2.0], [0.1, 0.2], [0.1] * 2)["slope"] is None
 
 
+def test_collapsed_interval_does_not_dominate_a_trend(tmp_path):
+    """A map whose 72 encounters all missed has alpha 0 with a collapsed interval [0, 0]: it weighs as the
+    rule of three allows (sigma 3/(1.645 x 72)), not as a certainty that fixes the line through it."""
+    assert pf._sigma([0.0], [0.0], 0.95, [72])[0] == pytest.approx(3 / (1.645 * 72))
+    d = pd.DataFrame({"pair_id": list("abcd"), "n_i": [1, 2, 5, 20], "mass_ratio": [1.0, 2.0, 5.0, 20.0],
+                      "sa_i": [1.0, 2.4, 2.0, 2.2], "alpha": [0.30, 0.29, 0.28, 0.0],
+                      "alpha_lo": [0.25, 0.24, 0.23, 0.0], "alpha_hi": [0.35, 0.34, 0.33, 0.0], "level": 0.95,
+                      "estimator": "grid", "encounters": [36, 72, 72, 72]})
+    t = pf.fig5(d, str(tmp_path / "f5.png")).params["trend"]
+    # with sigma floored at 1e-4 instead: chi2/dof 12.8, the line pinned to the alpha = 0 point
+    assert t["chi2_dof"] < 10 and t["slope"] < 0
+
+
 def _table_and_plan():
     rows = []
     for k, (n, sa, a) in enumerate([(1, 1.0, 0.28), (2, 2.45, 0.25), (5, 1.7, 0.2), (5, 3.5, 0.16), (20, 2.2, 0.08)]):
