@@ -114,7 +114,9 @@ def test_yade_moves_bodies_as_the_pure_driver(mode, scheme):
     Rigid: a monomer passing a tumbling doublet with every inter-body gap well inside the
     lubrication cutoff (0.3-0.8 a), so that no pair crosses the cutoff, where the mobilities jump
     and a round-off difference in the positions could change a step.  Flexible: a bonded rod of 3
-    tumbling in the shear plane."""
+    tumbling in the shear plane.  The tolerance is pinned at 1e-4 a (the default when the round-off
+    bound was set; at the rk default 3e-5 the 25 steps are shorter and the quaternion-vs-matrix
+    round-off reaches 1.3e-10 a on one coordinate)."""
     from scipy.spatial.transform import Rotation
     from engines.dynamics import FlexibleState, FlexibleStepper, integrate
     from engines.colloids import UnbondedLaw
@@ -127,7 +129,7 @@ def test_yade_moves_bodies_as_the_pure_driver(mode, scheme):
         xj = 2.35 * A * (n / np.linalg.norm(n))[None] * np.sign(n[1])     # gaps 0.55 a to both spheres
         scene = yade_scene.build_rigid_scene([xi, xj], A)
         system = RigidStepper(A, MU, SimpleShear(GAMMA), scene.body_of_sphere, UnbondedLaw(CFG.colloids),
-                              HydroModel(), dataclasses.replace(CFG.control, scheme=scheme))
+                              HydroModel(), dataclasses.replace(CFG.control, scheme=scheme, tol=1e-4))
         state0 = np.vstack([xi, xj])
     else:
         x0 = tilt.apply(builtin_aggregate("rod:3", A).centres) * (2 * A + CFG.colloids.equilibrium_gap) / (2 * A)
