@@ -114,6 +114,11 @@ class StopCriteria:
         times the strain the undisturbed flow needs to carry j from its start to the miss plane,
         3 (upstream + miss_factor) / y0, bounded to [50, 20000].
     max_steps: 'undetermined' beyond this many time steps.
+    scan_samples: dense-output samples per step at which the stop events and the smallest gap are
+        looked for (EncounterMonitor.scan).  The smallest gap between two aggregates is the minimum
+        over sphere pairs, with several local minima inside one long rk5 step: with 4 samples the
+        search missed the right one by 1.06 % on one of 30 sampled 20-20 encounters, with 8 it is
+        within 7e-5 (bench/bench_encounter.py; the same step, no extra evaluation).
     """
 
     contact_gap: float = 2e-9
@@ -121,6 +126,7 @@ class StopCriteria:
     recede_factor: Optional[float] = field(default=1.0, metadata={"none_words": ("none", "off")})
     max_strain: Optional[float] = field(default=None, metadata={"none_words": ("none", "auto")})
     max_steps: int = 2_000_000
+    scan_samples: int = 8
 
     def __post_init__(self) -> None:
         for name in ("contact_gap", "miss_factor", "recede_factor", "max_strain"):
@@ -133,6 +139,9 @@ class StopCriteria:
         if not (isinstance(self.max_steps, (int, np.integer)) and not isinstance(self.max_steps, bool)
                 and self.max_steps >= 1):
             raise ValueError(f"StopCriteria.max_steps must be an integer >= 1, got {self.max_steps!r}")
+        if not (isinstance(self.scan_samples, (int, np.integer)) and not isinstance(self.scan_samples, bool)
+                and self.scan_samples >= 2):
+            raise ValueError(f"StopCriteria.scan_samples must be an integer >= 2, got {self.scan_samples!r}")
 
     def strain_limit(self, start: StartPlacement) -> float:
         """The strain gamma t at which an encounter from ``start`` is declared 'undetermined'."""
@@ -318,18 +327,19 @@ class EncounterMonitor:
             self.outcome, self.end = "undetermined", "step limit"
         return self.outcome
 
-    def scan(self, pose: Callable, t0: float, dt: float, samples: int = 4) -> Optional[float]:
+    def scan(self, pose: Callable, t0: float, dt: float, samples: Optional[int] = None) -> Optional[float]:
         """Look inside one step [t0, t0 + dt] (s) for the first stop event; returns its tau or None.
 
         ``pose(tau) -> (rel, gap)``: j's centre relative to i's (m) and the smallest gap (m) at
         t0 + tau, from the step's dense output.  The step is sampled at ``samples`` interior
-        points; the min gap and max y seen there update the running extremes (an interior
+        points (default ``stop.scan_samples``); the min gap and max y seen there update the running extremes (an interior
         minimum of the gap is refined by golden-section search).  An event (contact, the miss
         plane, the receding plane, the strain limit) between two samples is bracketed by bisection; the returned
         tau is the bracket's end where the criterion holds, so a step cut there ends exactly
         at the event (to ~1e-9 of the step).
         """
         stop = self.setup.stop
+        samples = stop.scan_samples if samples is None else samples
         t_lim = self.strain_limit / self.shear_rate if self.shear_rate > 0 else np.inf
 
         def g(tau):   # the most negative of the event functions, and the pose

@@ -223,6 +223,17 @@ def test_record_pins_every_parameter():
     assert obj == cfg and miss == []
 
 
+def test_a_record_without_scan_samples_was_made_with_four():
+    """StopCriteria.scan_samples came after the first libraries (default 8 now, 4 before): a record
+    without it regenerates with 4 (LEGACY_STOP), one with it keeps its value."""
+    spec = LibrarySpec(out="x", seed=9, monte_carlo=MonteCarloParams(n_particles=50, max_size=7))
+    rec = json.loads(json.dumps({"parameters": library_parameters(spec)}))
+    assert spec_from_record(rec, "y")[0].dem.stop.scan_samples == 8
+    del rec["parameters"]["dem"]["stop"]["scan_samples"]
+    again, missing = spec_from_record(rec, "y")
+    assert again.dem.stop.scan_samples == 4 and "dem.stop.scan_samples" not in missing
+
+
 def test_regenerate_from_record_identical(tmp_path):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     base = [PY, SCRIPT, "--figures", "false", "--quiet"]

@@ -345,3 +345,19 @@ def test_end_reasons_name_every_criterion():
     mon = _monitor()
     assert mon.update(2e6, np.zeros(3), np.array([0.0, 0.5, -1.0]), 1.0) == "undetermined"
     assert mon.end == "strain limit" and set(END_REASONS) >= {"contact", "passed", "receded", "strain limit"}
+
+
+def test_scan_finds_the_smallest_of_two_local_minima_in_one_step():
+    """The smallest gap between aggregates is a minimum over sphere pairs: two local minima in one
+    step.  4 samples put the golden section on the wrong one (0.6 instead of 0.5); the default
+    StopCriteria.scan_samples = 8 finds the right one."""
+    pose = lambda tau: (np.array([0.0, 0.5, -1.0]),                          # noqa: E731
+                        min(0.6 + 30.0 * (tau - 0.3) ** 2, 0.5 + 300.0 * (tau - 0.62) ** 2))
+    mon = _monitor(contact=0.01)
+    assert mon.setup.stop.scan_samples == 8
+    assert mon.scan(pose, 0.0, 1.0) is None and abs(mon.min_gap - 0.5) < 1e-9
+    few = _monitor(contact=0.01)
+    few.scan(pose, 0.0, 1.0, samples=4)
+    assert abs(few.min_gap - 0.6) < 1e-9
+    with pytest.raises(ValueError, match="scan_samples"):
+        StopCriteria(scan_samples=1)

@@ -213,6 +213,18 @@ def library_parameters(spec: LibrarySpec) -> dict:
             "random_streams": "Monte Carlo: task_rng(seed, 0); realisation of event k: task_rng(seed, 1, k)"}
 
 
+#: parameters added after libraries were recorded, with the value the code had before: a record
+#: without them was made with these (not with today's defaults)
+LEGACY_STOP = {"scan_samples": 4}
+
+
+def _legacy_dem(dem: dict) -> dict:
+    stop = dem.get("stop")
+    if not isinstance(stop, dict):
+        return dem
+    return dict(dem, stop={**LEGACY_STOP, **stop})
+
+
 def spec_from_record(record: dict, out: str, **overrides) -> tuple:
     """(LibrarySpec, parameters not in the record) from a library sidecar (``summary.csv.json``) or
     its ``parameters``.  Every parameter comes from the record, none from today's defaults; a field
@@ -228,6 +240,8 @@ def spec_from_record(record: dict, out: str, **overrides) -> tuple:
         mc_rec["max_events"] = overrides.pop("max_events")
     mc, missing = dataclass_from_record(MonteCarloParams, mc_rec, "monte_carlo")
     cfg, m2 = dataclass_from_record(RunConfig, rec["run_config"], "run_config")
+    if rec.get("dem") is not None:
+        rec = dict(rec, dem=_legacy_dem(rec["dem"]))
     dem, m3 = (dataclass_from_record(DemRealisationOptions, rec["dem"], "dem") if rec.get("dem") is not None
                else (DemRealisationOptions(), []))
     spec = LibrarySpec(out=out, seed=rec["seed"], monte_carlo=mc, realisation=rec["realisation"],
