@@ -47,7 +47,7 @@ from .lubrication import _templates, pair_correction_blocks, rotation_5, rotatio
 from .resistance import HydroModel, OverlapError, _two_sphere_layout, correction_weight, two_sphere_scalars
 from .solve import _cross_matrix
 
-__all__ = ["RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
+__all__ = ["RigidFrames", "RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
 
 
 class ShapeChanged(ValueError):
@@ -159,7 +159,52 @@ class BodySolution:
     n_inter_pairs: int
 
 
-class RigidBodyHydro:
+class RigidFrames:
+    """Fixed rigid bodies of equal spheres and their frames: body numbering, centres (mean of the
+    sphere centres), reference offsets, and the rotation of each body from centres (Kabsch).
+
+    x_ref (N,3): a reference configuration (units of a; it defines each body's frame);
+    bodies (N,): body id of each sphere (any integers; bodies numbered by sorted id).
+    """
+
+    #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
+    SHAPE_TOL = 1e-8
+
+    def __init__(self, x_ref: np.ndarray, bodies: np.ndarray):
+        x = np.asarray(x_ref, dtype=float)
+        _, inv = np.unique(np.asarray(bodies), return_inverse=True)
+        self.inv = inv
+        self.n = x.shape[0]
+        self.n_bodies = B = int(inv.max()) + 1
+        self.counts = np.bincount(inv, minlength=B).astype(float)
+        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
+        self.ref = x - self._centres(x)[inv]
+
+    def _centres(self, x: np.ndarray) -> np.ndarray:
+        return (self._onehot @ x) / self.counts[:, None]
+
+    def _pose(self, x: np.ndarray):
+        """(centres, offsets, rotations, largest deviation from a rigid motion of the reference)."""
+        Xb = self._centres(x)
+        r = x - Xb[self.inv]
+        Q = kabsch_rotations(self.ref, r, self.inv, self.n_bodies)
+        dev = float(np.abs(np.einsum("nij,nj->ni", Q[self.inv], self.ref) - r).max())
+        return Xb, r, Q, dev
+
+    def _rigid_pose(self, x: np.ndarray):
+        """:meth:`_pose`, raising :class:`ShapeChanged` when x is not a rigid motion of the reference."""
+        Xb, r, Q, dev = self._pose(x)
+        if dev > self.SHAPE_TOL:
+            raise ShapeChanged(f"a body moved {dev:.3g} a away from a rigid motion of its reference shape")
+        return Xb, r, Q
+
+    def matches(self, x: np.ndarray) -> bool:
+        """Whether centres x (N,3) are a rigid motion of the reference (every sphere within SHAPE_TOL a)."""
+        x = np.asarray(x, dtype=float)
+        return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
+
+
+class RigidBodyHydro(RigidFrames):
     """Repeated SD solves of fixed rigid bodies of equal spheres (module docstring).
 
     x_ref (N,3): a reference configuration (units of a; it defines each body's frame);
@@ -171,15 +216,10 @@ class RigidBodyHydro:
     def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, model: HydroModel):
         if not supports(model):
             raise ValueError("RigidBodyHydro implements level FTS with lubrication only")
+        super().__init__(x_ref, bodies)
         x = np.asarray(x_ref, dtype=float)
         self.model = model
-        _, inv = np.unique(np.asarray(bodies), return_inverse=True)
-        self.inv = inv
-        self.n = x.shape[0]
-        self.n_bodies = B = int(inv.max()) + 1
-        self.counts = np.bincount(inv, minlength=B).astype(float)
-        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
-        self.ref = x - self._centres(x)[inv]
+        inv, B = self.inv, self.n_bodies
         same = inv[:, None] == inv[None, :]
         iu, ju = np.triu_indices(self.n, 1)
         d = np.linalg.norm(x[iu] - x[ju], axis=1)
@@ -203,25 +243,6 @@ class RigidBodyHydro:
         # index of sphere i's FT unknowns in the 6N block; Sigma's rows
         self._ft = 6 * np.arange(self.n)[:, None] + np.arange(6)
 
-    #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
-    SHAPE_TOL = 1e-8
-
-    def _pose(self, x: np.ndarray):
-        """(centres, offsets, rotations, largest deviation from a rigid motion of the reference)."""
-        Xb = self._centres(x)
-        r = x - Xb[self.inv]
-        Q = kabsch_rotations(self.ref, r, self.inv, self.n_bodies)
-        dev = float(np.abs(np.einsum("nij,nj->ni", Q[self.inv], self.ref) - r).max())
-        return Xb, r, Q, dev
-
-    def matches(self, x: np.ndarray) -> bool:
-        """Whether centres x (N,3) are a rigid motion of the reference (every sphere within SHAPE_TOL a)."""
-        x = np.asarray(x, dtype=float)
-        return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
-
-    def _centres(self, x: np.ndarray) -> np.ndarray:
-        return (self._onehot @ x) / self.counts[:, None]
-
     def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
         """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N,3).
 
@@ -234,9 +255,7 @@ class RigidBodyHydro:
         n, B, inv = self.n, self.n_bodies, self.inv
         if n == 2 and B == 2:
             return self._two_spheres(x, E, forces)
-        Xb, r, Q, dev = self._pose(x)
-        if dev > self.SHAPE_TOL:
-            raise ShapeChanged(f"a body moved {dev:.3g} a away from a rigid motion of its reference shape")
+        Xb, r, Q = self._rigid_pose(x)
         e5 = np.einsum("mij,ij->m", BASIS, E)
         # --- inter-body pairs: overlap check and lubrication
         rv = x[self.ju] - x[self.iu]

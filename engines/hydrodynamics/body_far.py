@@ -47,7 +47,7 @@ import numpy as np
 
 from . import farfield
 from .basis import BASIS
-from .bodies import BodySolution, ShapeChanged, _kinematics, kabsch_rotations
+from .bodies import BodySolution, RigidFrames, _kinematics
 from .lubrication import rotation_5
 from .resistance import HydroModel, grand_resistance
 
@@ -81,7 +81,7 @@ def body_grand_resistance(x: np.ndarray, model: HydroModel):
     return 0.5 * (RD + RD.T), 0.5 * (RC + RC.T)
 
 
-class BodyFarField:
+class BodyFarField(RigidFrames):
     """Body-level solves of fixed rigid bodies of equal spheres (module docstring).
 
     x_ref (N, 3): a reference configuration (units of a; it defines each body's frame);
@@ -92,15 +92,9 @@ class BodyFarField:
     def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, model: HydroModel):
         if model.level != "FTS":
             raise ValueError("BodyFarField implements level FTS only")
+        super().__init__(x_ref, bodies)
         x = np.asarray(x_ref, dtype=float)
-        _, inv = np.unique(np.asarray(bodies), return_inverse=True)
-        self.inv = inv
-        self.n = x.shape[0]
-        self.n_bodies = B = int(inv.max()) + 1
-        self.counts = np.bincount(inv, minlength=B).astype(float)
-        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
-        centres = self._centres(x)
-        self.ref = x - centres[inv]
+        inv, B = self.inv, self.n_bodies
         parts = [body_grand_resistance(x[inv == b], model) for b in range(B)]
         self.M_far = np.stack([np.linalg.inv(rd) for rd, _ in parts])     # M_D = R_D^-1, body frames
         self.R_corr = np.stack([rc for _, rc in parts])
@@ -109,27 +103,16 @@ class BodyFarField:
         self._idx = np.hstack([ft, s])                                       # (B, 11) global indices
         self._ft, self._s = ft.ravel(), s.ravel()
 
-    #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
-    SHAPE_TOL = 1e-8
-
-    def _centres(self, x: np.ndarray) -> np.ndarray:
-        return (self._onehot @ x) / self.counts[:, None]
-
     def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
         """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N,3).
 
         E (3,3): the strain rate of the undisturbed flow; forces (N,3): external force on each
-        sphere (torque-free spheres).  Raises :class:`ShapeChanged` when x is not a rigid
+        sphere (torque-free spheres).  Raises :class:`engines.hydrodynamics.bodies.ShapeChanged` when x is not a rigid
         motion of the reference.
         """
         x = np.asarray(x, dtype=float)
-        B, inv = self.n_bodies, self.inv
-        Xb = self._centres(x)
-        r = x - Xb[inv]
-        Q = kabsch_rotations(self.ref, r, inv, B)
-        dev = float(np.abs(np.einsum("nij,nj->ni", Q[inv], self.ref) - r).max())
-        if dev > self.SHAPE_TOL:
-            raise ShapeChanged(f"a body moved {dev:.3g} a away from a rigid motion of its reference shape")
+        B = self.n_bodies
+        Xb, r, Q = self._rigid_pose(x)
         T = np.zeros((B, 11, 11))
         T[:, :3, :3] = Q
         T[:, 3:6, 3:6] = Q
