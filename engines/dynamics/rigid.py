@@ -36,6 +36,7 @@ from typing import Optional, Protocol
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .. import jit
 from ..colloids.laws import pair_forces
 from ..flows import LinearFlow
 from ..hydrodynamics import HydroModel, mobility_solve
@@ -70,11 +71,73 @@ def rotvec_matrix(w: np.ndarray) -> np.ndarray:
 
 
 def move_rigid(x: np.ndarray, body: np.ndarray, centres: np.ndarray, U: np.ndarray,
-               Om: np.ndarray, dt: float) -> np.ndarray:
-    """Positions after a rigid step: x' = X_b + U_b dt + exp(dt [Omega_b]x)(x - X_b)."""
+               Om: np.ndarray, dt: float, backend: str = "auto") -> np.ndarray:
+    """Positions after a rigid step: x' = X_b + U_b dt + exp(dt [Omega_b]x)(x - X_b).
+
+    body (N,): body number (0..B-1) of each sphere.  backend: "auto" (the compiled kernel where
+    numba is importable, ``engines.jit``), "numba" or "numpy"; same numbers to round-off.
+    """
+    if jit.resolve_backend(backend) == "numba":
+        out = np.empty_like(x, dtype=float)
+        _move_compiled(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(body, dtype=np.int64),
+                       np.ascontiguousarray(centres, dtype=float), np.ascontiguousarray(U, dtype=float),
+                       np.ascontiguousarray(Om, dtype=float), float(dt), out)
+        return out
     Rm = rotvec_matrix(Om * dt)
     rel = x - centres[body]
     return centres[body] + U[body] * dt + np.einsum("nij,nj->ni", Rm[body], rel)
+
+
+def _move_kernel(x, body, centres, U, Om, dt, out):
+    """move_rigid's loop: Rodrigues' formula per body, applied to its spheres (written into out)."""
+    nb = centres.shape[0]
+    R = np.empty((nb, 3, 3))
+    for b in range(nb):
+        w0, w1, w2 = Om[b, 0] * dt, Om[b, 1] * dt, Om[b, 2] * dt
+        th = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if th > 0:
+            k0, k1, k2 = w0 / th, w1 / th, w2 / th
+        else:
+            k0, k1, k2 = 0.0, 0.0, 0.0
+        s, c1 = np.sin(th), 1.0 - np.cos(th)
+        # exp([w]x) = I + sin(th) K + (1 - cos(th)) K^2, K = [k]x, K^2 = k k^T - I
+        R[b, 0, 0] = 1.0 + c1 * (k0 * k0 - 1.0)
+        R[b, 1, 1] = 1.0 + c1 * (k1 * k1 - 1.0)
+        R[b, 2, 2] = 1.0 + c1 * (k2 * k2 - 1.0)
+        R[b, 0, 1] = -s * k2 + c1 * k0 * k1
+        R[b, 1, 0] = s * k2 + c1 * k0 * k1
+        R[b, 0, 2] = s * k1 + c1 * k0 * k2
+        R[b, 2, 0] = -s * k1 + c1 * k0 * k2
+        R[b, 1, 2] = -s * k0 + c1 * k1 * k2
+        R[b, 2, 1] = s * k0 + c1 * k1 * k2
+    for n in range(x.shape[0]):
+        b = body[n]
+        r0 = x[n, 0] - centres[b, 0]
+        r1 = x[n, 1] - centres[b, 1]
+        r2 = x[n, 2] - centres[b, 2]
+        for a in range(3):
+            out[n, a] = centres[b, a] + U[b, a] * dt + R[b, a, 0] * r0 + R[b, a, 1] * r1 + R[b, a, 2] * r2
+
+
+def _closest_kernel(x, body):
+    """(smallest squared centre distance, i, j) over sphere pairs i < j of different bodies."""
+    n = x.shape[0]
+    best, bi, bj = np.inf, -1, -1
+    for i in range(n):
+        for j in range(i + 1, n):
+            if body[i] == body[j]:
+                continue
+            d0 = x[i, 0] - x[j, 0]
+            d1 = x[i, 1] - x[j, 1]
+            d2 = x[i, 2] - x[j, 2]
+            d = d0 * d0 + d1 * d1 + d2 * d2
+            if d < best:
+                best, bi, bj = d, i, j
+    return best, bi, bj
+
+
+_move_compiled = jit.lazy_njit(_move_kernel)
+_closest_compiled = jit.lazy_njit(_closest_kernel)
 
 
 @dataclass(frozen=True)
@@ -125,7 +188,8 @@ class RigidStepper:
         body = np.asarray(self.body)
         _, inv = np.unique(body, return_inverse=True)
         object.__setattr__(self, "body", body)
-        object.__setattr__(self, "_inv", inv)
+        object.__setattr__(self, "_inv", inv.astype(np.int64))
+        object.__setattr__(self, "_backend", jit.resolve_backend("auto"))
         object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
         object.__setattr__(self, "_cache", {})
@@ -174,6 +238,9 @@ class RigidStepper:
         if self.n_bodies < 2:
             return np.inf, None
         n = x.shape[0]
+        if self._backend == "numba":
+            d2, i, j = _closest_compiled(np.ascontiguousarray(x, dtype=float), self._inv)
+            return float(np.sqrt(d2)) - 2 * self.radius, (int(i), int(j))
         if n <= 64:  # brute force beats building trees for small systems
             d2 = np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=-1)
             d2[self._same] = np.inf
@@ -240,7 +307,7 @@ class RigidStepper:
     # -- the controller's interface ------------------------------------------
     def move(self, x: np.ndarray, start: RigidVelocities, U: np.ndarray, Om: np.ndarray, dt: float) -> np.ndarray:
         """Centres after moving each body rigidly by (U, Om) for dt about its centre at the step's start."""
-        return move_rigid(x, self._inv, start.centres, U, Om, dt)
+        return move_rigid(x, self._inv, start.centres, U, Om, dt, self._backend)
 
     def lever(self, x: np.ndarray, start: RigidVelocities) -> np.ndarray:
         """(B,) lever arm of each body: its largest sphere-centre distance from the body centre, plus a."""

@@ -41,7 +41,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
-from . import farfield
+from . import compiled
 from .basis import BASIS
 from .lubrication import _templates, pair_correction_blocks, rotation_5, rotation_taking_z_to
 from .resistance import HydroModel, OverlapError, _two_sphere_layout, correction_weight, two_sphere_scalars
@@ -270,12 +270,8 @@ class RigidBodyHydro(RigidFrames):
                                    f"{s[worst]:.6g} a); tolerated overlap is {model.overlap_tol:g} a")
         pairs = np.stack([self.iu[inter], self.ju[inter]], axis=1)
         # --- far field: Cholesky of the permuted grand mobility
-        M = farfield.grand_mobility(x, "FTS")
         n5, n6 = 5 * n, 6 * n
-        Ap = np.empty_like(M)
-        Ap[:n5, :n5] = M[n6:, n6:]
-        Ap[:n5, n5:] = M[n6:, :n6]
-        Ap[n5:, n5:] = M[:n6, :n6]
+        Ap = compiled.fts_mobility(x, stresslet_first=True)      # P M_inf P^T, P = [S; FT]
         c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
         if info != 0:
             raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

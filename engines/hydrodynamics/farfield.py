@@ -86,7 +86,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import levels
+from .. import jit
+from . import compiled, levels
 from .basis import BASIS
 
 __all__ = ["grand_mobility", "pair_mobility", "self_mobility"]
@@ -327,7 +328,7 @@ def _as_positions(x) -> np.ndarray:
     return x
 
 
-def grand_mobility(x: np.ndarray, level: str = "FTS") -> np.ndarray:
+def grand_mobility(x: np.ndarray, level: str = "FTS", backend: str = "auto") -> np.ndarray:
     """Far-field grand mobility M_inf of N equal spheres (a = mu = 1), RPY + Faxén level.
 
     Parameters
@@ -338,6 +339,10 @@ def grand_mobility(x: np.ndarray, level: str = "FTS") -> np.ndarray:
             "FTS"-> (11N, 11N), FT block (6N) first, then the 5-vector strain block at
                     6N + 5i .. 6N + 5i + 4 (``basis.BASIS``).
 
+    backend : "auto" (default), "numba" or "numpy": N >= 2 is built by the compiled kernel
+            (``compiled.mobility``, same numbers to round-off) where numba is importable ("auto")
+            or asked for; "numpy" by this module's numpy builders.
+
     Returns the symmetric matrix M with [V - V_inf; Omega - Omega_inf; -e_inf] = M.[F; L; S]
     (DBB 1987 section 2; F, L, S exerted by the particles on the fluid).  Block formulae in
     the module docstring.  Positive definite for non-overlapping spheres (|x_i - x_j| >= 2).
@@ -345,6 +350,8 @@ def grand_mobility(x: np.ndarray, level: str = "FTS") -> np.ndarray:
     """
     lv = levels.level(level)
     x = _as_positions(x)
+    if x.shape[0] >= 2 and jit.resolve_backend(backend) == "numba":
+        return compiled.mobility(x, lv.name)
     if x.shape[0] <= PAIRWISE_MAX_N:
         return _assemble_pairwise(x, lv)
     return _assemble(x[None], lv)[0]

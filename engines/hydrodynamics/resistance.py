@@ -45,7 +45,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
-from . import farfield, levels
+from . import compiled, farfield, levels
 from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
 from .levels import LEVELS, global_indices
 from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table,
@@ -395,16 +395,10 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
         return DenseFTSystem(rff=gr.matrix[: k * n, : k * n], level=lvl, n=n, pairs=gr.pairs, gaps=gr.gaps,
                              n_regularised=gr.n_regularised, full=gr.matrix)
     check_overlap(x, model)
-    n5, n6 = 5 * n, 6 * n
-    M = farfield.grand_mobility(x, "FTS")
+    n5 = 5 * n
     # P M P^T with P = [S; FT].  Ap is C-ordered and Ap.T (Fortran-ordered, same values) goes
-    # to LAPACK in place; the lower triangle of Ap.T is the upper of Ap, so the block
-    # Ap[n5:, :n5] is never read and is not written.
-    Ap = np.empty_like(M)
-    Ap[:n5, :n5] = M[n6:, n6:]
-    Ap[:n5, n5:] = M[n6:, :n6]
-    Ap[n5:, n5:] = M[:n6, :n6]
-    del M
+    # to LAPACK in place; the lower triangle of Ap.T is the upper of Ap (Ap[n5:, :n5] is not read)
+    Ap = compiled.fts_mobility(x, stresslet_first=True)
     c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

@@ -1,0 +1,111 @@
+"""The compiled (numba) kernels against their numpy references (engines.jit).
+
+The physics of each kernel is tested elsewhere against exact results (tests/test_farfield.py,
+test_dynamics.py run the default backend, the compiled one where numba is importable); here:
+same numbers as the numpy path, same refusals, and the backend switch itself.
+"""
+import numpy as np
+import pytest
+
+from engines import jit
+from engines.dynamics.rigid import RigidStepper, move_rigid, rotvec_matrix
+from engines.flows import SimpleShear
+from engines.hydrodynamics import compiled, farfield
+
+needs_numba = pytest.mark.skipif(not jit.AVAILABLE, reason="numba is not importable here")
+
+
+def _cluster(n, seed, spacing=2.3):
+    rng = np.random.default_rng(seed)
+    x = np.zeros((n, 3))
+    for k in range(1, n):                      # a random chain of non-overlapping spheres
+        while True:
+            d = rng.normal(size=3)
+            cand = x[rng.integers(k)] + spacing * d / np.linalg.norm(d)
+            if np.all(np.linalg.norm(x[:k] - cand, axis=1) >= 2.0):
+                x[k] = cand
+                break
+    return x
+
+
+@needs_numba
+@pytest.mark.parametrize("n", [2, 3, 8, 9, 20, 41])      # both numpy builders (pairwise <= 8, chunked)
+def test_fts_mobility_equals_numpy(n):
+    x = _cluster(n, n)
+    ref = farfield.grand_mobility(x, "FTS", backend="numpy")
+    got = compiled.fts_mobility(x, backend="numba")
+    assert np.abs(got - ref).max() <= 1e-14 * np.abs(ref).max()
+    # the [S | FT] order is the permutation P = [S; FT] of the same matrix
+    P = compiled.fts_mobility(x, stresslet_first=True, backend="numba")
+    perm = np.r_[6 * n + np.arange(5 * n), np.arange(6 * n)]
+    assert np.abs(P - ref[np.ix_(perm, perm)]).max() <= 1e-14 * np.abs(ref).max()
+    assert np.array_equal(P, compiled.fts_mobility(x, stresslet_first=True, backend="numpy")) or \
+        np.abs(P - compiled.fts_mobility(x, stresslet_first=True, backend="numpy")).max() <= 1e-14 * np.abs(ref).max()
+
+
+@needs_numba
+@pytest.mark.parametrize("n", [2, 6, 12])
+def test_default_backend_is_the_compiled_one_at_every_level(n):
+    x = _cluster(n, 3)
+    assert np.array_equal(farfield.grand_mobility(x), compiled.fts_mobility(x, backend="numba"))
+    for level in ("F", "FT", "FTS"):
+        ref = farfield.grand_mobility(x, level, backend="numpy")
+        assert np.abs(farfield.grand_mobility(x, level) - ref).max() <= 1e-14 * np.abs(ref).max()
+
+
+@needs_numba
+def test_compiled_refuses_what_numpy_refuses():
+    x = _cluster(4, 1)
+    x[3] = x[1]
+    with pytest.raises(ValueError, match="coincide"):
+        compiled.fts_mobility(x, backend="numba")
+    x[3, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        compiled.fts_mobility(x, backend="numba")
+    with pytest.raises(ValueError, match="shape"):
+        compiled.fts_mobility(np.zeros((3, 2)), backend="numba")
+
+
+def test_backend_switch(monkeypatch):
+    with pytest.raises(ValueError, match="backend must be one of"):
+        jit.resolve_backend("fortran")
+    monkeypatch.setattr(jit, "AVAILABLE", False)
+    assert jit.resolve_backend("auto") == "numpy"
+    with pytest.raises(ImportError, match="python3-numba"):
+        jit.resolve_backend("numba")
+    x = _cluster(5, 2)      # the numpy path still works without numba
+    assert farfield.grand_mobility(x).shape == (55, 55)
+
+
+@needs_numba
+def test_move_rigid_equals_numpy():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(13, 3))
+    body = np.r_[np.zeros(6, int), np.ones(4, int), np.full(3, 2)]
+    centres = rng.normal(size=(3, 3))
+    U, Om = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    Om[2] = 0.0                                   # a body that does not turn
+    for dt in (1e-6, 0.3, 2.0):
+        a = move_rigid(x, body, centres, U, Om, dt, backend="numba")
+        b = move_rigid(x, body, centres, U, Om, dt, backend="numpy")
+        assert np.abs(a - b).max() <= 1e-14 * (1 + np.abs(b).max())
+    # the rotation is a rotation: distances to the body centre are kept
+    a = move_rigid(x, body, centres, np.zeros((3, 3)), Om, 1.7, backend="numba")
+    assert np.allclose(np.linalg.norm(a - centres[body], axis=1), np.linalg.norm(x - centres[body], axis=1),
+                       rtol=1e-14)
+    assert np.allclose(rotvec_matrix(Om * 1.7)[2], np.eye(3))
+
+
+@needs_numba
+@pytest.mark.parametrize("n", [2, 7, 30, 70])          # 70: the numpy path uses trees beyond 64
+def test_closest_pair_equals_numpy(n):
+    rng = np.random.default_rng(n)
+    x = rng.normal(size=(n, 3)) * 5e-6
+    body = rng.integers(0, 3, n)
+    body[:2] = [0, 1]
+    st = RigidStepper(1e-6, 1e-3, SimpleShear(1.0), body)
+    got = st.closest_pair(x)
+    object.__setattr__(st, "_backend", "numpy")
+    ref = st.closest_pair(x)
+    assert got[0] == pytest.approx(ref[0], rel=1e-12, abs=1e-20)
+    assert sorted(got[1]) == sorted(ref[1])
