@@ -9,7 +9,7 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: setup test bench bench-hydro bench-encounter bad-inputs-doc clean
+.PHONY: setup test check-long bench bench-hydro bench-encounter bad-inputs-doc clean
 
 .DEFAULT_GOAL := test
 
@@ -18,6 +18,10 @@ setup:
 
 test: setup
 	$(RUN) -m pytest -q
+
+# the hard physics cases at full length (tests marked long: ~7 min on this 2-core machine)
+check-long: setup
+	$(RUN) -m pytest -q -m long
 
 bench: bench-hydro bench-encounter
 

@@ -62,15 +62,20 @@ def test_near_contact_closing_speed_matches_exact_mobility():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("agg", ["doublet", "rod:12"])
-def test_stiff_bonds_flexible_fixed_and_adaptive(agg):
-    """Hard case 2: bonded doublet and 12-rod in shear, 1e4 steps at dt = 1e-7 s and 10 strain adaptive."""
+@pytest.mark.parametrize("agg,euler_steps,strain", [
+    ("doublet", 2000, 3.0),                                                  # make test
+    pytest.param("doublet", 10000, 10.0, marks=pytest.mark.long),          # make check-long
+    pytest.param("rod:12", 10000, 10.0, marks=pytest.mark.long)])
+def test_stiff_bonds_flexible_fixed_and_adaptive(agg, euler_steps, strain):
+    """Hard case 2: a bonded doublet (and, make check-long, a 12-rod) in shear: euler_steps steps
+    at the paper's dt = 1e-7 s, then ``strain`` adaptive; bonds stay at equilibrium, none breaks."""
     ag = builtin_aggregate(agg, A)
     from scipy.spatial.transform import Rotation
     ag = dataclasses.replace(ag, centres=Rotation.from_rotvec([0, -np.pi / 2 + 0.3, 0]).apply(ag.centres))
     h_eq = CFG.colloids.equilibrium_gap
-    for control, strain in ((StepControl(scheme="euler", dt=1e-7), 1e4 * 1e-7 * GAMMA),
-                            (StepControl(scheme="heun", dt=1e-4, tol=1e-4), 10.0)):
+    adaptive_strain = strain
+    for control, strain in ((StepControl(scheme="euler", dt=1e-7), euler_steps * 1e-7 * GAMMA),
+                            (StepControl(scheme="heun", dt=1e-4, tol=1e-4), adaptive_strain)):
         cfg = dataclasses.replace(CFG, control=control)  # FTS: near-contact strain coupling matters
         run = yade_runs.run_shear_single(ag, cfg, strain, mode="flexible")
         t = run.table
@@ -81,9 +86,9 @@ def test_stiff_bonds_flexible_fixed_and_adaptive(agg):
         assert np.all(np.abs(t["bond_max_m"] - eq) < 0.01 * eq)
         assert np.all(t["n_bonds"] == ag.n - 1)  # no bond breaks
         if control.scheme == "euler":
-            assert run.steps >= 10000
+            assert run.steps >= euler_steps
         else:
-            assert t["t_s"].iloc[-1] * GAMMA > 9.9
+            assert t["t_s"].iloc[-1] * GAMMA > 0.99 * adaptive_strain
 
 
 @pytest.mark.slow
