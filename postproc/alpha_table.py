@@ -83,8 +83,11 @@ TERMS = ("ln_q", "sa_sum", "sa_prod")
 # --------------------------------------------------------------------------- one row
 def model_hash(sidecar: dict) -> str:
     """sha256 (16 hex digits) of what determines alpha: the RunConfig (vdW cutoff, retardation and every
-    other model and numerical parameter; without the code version), the stop criteria and the start distance."""
+    other model and numerical parameter; without the code version and the kernels' backend), the stop criteria and the
+    start distance."""
     cfg = {k: v for k, v in dict(sidecar.get("config") or {}).items() if k != "version"}
+    if isinstance(cfg.get("hydro"), dict):   # the kernels' backend is not a model choice (round-off)
+        cfg["hydro"] = {k: v for k, v in cfg["hydro"].items() if k != "backend"}
     rec = {"config": cfg, **{k: sidecar.get(k) for k in ("contact_gap_m", "miss_factor", "max_strain", "max_steps",
                                                          "upstream")}}
     if "recede_factor" in sidecar:   # maps written before the criterion existed keep their hash

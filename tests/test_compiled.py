@@ -109,3 +109,36 @@ def test_closest_pair_equals_numpy(n):
     ref = st.closest_pair(x)
     assert got[0] == pytest.approx(ref[0], rel=1e-12, abs=1e-20)
     assert sorted(got[1]) == sorted(ref[1])
+
+
+def test_hydro_model_backend_is_validated_and_not_part_of_the_model_hash():
+    from engines.hydrodynamics import HydroModel
+    from postproc.alpha_table import model_hash
+    with pytest.raises(ValueError, match="backend must be one of"):
+        HydroModel(backend="gpu")
+    side = {"config": {"hydro": {"level": "FTS", "backend": "numba"}}, "upstream": 5.0}
+    other = {"config": {"hydro": {"level": "FTS", "backend": "numpy"}}, "upstream": 5.0}
+    assert model_hash(side) == model_hash(other)
+    assert model_hash(side) != model_hash({"config": {"hydro": {"level": "FT", "backend": "numba"}}, "upstream": 5.0})
+
+
+def test_numpy_backend_runs_the_numpy_kernels(monkeypatch):
+    """HydroModel(backend="numpy") never calls a compiled kernel (a legacy library record regenerates
+    bit for bit with it: tests/test_library_journal.py::test_committed_library_prefix_regenerates)."""
+    from engines.dynamics import rigid
+    from engines.hydrodynamics import HydroModel, mobility_solve
+
+    def boom(*a):
+        raise AssertionError("compiled kernel called")
+    monkeypatch.setattr(compiled, "_fill_compiled", boom)
+    monkeypatch.setattr(rigid, "_move_compiled", boom)
+    monkeypatch.setattr(rigid, "_closest_compiled", boom)
+    x = _cluster(6, 5) * 1e-6
+    body = np.r_[np.zeros(3, int), np.ones(3, int)]
+    st = RigidStepper(1e-6, 1e-3, SimpleShear(1.0), body, hydro=HydroModel(backend="numpy"))
+    v = st.velocities(x)
+    st.move(x, v, v.U, v.Om, 0.1)
+    mobility_solve(x, 1e-6, 1e-3, flow=SimpleShear(1.0), model=HydroModel(backend="numpy"))
+    if jit.AVAILABLE:   # and the default does call them
+        with pytest.raises(AssertionError, match="compiled kernel called"):
+            RigidStepper(1e-6, 1e-3, SimpleShear(1.0), body).velocities(x)

@@ -189,7 +189,7 @@ class RigidStepper:
         _, inv = np.unique(body, return_inverse=True)
         object.__setattr__(self, "body", body)
         object.__setattr__(self, "_inv", inv.astype(np.int64))
-        object.__setattr__(self, "_backend", jit.resolve_backend("auto"))
+        object.__setattr__(self, "_backend", jit.resolve_backend(self.hydro.backend))
         object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
         object.__setattr__(self, "_cache", {})

@@ -271,7 +271,7 @@ class RigidBodyHydro(RigidFrames):
         pairs = np.stack([self.iu[inter], self.ju[inter]], axis=1)
         # --- far field: Cholesky of the permuted grand mobility
         n5, n6 = 5 * n, 6 * n
-        Ap = compiled.fts_mobility(x, stresslet_first=True)      # P M_inf P^T, P = [S; FT]
+        Ap = compiled.fts_mobility(x, stresslet_first=True, backend=model.backend)   # P M_inf P^T, P = [S; FT]
         c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
         if info != 0:
             raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

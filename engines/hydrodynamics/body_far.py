@@ -93,6 +93,7 @@ class BodyFarField(RigidFrames):
         if model.level != "FTS":
             raise ValueError("BodyFarField implements level FTS only")
         super().__init__(x_ref, bodies)
+        self.model = model
         x = np.asarray(x_ref, dtype=float)
         inv, B = self.inv, self.n_bodies
         parts = [body_grand_resistance(x[inv == b], model) for b in range(B)]
@@ -118,7 +119,7 @@ class BodyFarField(RigidFrames):
         T[:, 3:6, 3:6] = Q
         T[:, 6:, 6:] = rotation_5(Q)
         Tt = np.swapaxes(T, 1, 2)
-        M = farfield.grand_mobility(Xb, "FTS") if B > 1 else np.zeros((11, 11))
+        M = farfield.grand_mobility(Xb, "FTS", backend=self.model.backend) if B > 1 else np.zeros((11, 11))
         idx = self._idx
         M[idx[:, :, None], idx[:, None, :]] = T @ self.M_far @ Tt
         RC = T @ self.R_corr @ Tt                                            # (B, 11, 11) world frame

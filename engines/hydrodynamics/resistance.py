@@ -45,6 +45,7 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
+from .. import jit
 from . import compiled, farfield, levels
 from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
 from .levels import LEVELS, global_indices
@@ -95,6 +96,11 @@ class HydroModel:
                         gap.  At least ``lubrication_cutoff`` (the body-level model has no
                         inter-body pair corrections).  Error against full SD: O((R_out/d)^3),
                         measured by bench/bench_encounter.py.
+    backend:            "auto" (default: the compiled kernels of ``engines.jit`` where numba is
+                        importable), "numba" or "numpy": how the far field (and the rigid moves and
+                        closest pairs of ``dynamics.rigid``) are computed.  Not a model choice (the
+                        backends agree to round-off, ~1e-16 relative); recorded so that a run can be
+                        repeated bit for bit (a round-off difference can flip a borderline outcome).
     """
 
     level: str = field(default="FTS", metadata={"choices": tuple(LEVELS)})
@@ -105,9 +111,12 @@ class HydroModel:
     overlap_tol: float = 0.01
     rigid_min_gap: float = 1e-6
     body_far_gap: Optional[float] = field(default=None, metadata={"none_words": ("none", "off")})
+    backend: str = field(default="auto", metadata={"choices": jit.BACKENDS})
 
     def __post_init__(self) -> None:
         levels.level(self.level)  # ValueError naming the valid levels
+        if self.backend not in jit.BACKENDS:
+            raise ValueError(f"backend must be one of {jit.BACKENDS}, got {self.backend!r}")
         if not isinstance(self.lubrication, (bool, np.bool_)):
             raise ValueError(f"lubrication must be a bool, got {self.lubrication!r}")
         if not (np.isfinite(self.lubrication_cutoff) and self.lubrication_cutoff > 0):
@@ -183,7 +192,7 @@ def grand_resistance(x: np.ndarray, model: HydroModel, bodies=None) -> GrandResi
     check_overlap(x, model)
     if n == 2:
         return _two_sphere_resistance(x, model, bodies)
-    M = farfield.grand_mobility(x, model.level)
+    M = farfield.grand_mobility(x, model.level, backend=model.backend)
     c, info = lapack.dpotrf(M, lower=0, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")
@@ -398,7 +407,7 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
     n5 = 5 * n
     # P M P^T with P = [S; FT].  Ap is C-ordered and Ap.T (Fortran-ordered, same values) goes
     # to LAPACK in place; the lower triangle of Ap.T is the upper of Ap (Ap[n5:, :n5] is not read)
-    Ap = compiled.fts_mobility(x, stresslet_first=True)
+    Ap = compiled.fts_mobility(x, stresslet_first=True, backend=model.backend)
     c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

@@ -216,6 +216,8 @@ def library_parameters(spec: LibrarySpec) -> dict:
 #: parameters added after libraries were recorded, with the value the code had before: a record
 #: without them was made with these (not with today's defaults)
 LEGACY_STOP = {"scan_samples": 4}
+#: HydroModel fields likewise: records before the compiled kernels ran the numpy ones
+LEGACY_HYDRO = {"backend": "numpy"}
 
 
 def _legacy_dem(dem: dict) -> dict:
@@ -239,7 +241,10 @@ def spec_from_record(record: dict, out: str, **overrides) -> tuple:
     if "max_events" in overrides:
         mc_rec["max_events"] = overrides.pop("max_events")
     mc, missing = dataclass_from_record(MonteCarloParams, mc_rec, "monte_carlo")
-    cfg, m2 = dataclass_from_record(RunConfig, rec["run_config"], "run_config")
+    run_config = dict(rec["run_config"])
+    if isinstance(run_config.get("hydro"), dict):
+        run_config["hydro"] = {**LEGACY_HYDRO, **run_config["hydro"]}
+    cfg, m2 = dataclass_from_record(RunConfig, run_config, "run_config")
     if rec.get("dem") is not None:
         rec = dict(rec, dem=_legacy_dem(rec["dem"]))
     dem, m3 = (dataclass_from_record(DemRealisationOptions, rec["dem"], "dem") if rec.get("dem") is not None
