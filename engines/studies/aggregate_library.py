@@ -371,7 +371,11 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
     records = [r["record"] for r in growth.results]
     dem = spec.realisation == "dem" and all(records)
     if dem:
-        ev = pd.concat([ev, pd.DataFrame(records, columns=list(EVENT_COLUMNS))], axis=1)
+        dem_ev = pd.DataFrame(records, columns=list(EVENT_COLUMNS))
+        for c in ("size_i", "size_j"):        # the growth's own columns, once
+            if not np.array_equal(dem_ev[c].to_numpy(), ev[c].to_numpy()):
+                raise AssertionError(f"DEM records and Monte Carlo events disagree on {c}")
+        ev = pd.concat([ev, dem_ev.drop(columns=["size_i", "size_j"])], axis=1)
     events_csv = os.path.join(spec.out, "events.csv")
     write_frame(events_csv, ev)
 
