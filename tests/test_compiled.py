@@ -142,3 +142,34 @@ def test_numpy_backend_runs_the_numpy_kernels(monkeypatch):
     if jit.AVAILABLE:   # and the default does call them
         with pytest.raises(AssertionError, match="compiled kernel called"):
             RigidStepper(1e-6, 1e-3, SimpleShear(1.0), body).velocities(x)
+
+
+@needs_numba
+@pytest.mark.parametrize("shift", [0.05, 1.0, 4.0])    # gaps from near contact into the taper
+def test_inter_body_pair_terms_equal_numpy(shift):
+    """The compiled projection of the inter-body pair corrections (rotating the rigid maps into each
+    pair's frame) equals the numpy one (rotating the 22x22 blocks into the world frame)."""
+    from engines.hydrodynamics import HydroModel
+    from engines.hydrodynamics import bodies as bh
+    from engines.hydrodynamics.basis import BASIS
+    xa, xb = _cluster(7, 1), _cluster(6, 2)
+    d = np.array([1.0, 0.3, -0.2]) / np.linalg.norm([1.0, 0.3, -0.2])
+    t = 0.0
+    while np.min(np.linalg.norm(xa[:, None] - (xb + t * d)[None], axis=2)) < 2.0 + shift:
+        t += 0.01
+    x = np.vstack([xa, xb + t * d])
+    x[-1] = x[0] - np.array([0.0, 0.0, 2.0 + shift])          # one pair exactly antiparallel to e_z
+    inv = np.r_[np.zeros(7, int), np.ones(6, int)]
+    iu, ju = np.triu_indices(13, 1)
+    s = np.linalg.norm(x[iu] - x[ju], axis=1)
+    keep = (inv[iu] != inv[ju]) & (s - 2 < 7)
+    pairs = np.stack([iu[keep], ju[keep]], 1)
+    r = x - np.array([x[inv == 0].mean(0), x[inv == 1].mean(0)])[inv]
+    E = np.zeros((3, 3))
+    E[1, 2] = E[2, 1] = 0.5
+    E[0, 0], E[2, 2] = 0.3, -0.3
+    e5 = np.einsum("mij,ij->m", BASIS, E)
+    K0, r0 = bh._inter_pair_terms(x, pairs, r, inv, E, e5, 2, HydroModel(backend="numpy"))
+    K1, r1 = bh._inter_pair_terms(x, pairs, r, inv, E, e5, 2, HydroModel(backend="numba"))
+    assert np.abs(K1 - K0).max() <= 1e-13 * np.abs(K0).max()
+    assert np.abs(r1 - r0).max() <= 1e-13 * np.abs(r0).max()

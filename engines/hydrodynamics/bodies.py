@@ -41,11 +41,15 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
+from ..jit import lazy_njit, resolve_backend
 from . import compiled
 from .basis import BASIS
-from .lubrication import _templates, pair_correction_blocks, rotation_5, rotation_taking_z_to
+from .lubrication import (XI_HI, XI_LO, _templates, correction_scalars_direct, correction_table, pair_correction_blocks,
+                          rotation_5, rotation_taking_z_to)
 from .resistance import HydroModel, OverlapError, _two_sphere_layout, correction_weight, two_sphere_scalars
 from .solve import _cross_matrix
+
+_BASIS = np.ascontiguousarray(BASIS, dtype=float)
 
 __all__ = ["RigidFrames", "RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
 
@@ -132,6 +136,169 @@ def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.
     O = (np.stack([bi, bj], axis=1)[:, :, None] == np.arange(B)).astype(float)    # (P, 2, B) one-hot bodies
     K = np.einsum("psa,ptb,psitj->aibj", O, O, Kp.reshape(P, 2, 6, 2, 6))        # (B, 6, B, 6)
     rhs = np.einsum("psa,psi->ai", O, fb.reshape(P, 2, 6))
+    return K, rhs
+
+
+def _project_kernel(sc, t_row, t_col, t_k, t_val, d, r, pairs, bi, bj, E, e5, basis, K, rhs):
+    """Compiled :func:`_project_pairs` of the blocks of J&O scalars ``sc`` (P, 22, weights applied)
+    along unit vectors d (P, 3), added into K (B, 6, B, 6) and rhs (B, 6).
+
+    Per pair the aligned blocks B_z = sum_k sc_k template_k (``lubrication``; only the 12 velocity
+    rows are needed; t_row, t_col, t_k, t_val: the templates' non-zero entries there) stay in the pair
+    frame; the rigid maps are rotated into it instead: with T = diag(Q, Q, Q, Q | Q5, Q5) (Q e_z = d,
+    Q5 the induced rotation of 5-vectors) and J the two spheres' rigid maps,
+    J^T (T B_z T^T)_FF J = G^T B_z,FF G with G = T_F^T J, and J^T (T B_z T^T)_F. w = J^T T_F B_z,F. (T^T w).
+    """
+    P = sc.shape[0]
+    Bz = np.empty((12, 22))
+    Q = np.empty((3, 3))
+    Q5 = np.empty((5, 5))
+    QBQ = np.empty((5, 3, 3))
+    J = np.zeros((12, 12))
+    G = np.zeros((12, 12))
+    BG = np.empty((12, 12))
+    w = np.zeros(22)
+    wz = np.empty(22)
+    fz = np.empty(12)
+    f = np.empty(12)
+    for p in range(P):
+        for a in range(12):
+            for b in range(22):
+                Bz[a, b] = 0.0
+        for q in range(t_val.shape[0]):                 # the templates' non-zero entries
+            Bz[t_row[q], t_col[q]] += t_val[q] * sc[p, t_k[q]]
+        # Q e_z = d (Rodrigues; antiparallel: pi about e_x), as lubrication.rotation_taking_z_to
+        dx, dy, dz = d[p, 0], d[p, 1], d[p, 2]
+        if dz < -1.0 + 1e-12:
+            for a in range(3):
+                for b in range(3):
+                    Q[a, b] = 0.0
+            Q[0, 0], Q[1, 1], Q[2, 2] = 1.0, -1.0, -1.0
+        else:
+            k0, k1 = -dy, dx
+            den = 1.0 + dz
+            kk = k0 * k0 + k1 * k1
+            Q[0, 0] = 1.0 + (k0 * k0 - kk) / den
+            Q[1, 1] = 1.0 + (k1 * k1 - kk) / den
+            Q[2, 2] = 1.0 - kk / den
+            Q[0, 1] = k0 * k1 / den
+            Q[1, 0] = k0 * k1 / den
+            Q[0, 2] = k1
+            Q[2, 0] = -k1
+            Q[1, 2] = -k0
+            Q[2, 1] = k0
+        for m in range(5):
+            for a in range(3):
+                for b in range(3):
+                    v = 0.0
+                    for c in range(3):
+                        for e in range(3):
+                            v += Q[a, c] * basis[m, c, e] * Q[b, e]
+                    QBQ[m, a, b] = v
+        for m in range(5):
+            for n5 in range(5):
+                v = 0.0
+                for a in range(3):
+                    for b in range(3):
+                        v += basis[m, a, b] * QBQ[n5, a, b]
+                Q5[m, n5] = v
+        # J = diag(J_1, J_2), J_i = [[I, -[r_i]x], [0, I]]; w = (E r_1, 0, E r_2, 0 | e5, e5)
+        for s_ in range(2):
+            i = pairs[p, s_]
+            o = 6 * s_
+            for a in range(6):
+                J[o + a, o + a] = 1.0
+            rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+            # -[r]x = [[0, rz, -ry], [-rz, 0, rx], [ry, -rx, 0]]
+            J[o + 0, o + 4], J[o + 0, o + 5] = rz, -ry
+            J[o + 1, o + 3], J[o + 1, o + 5] = -rz, rx
+            J[o + 2, o + 3], J[o + 2, o + 4] = ry, -rx
+            for a in range(3):
+                w[o + a] = E[a, 0] * rx + E[a, 1] * ry + E[a, 2] * rz
+        for m in range(5):
+            w[12 + m] = e5[m]
+            w[17 + m] = e5[m]
+        # G = T_F^T J (T_F = diag(Q, Q, Q, Q)); wz = T^T w
+        for blk in range(4):
+            o = 3 * blk
+            for a in range(3):
+                for b in range(12):
+                    G[o + a, b] = Q[0, a] * J[o, b] + Q[1, a] * J[o + 1, b] + Q[2, a] * J[o + 2, b]
+                wz[o + a] = Q[0, a] * w[o] + Q[1, a] * w[o + 1] + Q[2, a] * w[o + 2]
+        for blk in range(2):
+            o = 12 + 5 * blk
+            for m in range(5):
+                v = 0.0
+                for n5 in range(5):
+                    v += Q5[n5, m] * w[o + n5]
+                wz[o + m] = v
+        # B_z,FF G and B_z,F. wz
+        for a in range(12):
+            for b in range(12):
+                v = 0.0
+                for c in range(12):
+                    v += Bz[a, c] * G[c, b]
+                BG[a, b] = v
+            v = 0.0
+            for c in range(22):
+                v += Bz[a, c] * wz[c]
+            fz[a] = v
+        # f = T_F fz (world frame), then J^T f and G^T B G into the bodies' blocks
+        for blk in range(4):
+            o = 3 * blk
+            for a in range(3):
+                f[o + a] = Q[a, 0] * fz[o] + Q[a, 1] * fz[o + 1] + Q[a, 2] * fz[o + 2]
+        for sa in range(2):
+            ba = bi[p] if sa == 0 else bj[p]
+            for a in range(6):
+                v = 0.0
+                for c in range(12):
+                    v += J[c, 6 * sa + a] * f[c]
+                rhs[ba, a] += v
+                for sb in range(2):
+                    bb = bi[p] if sb == 0 else bj[p]
+                    for b in range(6):
+                        v = 0.0
+                        for c in range(12):
+                            v += G[c, 6 * sa + a] * BG[c, 6 * sb + b]
+                        K[ba, a, bb, b] += v
+
+
+_project_compiled = lazy_njit(_project_kernel)
+
+
+_TT: list = []
+
+
+def _template_entries():
+    """The non-zero entries (row, col, scalar k, value) of the templates' 12 velocity rows."""
+    if not _TT:
+        T = _templates().reshape(22, 22, 22)[:, :12, :]
+        k, a, b = np.nonzero(T)
+        _TT.append((a.astype(np.int64), b.astype(np.int64), k.astype(np.int64), np.ascontiguousarray(T[k, a, b])))
+    return _TT[0]
+
+
+def _inter_pair_terms(x, pairs, r, inv, E, e5, B, model: HydroModel):
+    """(K (B,6,B,6), rhs (B,6)) of the inter-body pair corrections: ``_project_pairs`` of
+    ``_pair_blocks`` (numpy) or the compiled kernel (same numbers to round-off), by model.backend."""
+    if resolve_backend(model.backend) == "numpy":
+        blocks = _pair_blocks(x, pairs, model.min_gap, model)
+        return _project_pairs(blocks, pairs, r, inv[pairs[:, 0]], inv[pairs[:, 1]], E, e5, B)
+    rv = x[pairs[:, 1]] - x[pairs[:, 0]]
+    s = np.linalg.norm(rv, axis=1)
+    se = np.maximum(s, 2.0 + model.min_gap)
+    if np.any(se - 2.0 > XI_HI) or np.any(se - 2.0 < XI_LO):
+        sc = correction_scalars_direct(se, "FTS")
+    else:
+        sc = correction_table("FTS")(se)
+    sc = np.ascontiguousarray(sc * correction_weight(s - 2.0, model)[:, None])
+    K = np.zeros((B, 6, B, 6))
+    rhs = np.zeros((B, 6))
+    _project_compiled(sc, *_template_entries(), np.ascontiguousarray(rv / s[:, None]), np.ascontiguousarray(r),
+                      np.ascontiguousarray(pairs, dtype=np.int64), inv[pairs[:, 0]].astype(np.int64),
+                      inv[pairs[:, 1]].astype(np.int64), np.ascontiguousarray(E, dtype=float),
+                      np.ascontiguousarray(e5, dtype=float), _BASIS, K, rhs)
     return K, rhs
 
 
@@ -305,8 +472,7 @@ class RigidBodyHydro(RigidFrames):
         K4[np.arange(B), :, np.arange(B), :] += Kbb
         # --- inter-body corrections
         if pairs.size:
-            blocks = _pair_blocks(x, pairs, model.min_gap, model)
-            Kp, rp = _project_pairs(blocks, pairs, r, inv[pairs[:, 0]], inv[pairs[:, 1]], E, e5, B)
+            Kp, rp = _inter_pair_terms(x, pairs, r, inv, E, e5, B, model)
             K4 += Kp
             rhs += rp
         Kf = K4.reshape(6 * B, 6 * B)
