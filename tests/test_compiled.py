@@ -173,3 +173,34 @@ def test_inter_body_pair_terms_equal_numpy(shift):
     K1, r1 = bh._inter_pair_terms(x, pairs, r, inv, E, e5, 2, HydroModel(backend="numba"))
     assert np.abs(K1 - K0).max() <= 1e-13 * np.abs(K0).max()
     assert np.abs(r1 - r0).max() <= 1e-13 * np.abs(r0).max()
+
+
+@needs_numba
+def test_body_pose_equals_numpy():
+    """Compiled centres / Kabsch rotations / shape deviation of RigidFrames equal the numpy ones, for a
+    compact body, a collinear rod (rotation about its axis not fixed: the canonical choice), a
+    doublet, a monomer and a planar triangle, rotated by random and by half-turn rotations."""
+    from scipy.spatial.transform import Rotation
+    from engines.hydrodynamics.bodies import RigidFrames
+    axis = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
+    rod = 2.0 * np.arange(4)[:, None] * axis
+    tri = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, np.sqrt(3.0), 0.0]])   # planar: S_3 = 0
+    parts = [_cluster(6, 8), rod, rod[:2], rod[:1], tri]
+    x_ref = np.vstack([p + 10.0 * k for k, p in enumerate(parts)])
+    body = np.concatenate([np.full(len(p), k) for k, p in enumerate(parts)])
+    fr = {b: RigidFrames(x_ref, body, backend=b) for b in ("numpy", "numba")}
+    rng = np.random.default_rng(3)
+    perp = np.cross(axis, [1.0, 0.0, 0.0])
+    rots = list(Rotation.random(4, random_state=rng)) + [Rotation.from_rotvec(np.pi * perp / np.linalg.norm(perp)),
+                                                         Rotation.from_rotvec([0, 0, np.pi])]
+    for R in rots:
+        x = x_ref.copy()
+        for k in range(len(parts)):
+            m = body == k
+            c = x_ref[m].mean(0)
+            x[m] = R.apply(x_ref[m] - c) + c + rng.normal(size=3)
+        x[body == 0] += 1e-6 * rng.normal(size=(6, 3))        # a small shape change: dev ~1e-6
+        a, b = fr["numba"]._pose(x), fr["numpy"]._pose(x)
+        for u, v in zip(a[:3], b[:3]):
+            assert np.abs(u - v).max() <= 1e-12
+        assert a[3] == pytest.approx(b[3], rel=1e-9)

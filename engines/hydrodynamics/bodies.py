@@ -98,6 +98,79 @@ def kabsch_rotations(ref: np.ndarray, cur: np.ndarray, inv: np.ndarray, n_bodies
     return Q
 
 
+def _pose_kernel(x, ref, inv, counts, Xb, r, Q):
+    """Compiled RigidFrames._pose: body centres Xb, offsets r, Kabsch rotations Q (as
+    :func:`kabsch_rotations`, the same canonical choice for collinear and one-sphere bodies), and the
+    largest deviation of a sphere from its body's rigid motion of the reference (returned)."""
+    B = Xb.shape[0]
+    n = x.shape[0]
+    for b in range(B):
+        for a in range(3):
+            Xb[b, a] = 0.0
+    for i in range(n):
+        for a in range(3):
+            Xb[inv[i], a] += x[i, a]
+    for b in range(B):
+        for a in range(3):
+            Xb[b, a] /= counts[b]
+    H = np.zeros((B, 3, 3))
+    for i in range(n):
+        b = inv[i]
+        for a in range(3):
+            r[i, a] = x[i, a] - Xb[b, a]
+        for a in range(3):
+            for c in range(3):
+                H[b, a, c] += ref[i, a] * r[i, c]
+    for b in range(B):
+        U, S, Vt = np.linalg.svd(H[b])
+        if S[1] <= 1e-9 * S[0]:
+            if S[0] == 0:
+                for a in range(3):
+                    for c in range(3):
+                        Q[b, a, c] = 1.0 if a == c else 0.0
+            else:                                   # smallest rotation taking u onto v
+                u0, u1, u2 = U[0, 0], U[1, 0], U[2, 0]
+                v0, v1, v2 = Vt[0, 0], Vt[0, 1], Vt[0, 2]
+                cc = u0 * v0 + u1 * v1 + u2 * v2
+                if cc < -1 + 1e-12:
+                    if abs(u0) < 0.9:               # n = u x e_x
+                        m0, m1, m2 = 0.0, u2, -u1
+                    else:                           # n = u x e_y
+                        m0, m1, m2 = -u2, 0.0, u0
+                    nm = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+                    m = (m0 / nm, m1 / nm, m2 / nm)
+                    for a in range(3):
+                        for c in range(3):
+                            Q[b, a, c] = 2.0 * m[a] * m[c] - (1.0 if a == c else 0.0)
+                else:
+                    k0, k1, k2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+                    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+                    KK = K @ K
+                    for a in range(3):
+                        for c in range(3):
+                            Q[b, a, c] = (1.0 if a == c else 0.0) + K[a, c] + KK[a, c] / (1.0 + cc)
+        else:
+            V = Vt.T
+            Ut = U.T
+            R = V @ Ut
+            det = np.linalg.det(R)
+            d = 1.0 if det >= 0 else -1.0
+            for a in range(3):
+                for c in range(3):
+                    Q[b, a, c] = V[a, 0] * Ut[0, c] + V[a, 1] * Ut[1, c] + d * V[a, 2] * Ut[2, c]
+    dev = 0.0
+    for i in range(n):
+        b = inv[i]
+        for a in range(3):
+            v = Q[b, a, 0] * ref[i, 0] + Q[b, a, 1] * ref[i, 1] + Q[b, a, 2] * ref[i, 2] - r[i, a]
+            if abs(v) > dev:
+                dev = abs(v)
+    return dev
+
+
+_pose_compiled = lazy_njit(_pose_kernel)
+
+
 def _smallest_rotation(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The rotation by the smallest angle taking the unit vector u onto the unit vector v."""
     k = np.cross(u, v)
@@ -331,13 +404,15 @@ class RigidFrames:
     sphere centres), reference offsets, and the rotation of each body from centres (Kabsch).
 
     x_ref (N,3): a reference configuration (units of a; it defines each body's frame);
-    bodies (N,): body id of each sphere (any integers; bodies numbered by sorted id).
+    bodies (N,): body id of each sphere (any integers; bodies numbered by sorted id);
+    backend: the pose (centres, Kabsch rotations) compiled or numpy (``engines.jit``).
     """
 
     #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
     SHAPE_TOL = 1e-8
 
-    def __init__(self, x_ref: np.ndarray, bodies: np.ndarray):
+    def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, backend: str = "auto"):
+        self.backend = resolve_backend(backend)
         x = np.asarray(x_ref, dtype=float)
         _, inv = np.unique(np.asarray(bodies), return_inverse=True)
         self.inv = inv
@@ -345,13 +420,19 @@ class RigidFrames:
         self.n_bodies = B = int(inv.max()) + 1
         self.counts = np.bincount(inv, minlength=B).astype(float)
         self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
-        self.ref = x - self._centres(x)[inv]
+        self._inv64 = inv.astype(np.int64)
+        self.ref = np.ascontiguousarray(x - self._centres(x)[inv])
 
     def _centres(self, x: np.ndarray) -> np.ndarray:
         return (self._onehot @ x) / self.counts[:, None]
 
     def _pose(self, x: np.ndarray):
         """(centres, offsets, rotations, largest deviation from a rigid motion of the reference)."""
+        if self.backend == "numba":
+            B = self.n_bodies
+            Xb, r, Q = np.empty((B, 3)), np.empty((self.n, 3)), np.empty((B, 3, 3))
+            dev = _pose_compiled(np.ascontiguousarray(x, dtype=float), self.ref, self._inv64, self.counts, Xb, r, Q)
+            return Xb, r, Q, float(dev)
         Xb = self._centres(x)
         r = x - Xb[self.inv]
         Q = kabsch_rotations(self.ref, r, self.inv, self.n_bodies)
@@ -383,7 +464,7 @@ class RigidBodyHydro(RigidFrames):
     def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, model: HydroModel):
         if not supports(model):
             raise ValueError("RigidBodyHydro implements level FTS with lubrication only")
-        super().__init__(x_ref, bodies)
+        super().__init__(x_ref, bodies, model.backend)
         x = np.asarray(x_ref, dtype=float)
         self.model = model
         inv, B = self.inv, self.n_bodies

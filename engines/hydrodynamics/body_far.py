@@ -92,7 +92,7 @@ class BodyFarField(RigidFrames):
     def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, model: HydroModel):
         if model.level != "FTS":
             raise ValueError("BodyFarField implements level FTS only")
-        super().__init__(x_ref, bodies)
+        super().__init__(x_ref, bodies, model.backend)
         self.model = model
         x = np.asarray(x_ref, dtype=float)
         inv, B = self.inv, self.n_bodies
