@@ -68,8 +68,9 @@ paper: setup
 	else echo "make paper: no 'rotation' target in this checkout: Figs 7-8 not run"; fi
 	$(MAKE) --no-print-directory paper-campaigns
 	@if $(call has_target,setup-figure); then \
+	  mkdir -p $(PAPER_WORK)/setup && \
 	  $(MAKE) --no-print-directory setup-figure I="$$(cut -d' ' -f1 $(PAPER_PLAN)/setup_pair.txt)" \
-	    J="$$(cut -d' ' -f2 $(PAPER_PLAN)/setup_pair.txt)" SETUP_OUT=$(PAPER_WORK)/setup; \
+	    J="$$(cut -d' ' -f2 $(PAPER_PLAN)/setup_pair.txt)" SETUP_OUT=$(PAPER_WORK)/setup/fig2_setup.png; \
 	else echo "make paper: no 'setup-figure' target in this checkout: Fig 2 not run"; fi
 	$(RUN) -m postproc.alpha_table $$(cat $(PAPER_PLAN)/maps.txt) --out $(PAPER_OUT)/alpha_table.csv
 	$(RUN) -m postproc.paper --out $(PAPER_OUT) --work $(PAPER_WORK) --scale $(SCALE) --library $(PAPER_LIB) \

@@ -423,14 +423,37 @@ def _library_note(library: str) -> str:
         if real == "instant" else ""
 
 
+def _wall_time(inp: PaperInputs) -> str:
+    """The wall time of make paper on this work folder: every invocation (a resumed run redoes nothing
+    already done, so the total is the sum) is appended to WORK/invocations.csv (start, end epoch s)."""
+    if inp.started is None:
+        return "–"
+    now = time.time()
+    log = os.path.join(inp.work or inp.out, "invocations.csv")
+    os.makedirs(os.path.dirname(os.path.abspath(log)), exist_ok=True)
+    with open(log, "a") as fh:
+        fh.write(f"{inp.started:.3f},{now:.3f}\n")
+    spans = []
+    with open(log) as fh:
+        for line in fh:
+            a, _, b = line.strip().partition(",")
+            try:
+                spans.append(float(b) - float(a))
+            except ValueError:
+                continue
+    total, this = sum(spans), now - inp.started
+    if len(spans) == 1:
+        return f"{total / 60:.1f} min ({total:.0f} s)"
+    return (f"{total / 60:.1f} min ({total:.0f} s) summed over {len(spans)} invocations on this work folder "
+            f"(this one {this:.0f} s; {os.path.relpath(log, inp.out)})")
+
+
 def write_report(inp: PaperInputs) -> str:
     """Collect everything and write OUT/report.md (+ sidecar); returns its path."""
     c = collect(inp)
     cl = claims(c, inp.scale, _library_note(inp.library))
-    wall = None if inp.started is None else time.time() - inp.started
     run_info = {"scale": inp.scale, "library": inp.library + " " + _library_note(inp.library),
-                "machine": _machine(),
-                "wall time of make paper": "–" if wall is None else f"{wall / 60:.1f} min ({wall:.0f} s)"}
+                "machine": _machine(), "wall time of make paper": _wall_time(inp)}
     if "mono" in c.numbers:
         m = c.numbers["mono"]
         run_info["monomer-monomer alpha"] = f"{m['alpha']:.4f} [{m['low']:.4f}, {m['high']:.4f}] ({m['interval']})"

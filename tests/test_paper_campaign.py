@@ -337,6 +337,21 @@ def test_make_paper_dry_run(tmp_path):
     assert "adaptive_map.py --executor mpi" in out
     assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
     assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib" in out
+    # Fig 2 lands where the report looks for it (PaperInputs setup_dir: WORK/setup/*.png)
+    assert f"mkdir -p {work}/setup" in out and f"SETUP_OUT={work}/setup/fig2_setup.png" in out
     full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p"],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout and "paper_plan.py --library data/aggregates" in full.stdout
+
+
+def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
+    """A resumed make paper redoes nothing already done: the report's wall time is the sum over the
+    invocations on the work folder, and says so (a resume alone is not the run's time)."""
+    work = tmp_path / "w"
+    monkeypatch.setattr(paper.time, "time", lambda: 1000.0 + 1500.0)
+    first = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=1000.0))
+    assert first == "25.0 min (1500 s)"
+    monkeypatch.setattr(paper.time, "time", lambda: 5000.0 + 30.0)
+    second = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=5000.0))
+    assert second.startswith("25.5 min (1530 s) summed over 2 invocations") and "this one 30 s" in second
+    assert paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work))) == "–"
