@@ -29,7 +29,7 @@ library baseline (scipy.integrate.solve_ivp RK45 and DOP853, same velocity funct
 no YADE: bench/ivp_baseline.py).
 
 Usage:  bench_encounter.py --out out/bench/encounter.csv [--points 30] [--cases mono-mono,...]
-        [--old-points 30] [--far 20] [--no-old] [--canonical-only] [--quick]
+        [--old-points 30] [--far 20] [--fixed-tol] [--no-old] [--canonical-only] [--quick]
 """
 from __future__ import annotations
 
@@ -61,8 +61,9 @@ CANONICAL = StartPlacement(x0=0.25, y0=0.5, quat_i=(0.1, 0.2, 0.3, 0.927), quat_
 REFERENCE = StepControl(scheme="rk5", tol=1e-9, max_strain_step=0.25)
 REFERENCE_CHECK = StepControl(scheme="rk5", tol=1e-10, max_strain_step=0.25)
 OLD = StepControl(scheme="heun", tol=1e-4, max_strain_step=1.0, gap_fraction=0.5)   # the old defaults
-#: the default with its tolerance loosened with the gap (engines.dynamics.rk.loosening): x10 beyond 5 a
-LOOSE = StepControl(max_loosen=10.0, gap_scale=0.5)
+#: the default with a fixed tolerance (no loosening with the gap, engines.dynamics.rk.loosening; the
+#: default before the loosening was measured and made the default)
+FIXED = StepControl(max_loosen=1.0)
 #: the solve_ivp baseline's tolerances (rtol; atol in units of a on the centres and the quaternions)
 IVP_RTOL, IVP_ATOL = 1e-6, 3e-5
 #: targets on the sampled encounters (issue 10)
@@ -168,9 +169,9 @@ def main(argv=None):
                    help="sampled points that also run the old heun setting (default: all; the "
                         "canonical encounter always runs it)")
     p.add_argument("--cases", default=",".join(c[0] for c in CASES), help="comma-separated case names")
-    p.add_argument("--loosened", action="store_true",
-                   help=f"also run the gap-loosened tolerance (StepControl max_loosen={LOOSE.max_loosen:g}, "
-                        f"gap_scale={LOOSE.gap_scale:g} a) on every point")
+    p.add_argument("--fixed-tol", action="store_true",
+                   help="also run the default without the gap-loosened tolerance (StepControl max_loosen=1, "
+                        "label fixed-tol) on every point")
     p.add_argument("--solve-ivp", action="store_true",
                    help=f"also run the library baseline, scipy solve_ivp RK45 and DOP853 at rtol {IVP_RTOL:g}, "
                         f"atol {IVP_ATOL:g} a (bench/ivp_baseline.py), on every point")
@@ -193,8 +194,8 @@ def main(argv=None):
     base = RunConfig()
     a = base.radius
     settings = [("default", base), ("heun", dataclasses.replace(base, control=OLD))]
-    if args.loosened:
-        settings.append(("loosened", dataclasses.replace(base, control=LOOSE)))
+    if args.fixed_tol:
+        settings.append(("fixed-tol", dataclasses.replace(base, control=FIXED)))
     if args.solve_ivp:
         from ivp_baseline import run_solve_ivp
         for method in ("RK45", "DOP853"):

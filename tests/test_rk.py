@@ -361,3 +361,20 @@ def test_scan_finds_the_smallest_of_two_local_minima_in_one_step():
     assert abs(few.min_gap - 0.6) < 1e-9
     with pytest.raises(ValueError, match="scan_samples"):
         StopCriteria(scan_samples=1)
+
+
+def test_tolerance_loosens_with_the_gap_as_documented():
+    """tol_eff / tol = min(max_loosen, max(1, g / (gap_scale a))): 1 near contact, linear in between,
+    capped far away (defaults x10 beyond 5 a); max_loosen = 1 keeps it fixed; a gap that is not
+    finite (one body) does not loosen."""
+    from engines.dynamics.rk import loosening
+    a = 1e-6
+    c = StepControl()
+    assert (c.gap_scale, c.max_loosen) == (0.5, 10.0)
+    assert loosening(c, 0.01 * a, a) == 1.0 and loosening(c, 0.5 * a, a) == 1.0
+    assert loosening(c, 2.0 * a, a) == pytest.approx(4.0)
+    assert loosening(c, 5.0 * a, a) == pytest.approx(10.0) and loosening(c, 50 * a, a) == 10.0
+    assert loosening(StepControl(max_loosen=1.0), 50 * a, a) == 1.0
+    assert loosening(c, np.inf, a) == 1.0
+    with pytest.raises(ValueError, match="max_loosen must be >= 1"):
+        StepControl(max_loosen=0.5)

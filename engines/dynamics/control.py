@@ -92,7 +92,11 @@ class StepControl:
     gap_fraction: largest fraction of the smallest inter-body gap one predictor may close.
     gap_scale, max_loosen: rk schemes: the tolerance at a smallest inter-body gap g is
         tol min(max_loosen, max(1, g / (gap_scale a))) (engines.dynamics.rk); max_loosen = 1
-        keeps it fixed.
+        keeps it fixed.  Defaults 0.5 a and 10 (x10 beyond a gap of 5 a), chosen by
+        bench/bench_encounter.py: over 150 sampled encounters (mono-mono, doublet-mono, 5-5, 10-10,
+        20-20; 30 each) no outcome changed against the converged reference, the largest min-gap error
+        of missed encounters was 0.32 % and of max(y) - y0 0.0025 a (fixed tolerance: 0.15 %,
+        0.0015 a), for 21-31 % less CPU per encounter.
     """
 
     scheme: str = field(default="auto", metadata={"choices": SCHEMES})
@@ -101,8 +105,8 @@ class StepControl:
     dt_min: float = 1e-12
     max_strain_step: float = 1.0
     gap_fraction: float = 0.8
-    gap_scale: float = 1.0
-    max_loosen: float = 1.0
+    gap_scale: float = 0.5
+    max_loosen: float = 10.0
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
