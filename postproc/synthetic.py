@@ -94,6 +94,7 @@ def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,
         "min_gap_m": np.where(hit, 1e-9, 1e-8 * (1 + 10 * y0)),
         "max_y_dev": np.where(hit, np.nan, deflection_prefactor * y0 ** deflection_exponent),
         "r_out_i_m": r_out_i, "r_out_j_m": r_out_j,
+        "end": np.where(hit, "contact", np.where(und, "strain limit", "passed")),
     })
     return df[CAMPAIGN_COLUMNS]
 

@@ -317,7 +317,7 @@ SCRIPT = os.path.join(ROOT, "yade_scripts", "collision_map.py")
 COLUMNS = ["pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
            "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
            "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
-           "r_out_i_m", "r_out_j_m"]      # the documented CSV columns (README, postproc)
+           "r_out_i_m", "r_out_j_m", "end"]      # the documented CSV columns (README, postproc)
 
 
 def cli(*args, timeout=120):

@@ -14,7 +14,8 @@ monomers).  ``extra_y0`` adds deflection runs at x0 = 0 beyond the grid
 Orientations come from numpy SeedSequence(seed, spawn_key=(0, ix, iy, rep))
 (extra rows: (1, k, rep)), never from the execution order.
 
-Output: one CSV row per encounter (:data:`COLUMNS`), sorted by (ix, iy, rep)
+Output: one CSV row per encounter (:data:`COLUMNS`; ``end``: the criterion that ended it,
+``engines.encounter.END_REASONS``, empty for rows of journals written before it), sorted by (ix, iy, rep)
 with the extra rows last; ``FILE.csv.json`` records every parameter and the
 status; ``FILE.csv.journal`` is the resume record (a killed run started again
 with the same options reruns nothing already finished; different physics with
@@ -65,7 +66,7 @@ __all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", 
 COLUMNS = ("pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
            "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
            "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
-           "r_out_i_m", "r_out_j_m")
+           "r_out_i_m", "r_out_j_m", "end")
 #: outcomes a row can have: an encounter's, or "error" (the encounter failed to run)
 OUTCOMES = ENCOUNTER_OUTCOMES + ("error",)
 
@@ -226,7 +227,7 @@ class EncounterJob:
     def error_row(self, task: EncounterTask, message: str) -> dict:
         row = self.base_row(task)
         row.update(outcome="error", steps=None, strain=None, t_end_s=None, wall_s=None,
-                   min_gap_m=None, max_y_dev=None)
+                   min_gap_m=None, max_y_dev=None, end=None)
         return row
 
     def setup(self, task: EncounterTask) -> EncounterSetup:
@@ -247,7 +248,7 @@ class EncounterJob:
         row = self.base_row(task)
         row.update(outcome=o.outcome, steps=int(o.steps), strain=float(o.strain_end), t_end_s=float(o.t_end_s),
                    wall_s=float(o.wall_s), min_gap_m=float(o.min_gap_m), max_y_dev=float(o.max_y_dev),
-                   r_out_i_m=float(run.r_out_i), r_out_j_m=float(run.r_out_j))
+                   r_out_i_m=float(run.r_out_i), r_out_j_m=float(run.r_out_j), end=o.end)
         if want_traj:
             write_trajectory(os.path.join(self.traj_dir, trajectory_name(task)), run.trajectory)
         return row
