@@ -101,6 +101,31 @@ def run_one(agg_i, agg_j, start, cfg):
                 min_gap_m=o.min_gap_m, max_y_dev=o.max_y_dev, strain_end=o.strain_end)
 
 
+#: per-evaluation targets (issue 10): spheres in the pair -> ms for one velocity evaluation
+EVAL_TARGETS_MS = {3: 0.3, 20: 1.5}
+
+
+def eval_cost_ms(agg_i, agg_j, cfg, repeats: int = 200) -> float:
+    """Median CPU time (ms) of one velocity evaluation (RigidStepper.velocities: colloidal forces,
+    closest pair, the rigid-body SD solve) at the canonical start, after a warm-up."""
+    from engines.aggregates.morphology import outer_radius
+    from engines.colloids import UnbondedLaw
+    from engines.dynamics import RigidStepper
+    a = cfg.radius
+    r_sum = outer_radius(agg_i.centres, a) + outer_radius(agg_j.centres, a)
+    xi, xj = EncounterSetup(CANONICAL).place(agg_i.centres, agg_j.centres, r_sum, a)
+    x = np.vstack([xi, xj])
+    body = np.r_[np.zeros(len(xi), int), np.ones(len(xj), int)]
+    st = RigidStepper(a, cfg.viscosity, cfg.flow, body, UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
+    st.velocities(x)
+    times = []
+    for _ in range(repeats):
+        c0 = time.process_time()
+        st.velocities(x)
+        times.append(time.process_time() - c0)
+    return 1e3 * float(np.median(times))
+
+
 def run_setting(cfg, agg_i, agg_j, start):
     """One encounter with a setting: a RunConfig (the project's engine) or a runner (solve_ivp)."""
     if callable(cfg):
@@ -227,8 +252,12 @@ def main(argv=None):
                   f"evals={r['evaluations']:6d} wall={r['wall_s']:8.3f}s min_gap={r['min_gap_m'] / a:.6g}a "
                   f"ydev={r['max_y_dev']:.5f}a", flush=True)
         wall_default = next(r["wall_s"] for label, _, r in canon if label == "default")
+        eval_ms = eval_cost_ms(ai, aj, base)
+        eval_target = EVAL_TARGETS_MS.get(ni + nj)
         targets.append(dict(case=name, now_s=now, target_s=target, default_s=wall_default,
-                            met=None if target is None else bool(wall_default <= target)))
+                            met=None if target is None else bool(wall_default <= target),
+                            n_spheres=ni + nj, eval_ms=eval_ms, eval_target_ms=eval_target,
+                            eval_met=None if eval_target is None else bool(eval_ms <= eval_target)))
         for i, start in enumerate(sampled_starts(n_points, 100 + k)):
             ref = run_one(ai, aj, start, dataclasses.replace(base, control=REFERENCE))
             for label, cfg in settings:
@@ -255,6 +284,10 @@ def main(argv=None):
         verdict = "-" if t["met"] is None else ("MET" if t["met"] else "NOT MET")
         print(f"  {t['case']:12s} now {t['now_s']:7.2f} s  target {t['target_s'] if t['target_s'] else '-':>5}  "
               f"default {t['default_s']:8.3f} s  {verdict}")
+    for t in targets:
+        ev = "-" if t["eval_met"] is None else ("MET" if t["eval_met"] else "NOT MET")
+        print(f"  {t['case']:12s} one evaluation ({t['n_spheres']} spheres, canonical start, median CPU): "
+              f"{t['eval_ms']:.3f} ms  target {t['eval_target_ms'] if t['eval_target_ms'] else '-'} ms  {ev}")
     for r in summary.itertuples() if len(summary) else ():
         if np.isfinite(getattr(r, "mean_cpu_s", np.nan)):
             print(f"  {r.case:12s} {r.setting:10s} map estimate (1600 encounters, JOBS=2): "
