@@ -204,3 +204,23 @@ def test_body_pose_equals_numpy():
         for u, v in zip(a[:3], b[:3]):
             assert np.abs(u - v).max() <= 1e-12
         assert a[3] == pytest.approx(b[3], rel=1e-9)
+
+
+@needs_numba
+@pytest.mark.parametrize("gap", [1e-6, 0.01, 0.5, 5.5, 9.0])     # lubricated, taper, far field only
+def test_two_sphere_solve_equals_numpy(gap):
+    from engines.hydrodynamics import HydroModel
+    from engines.hydrodynamics.bodies import RigidBodyHydro
+    rng = np.random.default_rng(int(gap * 1e6) % 1000)
+    E = rng.normal(size=(3, 3))
+    E = 0.5 * (E + E.T) - np.trace(E) / 3 * np.eye(3)
+    forces = rng.normal(size=(2, 3))
+    for d in (rng.normal(size=3), np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])):
+        d = d / np.linalg.norm(d)
+        x = np.array([[0.3, -0.2, 0.1], [0.3, -0.2, 0.1] + (2.0 + gap) * d])
+        sols = [RigidBodyHydro(x, [0, 1], HydroModel(backend=b)).solve(x, E, forces) for b in ("numpy", "numba")]
+        # LU here, Cholesky there: round-off times the condition number of K, which grows like 1/gap
+        tol = 1e-14 * max(1.0, 1.0 / gap)
+        for u, v in ((sols[0].U, sols[1].U), (sols[0].Om, sols[1].Om)):
+            assert np.abs(u - v).max() <= tol * np.abs(sols[0].U).max()
+        assert np.array_equal(sols[0].centres, sols[1].centres) and sols[1].residual < 1e-10

@@ -340,6 +340,74 @@ def _project_kernel(sc, t_row, t_col, t_k, t_val, d, r, pairs, bi, bj, E, e5, ba
 _project_compiled = lazy_njit(_project_kernel)
 
 
+def _two_sphere_kernel(sc, t_row, t_col, t_k, t_val, d, E, forces, basis, out):
+    """Compiled :meth:`RigidBodyHydro._two_spheres`: the closed-form two-sphere resistance of J&O
+    scalars sc (22,) in the pair frame (line of centres d = Q e_z), E and the forces (2, 3) rotated
+    in, the 12 x 12 force balance solved, the velocities rotated out into out (2, 6) (U, Omega);
+    returns the relative residual of the solve."""
+    R = np.zeros((12, 22))
+    for q in range(t_val.shape[0]):
+        R[t_row[q], t_col[q]] += t_val[q] * sc[t_k[q]]
+    Q = np.empty((3, 3))
+    dx, dy, dz = d[0], d[1], d[2]
+    if dz < -1.0 + 1e-12:
+        for a in range(3):
+            for b in range(3):
+                Q[a, b] = 0.0
+        Q[0, 0], Q[1, 1], Q[2, 2] = 1.0, -1.0, -1.0
+    else:
+        k0, k1 = -dy, dx
+        den = 1.0 + dz
+        kk = k0 * k0 + k1 * k1
+        Q[0, 0] = 1.0 + (k0 * k0 - kk) / den
+        Q[1, 1] = 1.0 + (k1 * k1 - kk) / den
+        Q[2, 2] = 1.0 - kk / den
+        Q[0, 1] = k0 * k1 / den
+        Q[1, 0] = k0 * k1 / den
+        Q[0, 2] = k1
+        Q[2, 0] = -k1
+        Q[1, 2] = -k0
+        Q[2, 1] = k0
+    Ep = Q.T @ E @ Q
+    e5 = np.zeros(5)
+    for m in range(5):
+        v = 0.0
+        for a in range(3):
+            for b in range(3):
+                v += basis[m, a, b] * Ep[a, b]
+        e5[m] = v
+    K = np.empty((12, 12))
+    rhs = np.zeros(12)
+    for a in range(12):
+        v = 0.0
+        for m in range(5):
+            v += (R[a, 12 + m] + R[a, 17 + m]) * e5[m]
+        rhs[a] = v
+        for b in range(12):
+            K[a, b] = R[a, b]
+    for sph in range(2):
+        for a in range(3):
+            rhs[6 * sph + a] += forces[sph, 0] * Q[0, a] + forces[sph, 1] * Q[1, a] + forces[sph, 2] * Q[2, a]
+    y = np.linalg.solve(K, rhs)
+    res = 0.0
+    nb = 0.0
+    for a in range(12):
+        v = -rhs[a]
+        for b in range(12):
+            v += K[a, b] * y[b]
+        res += v * v
+        nb += rhs[a] * rhs[a]
+    for sph in range(2):
+        for blk in range(2):
+            o = 6 * sph + 3 * blk
+            for a in range(3):
+                out[sph, 3 * blk + a] = Q[a, 0] * y[o] + Q[a, 1] * y[o + 1] + Q[a, 2] * y[o + 2]
+    return np.sqrt(res / nb) if nb > 0 else 0.0
+
+
+_two_sphere_compiled = lazy_njit(_two_sphere_kernel)
+
+
 _TT: list = []
 
 
@@ -579,6 +647,13 @@ class RigidBodyHydro(RigidFrames):
         xs = x[order]
         rvec = xs[1] - xs[0]
         r = float(np.sqrt(rvec @ rvec))
+        if self.backend == "numba":
+            sc, lubricated = two_sphere_scalars(r, self.model)
+            out = np.empty((2, 6))
+            res = _two_sphere_compiled(np.ascontiguousarray(sc[0]), *_template_entries(), rvec / r,
+                                       np.ascontiguousarray(E, dtype=float),
+                                       np.ascontiguousarray(np.asarray(forces, dtype=float)[order]), _BASIS, out)
+            return BodySolution(out[:, :3], out[:, 3:], xs, float(res), int(lubricated))
         Q = rotation_taking_z_to((rvec / r)[None, :])[0]          # pair frame -> world
         sc, lubricated = two_sphere_scalars(r, self.model)
         blocks = (sc @ _templates()).reshape(22, 22)
