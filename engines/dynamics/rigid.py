@@ -279,12 +279,12 @@ class RigidStepper:
             raise StepError("sphere positions are not finite")
         F = np.zeros_like(x)
         law = self.pair_law
-        if law is not None and law.reach > 0:
+        gap, pair = self.closest_pair(x)
+        if law is not None and law.reach > 0 and gap <= law.reach:   # else no pair is within reach
             pairs, h, d = self.inter_body_pairs(x, law.reach)
             if pairs.size:
                 F = pair_forces(F, pairs, law.force(h), d)
         a, mu = self.radius, self.viscosity
-        gap, pair = self.closest_pair(x)
         far = self._body_far(x / a, gap / a)
         hyd = far if far is not None else self._body_hydro(x / a)
         if hyd is not None:
