@@ -348,6 +348,7 @@ def claims(c: Collected, scale: str, library_note: str = "") -> List[Claim]:
                                      "(in units of R_i + R_j) moves outwards " + library_note))
     rot = n.get("rotation")
     out.append(_alignment_claim(rot))
+    out.append(_alignment_claim(rot, "flexible"))
     for role, t in sorted((n.get("fig9") or {}).items()):
         out.append(_trend_claim(f"fig9-{role}", f"alpha falls with S.A._j (Fig 9), central i {role}: slope in S.A._j",
                                 "negative", t, "figures/fig9_alpha_vs_sa_j.png.json",
@@ -373,15 +374,19 @@ def claims(c: Collected, scale: str, library_note: str = "") -> List[Claim]:
     return out
 
 
-def _alignment_claim(rot) -> Claim:
-    key, st = "fig7-8-alignment", ("an elongated aggregate spends more of its Jeffery orbit aligned with the flow "
-                                   "(Figs 7-8): fraction within 20 deg, rod-like minus round, rigid mode")
+def _alignment_claim(rot, mode: str = "rigid") -> Claim:
+    """Figs 7-8: rod-like minus round fraction of the orbit within 20 deg of the flow, in one mode (rigid:
+    key fig7-8-alignment; flexible: fig7-8-alignment-flexible, the paper's bonded aggregates)."""
+    key = "fig7-8-alignment" + ("" if mode == "rigid" else f"-{mode}")
+    st = ("an elongated aggregate spends more of its Jeffery orbit aligned with the flow "
+          f"(Figs 7-8): fraction within 20 deg, rod-like minus round, {mode} mode")
     if not rot:
         return Claim(key, st, kind="positive", reason="not run (make rotation)")
-    frac = {a.get("label"): ((a.get("modes") or {}).get("rigid") or {}).get("frac_within_20deg")
+    frac = {a.get("label"): ((a.get("modes") or {}).get(mode) or {}).get("frac_within_20deg")
             for a in rot.get("aggregates", [])}
     if frac.get("rod-like") is None or frac.get("round") is None:
-        return Claim(key, st, kind="positive", reason="the rotation summary lacks a rod-like or a round aggregate")
+        return Claim(key, st, kind="positive",
+                     reason=f"the rotation summary lacks a rod-like or a round aggregate in {mode} mode")
     d = float(frac["rod-like"]) - float(frac["round"])
     return Claim(key, st, kind="positive", ours=d, low=d, high=d,
                  reason=("deterministic runs (no sampling interval): " + (

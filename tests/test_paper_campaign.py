@@ -315,6 +315,12 @@ def test_report_with_and_without_rotation(tmp_path):
     assert "within 0.3 of our far-field local slope" in claim
     claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment**" in ln)
     assert "| 0.4 | [0.4, 0.4] | **agree** |" in claim
+    claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment-flexible**" in ln)
+    assert "lacks a rod-like or a round aggregate in flexible mode" in claim      # the round one ran rigid only
+    rot = json.loads(json.dumps(ROTATION))
+    rot["aggregates"][1]["modes"]["flexible"] = {"frac_within_20deg": 0.75}
+    c = paper._alignment_claim(rot, "flexible")                 # flexible bonds can reverse the order
+    assert c.key == "fig7-8-alignment-flexible" and c.ours == pytest.approx(0.68 - 0.75)
 
 
 def test_correlation_without_the_pairs_it_cannot_take():
