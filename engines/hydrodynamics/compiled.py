@@ -185,9 +185,6 @@ def mobility(x: np.ndarray, level: str) -> np.ndarray:
 
 
 def _positions(x) -> np.ndarray:
-    x = np.ascontiguousarray(x, dtype=float)
-    if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 1:
-        raise ValueError(f"x must have shape (N, 3) with N >= 1, got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x contains NaN or inf")
-    return x
+    """farfield's validation (shape, finite), as a C-contiguous array for the kernel."""
+    from .farfield import _as_positions     # farfield imports this module: import at call time
+    return np.ascontiguousarray(_as_positions(x))
