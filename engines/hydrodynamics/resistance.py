@@ -155,8 +155,13 @@ def correction_weight(h: np.ndarray, model: HydroModel) -> np.ndarray:
     """Weight of the pair correction at true gaps h (units of a): 1 for h <= cutoff - taper, the C2
     smoothstep 1 - (10 t^3 - 15 t^4 + 6 t^5), t = (h - cutoff + taper) / taper, up to the cutoff,
     0 beyond it."""
-    h = np.asarray(h, dtype=float)
     c, w = model.lubrication_cutoff, model.lubrication_taper
+    if isinstance(h, float):   # one pair (the two-sphere path): plain float arithmetic, same values
+        if w == 0:
+            return 1.0 if h < c else 0.0
+        t = min(max((h - (c - w)) / w, 0.0), 1.0)
+        return 1.0 - t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    h = np.asarray(h, dtype=float)
     if w == 0:
         return np.where(h < c, 1.0, 0.0)
     t = np.clip((h - (c - w)) / w, 0.0, 1.0)
@@ -277,12 +282,12 @@ def two_sphere_scalars(r: float, model: HydroModel, same_body: bool = False):
 
     if lubricated and tabulated(r) and tabulated(r_eff):   # one table lookup: far field at r, correction at r_eff
         both = tab.evaluate(np.array([r, r_eff]), slice(0, 44))
-        return both[0:1, 22:44] + correction_weight(gap, model) * both[1:2, 0:22], lubricated
+        return both[0:1, 22:44] + correction_weight(float(gap), model) * both[1:2, 0:22], lubricated
     s = np.array([r])
     sc = tab.farfield(s) if tabulated(r) else farfield_scalars_direct(s, lvl)
     if lubricated:
         s_eff = np.array([r_eff])
-        sc = sc + correction_weight(gap, model) * (tab(s_eff) if s_eff[0] - 2.0 <= XI_HI
+        sc = sc + correction_weight(float(gap), model) * (tab(s_eff) if s_eff[0] - 2.0 <= XI_HI
                                                    else correction_scalars_direct(s_eff, lvl))
     return sc, lubricated
 

@@ -97,11 +97,13 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
                            UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
     mon = EncounterMonitor(setup, r_sum, a, cfg.shear_rate)
     body = stepper._inv
+    sel_i, sel_j = np.flatnonzero(body == 0), np.flatnonzero(body == 1)
+    n_i, n_j = float(sel_i.size), float(sel_j.size)
 
     def locate(state, step):   # the stop events inside an rk step, from its dense output
         def pose(tau):
             x = positions_at(step, stepper, state, tau)
-            rel = x[body == 1].mean(axis=0) - x[body == 0].mean(axis=0)
+            rel = x[sel_j].sum(axis=0) / n_j - x[sel_i].sum(axis=0) / n_i   # = the centres' mean
             return rel, stepper.min_inter_gap(x)
         return mon.scan(pose, float(O.time), step.dt)
 
