@@ -46,6 +46,7 @@ from engines.outputs import write_sidecar
 
 from . import alpha_table as at
 from . import efficiency as eff
+from . import estimator as est
 from . import paper_figures as pf
 from . import pbe
 from .report import Claim, Figure, Table, build_report, verdict
@@ -201,7 +202,12 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     cost = _cost(table, plan)
     c.tables.append(Table("Plan and measured cost per pair", cost,
                           note="estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum "
-                               "of the encounters' wall times (one core each)."))
+                               "of the encounters' wall times (one core each). floor_lo..floor_hi (grid maps): the "
+                               "encounters ANY estimator that stratifies the start point and draws the orientations "
+                               "at random needs for the grid's interval width, even with perfect allocation "
+                               "(postproc.estimator.sampling_floor: the orientation variance at each node; two "
+                               "estimates that bracket it on synthetic maps). Above encounters / 3 the issue's "
+                               "'a third of the grid' is out of reach for such an estimator."))
     c.numbers["cost"] = cost
     corr, note = fit_for_report(table)
     c.numbers["correlation"] = (corr, note)
@@ -224,14 +230,28 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     return table
 
 
+def _floor(row) -> tuple:
+    """(low, high) encounters that any start-point-stratified estimator with random orientations
+    needs for this grid map's interval width (postproc.estimator.sampling_floor); NaN where it cannot
+    be told (an adaptive map, one repetition per node, every node agreeing)."""
+    if str(row.get("estimator", "grid")) != "grid":
+        return math.nan, math.nan
+    try:
+        f = est.sampling_floor(eff.load_campaign(row["source_csv"]))
+    except ValueError:
+        return math.nan, math.nan
+    return f.n_floor_low, f.n_floor_high
+
+
 def _cost(table: pd.DataFrame, plan: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for _, r in table.iterrows():
         df = pd.read_csv(r["source_csv"], usecols=["wall_s"])
         cpu = float(df["wall_s"].sum())
+        lo, hi = _floor(r)
         rows.append({"pair_id": r["pair_id"], "encounters": int(len(df)), "cpu_s": cpu,
-                     "s_per_encounter": cpu / max(len(df), 1)})
-    cost = pd.DataFrame(rows, columns=["pair_id", "encounters", "cpu_s", "s_per_encounter"])
+                     "s_per_encounter": cpu / max(len(df), 1), "floor_lo": lo, "floor_hi": hi})
+    cost = pd.DataFrame(rows, columns=["pair_id", "encounters", "cpu_s", "s_per_encounter", "floor_lo", "floor_hi"])
     keep = plan[["pair_id", "section", "estimator", "rule", "est_cpu_s"]]
     return keep.merge(cost, on="pair_id", how="left")
 

@@ -230,3 +230,59 @@ def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
     r2 = am.run_adaptive(pp, params, opts)
     assert r2.alpha == r.alpha
     assert __import__("json").load(open(out + ".json"))["ran_this_session"] == 0
+
+
+# --------------------------------------------------------------------------- the floor of any such design
+def _node_spread(p_hit, n):
+    """I = sum_c 3 y_c sqrt(omega_c (1 - omega_c)) / n^2 at the grid's nodes, from the exact omega."""
+    c = (np.arange(n) + 0.5) / n
+    x, y = np.meshgrid(c, c, indexing="ij")
+    om = p_hit(x, y)
+    return float(np.sum(3 * y * np.sqrt(om * (1 - om))) / n ** 2)
+
+
+def test_sampling_floor_is_the_neyman_bound_of_the_orientation_variance():
+    # many repetitions: the low estimate of I converges to the exact node sum; the high one keeps
+    # the smoothing's excess (the band is a few nodes wide: omega(1 - omega) of a 3 x 3 mean is larger)
+    _, _, p_hit = oriented(0.6, 0.3)
+    df = syn.synthetic_campaign(grid_n=20, reps=64, p_hit=p_hit, seed=3)
+    f = est.sampling_floor(df, half_width=0.01)
+    exact = _node_spread(p_hit, 20)
+    assert f.spread_low == pytest.approx(exact, rel=0.05)
+    assert exact < f.spread_high < 1.6 * exact
+    assert f.n_floor_low == pytest.approx((1.959964 * exact / 0.01) ** 2, rel=0.1)
+    assert f.grid_encounters == 20 * 20 * 64 and f.reps == 64
+    assert f.fraction_low == pytest.approx(f.n_floor_low / f.grid_encounters)
+    assert f.n_mixed_nodes > 0
+
+
+@pytest.mark.parametrize("eps", [0.3, 0.6])
+def test_sampling_floor_brackets_the_exact_floor_with_four_repetitions(eps):
+    _, _, p_hit = oriented(0.6, eps)
+    exact = _node_spread(p_hit, 20)
+    for seed in range(5):
+        f = est.sampling_floor(syn.synthetic_campaign(grid_n=20, reps=4, p_hit=p_hit, seed=seed), half_width=0.01)
+        assert f.spread_low < exact < f.spread_high
+
+
+def test_sampling_floor_of_a_sharp_boundary_is_zero_and_needs_repetitions():
+    df = syn.synthetic_campaign(grid_n=10, reps=4, hit_radius=0.6, seed=0)   # omega 0 or 1 at every node
+    f = est.sampling_floor(df, half_width=0.01)
+    assert f.spread_low == 0.0 and f.n_floor_low == 0 and f.n_mixed_nodes == 0
+    with pytest.raises(ValueError, match="2 decided runs per node"):
+        est.sampling_floor(syn.synthetic_campaign(grid_n=10, reps=1, seed=0), half_width=0.01)
+    with pytest.raises(ValueError, match="half-width must be > 0"):
+        est.sampling_floor(df)   # the grid's own interval has width 0 here
+
+
+def test_sampling_floor_of_the_fuzzy_maps_against_a_third_of_the_grid():
+    # docs/paper_results.md: at the grid's own width, eps = 0.3 needs >= ~21 % of the grid's
+    # encounters even with perfect allocation, eps = 0.6 ~40 %: no estimator of this kind reaches
+    # a third of the grid there.  The exact floor: I from omega itself, the grid's width from 4 reps
+    frac = {}
+    for eps in (0.3, 0.6):
+        _, _, p_hit = oriented(0.6, eps)
+        g = grid_reference(p_hit, reps=4)
+        hw = (g.ci_high - g.ci_low) / 2
+        frac[eps] = (1.959964 * _node_spread(p_hit, 20) / hw) ** 2 / 1600
+    assert 0.1 < frac[0.3] < 1 / 3 < frac[0.6]

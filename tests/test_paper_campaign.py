@@ -303,6 +303,7 @@ def test_report_with_and_without_rotation(tmp_path):
               "pbe_growth.png"):
         assert f"](figures/{f})" in text and os.path.exists(os.path.join(inp.out, "figures", f))
     assert "### alpha table (quick)" in text and "### Plan and measured cost per pair (quick)" in text
+    assert "floor_lo" in text and "floor_hi" in text           # section 6: the floor of any such estimator
     side = json.load(open(os.path.join(inp.out, "report.md.json")))
     assert side["scale"] == "quick" and {s["status"] for s in side["status"]} == {"ran", "not run"}
 
@@ -361,3 +362,15 @@ def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
     second = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=5000.0))
     assert second.startswith("25.5 min (1530 s) summed over 2 invocations") and "this one 30 s" in second
     assert paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work))) == "–"
+
+
+def test_cost_floor_is_the_estimator_floor_of_grid_maps(tmp_path):
+    from postproc import efficiency as eff
+    from postproc import estimator as est
+    p_hit = lambda x, y: np.clip(1.5 - 2.0 * np.hypot(x, y), 0.0, 1.0)        # a fuzzy band 0.25 < r < 0.75
+    path = str(tmp_path / "fz.csv")
+    syn.write_campaign(path, syn.synthetic_campaign(grid_n=10, reps=4, p_hit=p_hit, seed=2))
+    f = est.sampling_floor(eff.load_campaign(path))
+    assert paper._floor({"estimator": "grid", "source_csv": path}) == (f.n_floor_low, f.n_floor_high)
+    assert 0 < f.n_floor_low < f.n_floor_high
+    assert all(np.isnan(v) for v in paper._floor({"estimator": "adaptive-stratified", "source_csv": path}))
