@@ -441,6 +441,9 @@ def test_cli_tiny_real_campaign(tmp_path):
     for k in ("seed", "grid_n", "reps", "upstream", "version", "config", "model", "status", "columns"):
         assert k in side, k
     assert side["reps"] == 1 and side["grid_n"] == 2 and side["status"] == "complete"
+    from engines.jit import AVAILABLE
+    assert side["config"]["hydro"]["backend"] == "auto"           # as given (in the fingerprint) ...
+    assert side["hydro_backend_resolved"] == ("numba" if AVAILABLE else "numpy")   # ... and as it ran
     assert side["n_rows"] == 4 and side["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
     from postproc import efficiency
     assert efficiency.load_campaign(out).caveats == []

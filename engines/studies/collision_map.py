@@ -56,6 +56,7 @@ from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
 from ..encounter import check_starts
 from ..resources import require_memory
+from ..jit import resolve_backend
 from ..outputs import write_csv_rows, write_sidecar
 
 __all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
@@ -401,7 +402,10 @@ def read_table(path: str) -> list:
 def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool) -> CampaignResult:
     """Run (or resume) one prepared map on ``pool``; writes the CSV when complete and the sidecar."""
     side = dict(pp.sidecar)
-    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None)
+    # the kernels' backend as resolved here (HydroModel.backend "auto" -> numba or numpy; not a model
+    # choice: outside the journal's fingerprint and the alpha table's model hash)
+    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None,
+                hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend))
 
     def on_start(total, skipped):      # only once the journal has been accepted
         write_sidecar(pp.out_csv, side)
