@@ -37,6 +37,7 @@ def test_adaptive_map_script(tmp_path, monkeypatch, capsys):
     # two monomers: the orientation-free design (6 x 6 strata, cuts), the --est-* options on top of it
     want = est.EstimatorParams.orientation_free(max_encounters=100, seed=3)
     assert side["status"] == "complete" and side["estimator"]["strata"] == 6 and side["estimator"]["max_depth"] == 2
+    assert side["hydro_backend_resolved"] in ("numba", "numpy")
     assert side["estimate"]["n_encounters"] == 100 == len(pd.read_csv(out))
     direct = est.run_estimator(lambda b: ["aggregated" if x * x + y * y < DISK_RADIUS ** 2 else "missed"
                                           for x, y in zip(b.x0, b.y0)], want)
