@@ -48,6 +48,7 @@ import numpy as np  # noqa: E402
 
 from engines import __version__  # noqa: E402
 from engines.aggregates import builtin_aggregate  # noqa: E402
+from engines.blas import openblas_core  # noqa: E402
 from engines.aggregates.montecarlo import instant_sticking  # noqa: E402
 from engines.config import RunConfig  # noqa: E402
 from engines.dynamics import StepControl  # noqa: E402
@@ -165,7 +166,7 @@ def meta(args, base, n_points, old_points, t_start, done, complete) -> dict:
                 cases_done=list(done), complete=complete,
                 date=time.strftime("%Y-%m-%d %H:%M:%S"), wall_s=time.perf_counter() - t_start,
                 machine=dict(nproc=os.cpu_count(), python=platform.python_version(), numpy=np.__version__,
-                             load_at_end=os.getloadavg()))
+                             blas_core=openblas_core(), load_at_end=os.getloadavg()))
 
 
 def write_outputs(out: str, rows: list, targets: list, a: float, info: dict):

@@ -60,6 +60,7 @@ import scipy  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 from scipy.linalg import lapack  # noqa: E402
 
+from engines.blas import openblas_core  # noqa: E402
 from engines.flows import Quiescent, SimpleShear  # noqa: E402
 from engines.hydrodynamics import HydroModel, mobility_solve  # noqa: E402
 
@@ -474,7 +475,8 @@ def main(argv=None):
                     "processor": platform.processor(), "python": sys.version.split()[0],
                     "executable": sys.executable, "numpy": np.__version__, "scipy": scipy.__version__,
                     "OPENBLAS_NUM_THREADS": thr, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "unset"),
-                    "thread_compare": other, "blas_libs": _blas_libs(), "loadavg_at_end": load},
+                    "thread_compare": other, "blas_libs": _blas_libs(), "blas_core": openblas_core(),
+                    "loadavg_at_end": load},
         "geometry": {str(k): v for k, v in geometry.items()},
         "breakdown_FTS_lub_free": {str(k): v for k, v in bd.items()},
         "targets": targets(rows),

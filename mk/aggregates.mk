@@ -21,7 +21,7 @@ AGG_SEED        ?= 0
 AGG_MAX_SIZE    ?= 20
 AGG_N0          ?= 150
 AGG_REALISATION ?= dem
-AGG_ENV         := env OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
+AGG_ENV         := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
 AGG_CMD         := $(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py
 
 aggregates: setup

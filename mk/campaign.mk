@@ -15,7 +15,7 @@
 
 CAMPAIGN_SCRIPT := yade_scripts/collision_map.py
 # one BLAS/OpenMP thread per worker: the workers already take every core
-CAMPAIGN_ENV    := env OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
+CAMPAIGN_ENV    := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
 MPIEXEC         ?= mpiexec
 MPIEXEC_FLAGS   ?= $(if $(filter 0,$(shell id -u)),--allow-run-as-root) --oversubscribe
 MPI_NP          ?= $(JOBS)

@@ -444,6 +444,8 @@ def test_cli_tiny_real_campaign(tmp_path):
     from engines.jit import AVAILABLE
     assert side["config"]["hydro"]["backend"] == "auto"           # as given (in the fingerprint) ...
     assert side["hydro_backend_resolved"] == ("numba" if AVAILABLE else "numpy")   # ... and as it ran
+    from engines.blas import openblas_core
+    assert side["blas_core"] == openblas_core()
     assert side["n_rows"] == 4 and side["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
     from postproc import efficiency
     assert efficiency.load_campaign(out).caveats == []

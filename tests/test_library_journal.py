@@ -252,10 +252,22 @@ def test_regenerate_from_record_identical(tmp_path):
     assert any("aggregate files differ" in d for d in compare_libraries(b, a))
 
 
+#: the OpenBLAS kernels data/aggregates was generated with (found by regenerating its first events
+#: with OPENBLAS_CORETYPE = Prescott, Haswell, SkylakeX: only SkylakeX repeats it bit for bit)
+LIBRARY_BLAS_CORE = "SkylakeX"
+
+
 @pytest.mark.skipif(not os.path.exists(os.path.join(COMMITTED, "summary.csv.json")), reason="no committed library")
 def test_committed_library_prefix_regenerates(tmp_path):
-    """The first events of data/aggregates regenerate identically from its record (DEM: needs yade)."""
+    """The first events of data/aggregates regenerate identically from its record (DEM: needs yade).
+
+    Bit for bit only with the BLAS kernels the library was made with (OpenBLAS SkylakeX: the make
+    targets ask for them on AVX-512 machines; engines/blas.py); with other kernels the round-off of
+    the dense solves differs (~1e-11 relative in strain_end on Prescott kernels), so there the same
+    outcomes and aggregates are asserted to 1e-8."""
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
+    from engines.blas import openblas_core
+    exact = openblas_core() == LIBRARY_BLAS_CORE
     with open(os.path.join(COMMITTED, "summary.csv.json")) as fh:
         record = json.load(fh)
     k = 16                                  # the first merge of data/aggregates is event 11
@@ -264,9 +276,14 @@ def test_committed_library_prefix_regenerates(tmp_path):
     res = generate_library(spec)
     ours = pd.read_csv(os.path.join(spec.out, "events.csv")).drop(columns="wall_s")
     theirs = pd.read_csv(os.path.join(COMMITTED, "events.csv")).drop(columns="wall_s").iloc[:k]
-    pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    if exact:
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    else:
+        print(f"BLAS kernels {openblas_core()!r}, not {LIBRARY_BLAS_CORE!r}: compared to 1e-8, not bit for bit")
+        pd.testing.assert_frame_equal(ours, theirs, check_exact=False, rtol=1e-8, atol=1e-20)
     assert len(res.summary) >= 1
-    for name in res.summary["file"]:       # the aggregates formed in those events, exactly
-        assert np.array_equal(load_aggregate(os.path.join(spec.out, name)).centres,
-                              load_aggregate(os.path.join(COMMITTED, name)).centres)
+    for name in res.summary["file"]:       # the aggregates formed in those events (exactly, with its kernels)
+        a = load_aggregate(os.path.join(spec.out, name)).centres
+        b = load_aggregate(os.path.join(COMMITTED, name)).centres
+        assert np.array_equal(a, b) if exact else np.allclose(a, b, rtol=0, atol=1e-8 * np.abs(b).max())
     assert np.isfinite(res.wall_s)

@@ -158,9 +158,12 @@ class Dense:
         if self.stages is not None:
             P, Us, Ks = self.stages
             w = self.h * (P @ np.array([s, s * s, s ** 3, s ** 4]))
-            # = np.tensordot(w, Us, axes=1) (the same dot product, without tensordot's Python overhead)
-            S = w.shape[0]
-            return (w @ Us.reshape(S, -1)).reshape(Us.shape[1:]), (w @ Ks.reshape(S, -1)).reshape(Ks.shape[1:])
+            # = np.tensordot(w, Us, axes=1), bit for bit (the same (1, S) x (S, 3K) product that tensordot
+            # forms, without its Python overhead; a 1-D w would take another BLAS kernel and round differently)
+            w1 = w.reshape(1, -1)
+            S = w1.shape[1]
+            return (np.dot(w1, Us.reshape(S, -1)).reshape(Us.shape[1:]),
+                    np.dot(w1, Ks.reshape(S, -1)).reshape(Ks.shape[1:]))
         h10 = (s ** 3 - 2 * s ** 2 + s) * self.h
         h01 = -2 * s ** 3 + 3 * s ** 2
         h11 = (s ** 3 - s ** 2) * self.h

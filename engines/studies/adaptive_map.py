@@ -26,6 +26,7 @@ from typing import Optional
 from postproc.estimator import ESTIMATOR_NAME, EstimatorParams, run_estimator, strata_records
 
 from ..campaign import CampaignError, CampaignOptions, ExecutorPool, run_campaign
+from ..blas import openblas_core
 from ..jit import resolve_backend
 from ..outputs import write_sidecar
 from .collision_map import COLUMNS, EncounterJob, EncounterTask, MapSpec, PreparedPair, prepare_pair
@@ -75,7 +76,7 @@ def prepare_adaptive(spec: MapSpec, params: EstimatorParams) -> PreparedPair:
     meta = {k: v for k, v in pp.meta.items() if k != "grid_n"}
     meta.update(script="adaptive_map", estimator=est)
     side = {k: v for k, v in pp.sidecar.items() if k not in ("grid_n", "reps", "extra_y0", "n_tasks", "extra_rows")}
-    side.update(meta, columns=list(ADAPTIVE_COLUMNS), hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend),
+    side.update(meta, columns=list(ADAPTIVE_COLUMNS), hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend), blas_core=openblas_core(),
                 grid="not a grid (grid_n = 0): start points x0, y0 in units of r_out_i_m + r_out_j_m drawn by the "
                      "estimator's strata (see 'strata'); ix, iy = the initial cell (strata x strata) of each",
                 orientations="quat (x, y, z, w) of i then j: uniform rotations from the estimator's generator "

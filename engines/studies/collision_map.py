@@ -56,6 +56,7 @@ from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
 from ..encounter import check_starts
 from ..resources import require_memory
+from ..blas import openblas_core
 from ..jit import resolve_backend
 from ..outputs import write_csv_rows, write_sidecar
 
@@ -402,10 +403,10 @@ def read_table(path: str) -> list:
 def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool) -> CampaignResult:
     """Run (or resume) one prepared map on ``pool``; writes the CSV when complete and the sidecar."""
     side = dict(pp.sidecar)
-    # the kernels' backend as resolved here (HydroModel.backend "auto" -> numba or numpy; not a model
-    # choice: outside the journal's fingerprint and the alpha table's model hash)
+    # the kernels' backend as resolved here (HydroModel.backend "auto" -> numba or numpy) and the BLAS
+    # kernels (engines/blas.py): not model choices, outside the journal's fingerprint and the model hash
     side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None,
-                hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend))
+                hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend), blas_core=openblas_core())
 
     def on_start(total, skipped):      # only once the journal has been accepted
         write_sidecar(pp.out_csv, side)
