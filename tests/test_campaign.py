@@ -510,3 +510,31 @@ def test_cli_real_encounter_under_mpiexec(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     rows = read_csv(out)
     assert len(rows) == 1 and rows[0]["outcome"] in ("aggregated", "missed", "undetermined"), rows
+
+
+def test_pool_close_does_not_hang_on_cancelled_futures():
+    """CPython < 3.12 (gh-94440): a ProcessPoolExecutor shut down while only cancelled futures are
+    pending never returns; ExecutorPool.close wakes its manager until it has finished.  The state the
+    race leaves (a cancelled item queued after the manager's last wake-up) is built directly."""
+    import threading
+    from concurrent.futures import Future
+    from concurrent.futures.process import _WorkItem
+    from engines.campaign import ExecutorPool
+
+    pool = ExecutorPool("local", 1)
+    ex, _ = pool.get(1)
+    assert ex.submit(time.sleep, 0.01).result() is None
+    time.sleep(0.3)                                       # the manager is back waiting for results
+    item = _WorkItem(Future(), time.sleep, (0,), {})
+    assert item.future.cancel()
+    ex._pending_work_items[10 ** 6] = item                # queued without a wake-up, then cancelled
+    ex._work_ids.put(10 ** 6)
+    closer = threading.Thread(target=pool.close, daemon=True)
+    closer.start()
+    closer.join(30)
+    hung = closer.is_alive()
+    while closer.is_alive():                              # broken: unblock the manager so the suite can exit
+        with ex._shutdown_lock:
+            ex._executor_manager_thread_wakeup.wakeup()
+        closer.join(0.2)
+    assert not hung, "ExecutorPool.close hung on a cancelled future (gh-94440)"

@@ -248,6 +248,15 @@ def test_regenerate_from_record_identical(tmp_path):
     r = subprocess.run(base + ["--out", b, "--from-record", os.path.join(a, "summary.csv.json"), "--seed", "3"],
                        env=ENV, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--seed" in r.stderr
+    # a record made by another code version: the same library (the version is not a parameter) ...
+    side = os.path.join(a, "summary.csv.json")
+    rec = json.load(open(side))
+    rec["parameters"]["version"] = "0.0.1"
+    open(side, "w").write(json.dumps(rec))
+    assert compare_libraries(b, a) == []
+    rec["parameters"]["seed"] = 99                       # ... but any other parameter differs
+    open(side, "w").write(json.dumps(rec))
+    assert any("parameters differ" in d and "seed" in d for d in compare_libraries(b, a))
     os.unlink(os.path.join(a, "agg_n002_id000040.csv"))
     assert any("aggregate files differ" in d for d in compare_libraries(b, a))
 

@@ -124,6 +124,31 @@ def _mpi_world_size() -> int:
     return MPI.COMM_WORLD.Get_size()
 
 
+def _shutdown(ex: Executor, cancel_futures: bool = False, poll_s: float = 0.2) -> None:
+    """``ex.shutdown(wait=True, cancel_futures=...)`` that cannot hang on cancelled futures.
+
+    CPython before 3.12 (Debian 12 has 3.11.2) has gh-94440: a ProcessPoolExecutor shut down while
+    only *cancelled* futures remain in its pending work items waits forever (its manager thread drops
+    them only on its next wake-up, and none comes).  The Monte Carlo growth cancels the speculative
+    realisations a merge invalidated, so its pool hit this (tests/test_library_journal.py hung 3 runs in
+    6 here).  Here the manager thread is woken again every ``poll_s`` until it has finished; it still
+    waits for every running task, exactly as shutdown(wait=True).  Other executors: plain shutdown.
+    """
+    if not isinstance(ex, ProcessPoolExecutor):
+        ex.shutdown(wait=True, cancel_futures=cancel_futures)
+        return
+    ex.shutdown(wait=False, cancel_futures=cancel_futures)
+    manager = getattr(ex, "_executor_manager_thread", None)
+    while manager is not None and manager.is_alive():
+        manager.join(poll_s)
+        if manager.is_alive():
+            wakeup, lock = getattr(ex, "_executor_manager_thread_wakeup", None), getattr(ex, "_shutdown_lock", None)
+            if wakeup is not None and lock is not None:
+                with lock, contextlib.suppress(OSError, ValueError):
+                    wakeup.wakeup()        # a no-op once the manager has closed it
+    ex.shutdown(wait=True)                 # the manager is done: joins what is left and clears references
+
+
 class ExecutorPool:
     """Owns the executor of one or several campaigns; can replace a broken process pool.
 
@@ -176,7 +201,7 @@ class ExecutorPool:
         """Drop the current executor (after a broken pool); the next get() makes a fresh one."""
         if self._ex is not None:
             try:
-                self._ex.shutdown(wait=True, cancel_futures=True)
+                _shutdown(self._ex, cancel_futures=True)
             except Exception:  # noqa: BLE001  (a broken pool may complain)
                 pass
             self._ex = None
@@ -189,7 +214,7 @@ class ExecutorPool:
                 for proc in list((getattr(self._ex, "_processes", None) or {}).values()):
                     with contextlib.suppress(OSError, ValueError):
                         proc.kill()
-            self._ex.shutdown(wait=True, cancel_futures=cancel)
+            _shutdown(self._ex, cancel_futures=cancel)
             self._ex = None
 
     def __enter__(self):

@@ -435,10 +435,21 @@ def _read_json(path: str) -> dict:
 _WALL_COLUMNS = ("wall_s",)
 
 
+def _without_version(params):
+    """A parameter record without the code version (top level and run_config): a newer version that
+    regenerates a library identically has regenerated it."""
+    if not isinstance(params, dict):
+        return params
+    out = {k: v for k, v in params.items() if k != "version"}
+    if isinstance(out.get("run_config"), dict):
+        out["run_config"] = {k: v for k, v in out["run_config"].items() if k != "version"}
+    return out
+
+
 def compare_libraries(a: str, b: str) -> list:
     """Differences between the libraries in folders ``a`` and ``b`` (empty: identical): the file
     lists, summary.csv and every aggregate file byte for byte, events.csv apart from its wall
-    times, and the sidecars' parameters."""
+    times, and the sidecars' parameters (apart from the code version that made them)."""
     diffs = []
 
     def files(d):
@@ -460,7 +471,8 @@ def compare_libraries(a: str, b: str) -> list:
         first = next((k for k in range(n) if not ea.iloc[k].equals(eb.iloc[k])), n) if list(ea.columns) == list(
             eb.columns) else 0
         diffs.append(f"events.csv differs ({len(ea)} vs {len(eb)} events; first difference at event {first + 1})")
-    pa, pb = (_read_json(sidecar_path(os.path.join(d, "summary.csv"))).get("parameters") for d in (a, b))
+    pa, pb = (_without_version(_read_json(sidecar_path(os.path.join(d, "summary.csv"))).get("parameters"))
+              for d in (a, b))
     if pa != pb:
         from ..campaign.journal import first_difference
         diffs.append(f"parameters differ ({first_difference(pa, pb)})")
