@@ -520,6 +520,19 @@ class RigidFrames:
         return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
 
 
+def _solve_lower(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """L^-1 B for lower-triangular L: scipy.linalg.solve_triangular(L, B, lower=True), the same LAPACK
+    call (dtrtrs on L, or on L^T transposed when L is not Fortran-ordered, as scipy chooses) without
+    its validation overhead (~30 us per call at small N); raises LinAlgError for a singular L."""
+    if L.flags.f_contiguous:
+        x, info = lapack.dtrtrs(L, B, lower=1, trans=0)
+    else:
+        x, info = lapack.dtrtrs(L.T, B, lower=0, trans=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"triangular solve failed (dtrtrs info={info})")
+    return x
+
+
 class RigidBodyHydro(RigidFrames):
     """Repeated SD solves of fixed rigid bodies of equal spheres (module docstring).
 
@@ -595,7 +608,7 @@ class RigidBodyHydro(RigidFrames):
         Sigma = np.zeros((n6, 6 * B))
         cols = 6 * inv[:, None] + np.arange(6)
         Sigma[self._ft[:, :, None], cols[:, None, :]] = J
-        Y = sla.solve_triangular(c[n5:, n5:], Sigma, lower=True, check_finite=False)
+        Y = _solve_lower(c[n5:, n5:], Sigma)
         K = Y.T @ Y
         # [M_inf^-1 w]_F with w = [V'_inf; e_inf] (permuted order [S; FT])
         wp = np.empty(11 * n)
@@ -627,9 +640,10 @@ class RigidBodyHydro(RigidFrames):
         Kf = K4.reshape(6 * B, 6 * B)
         Kf = 0.5 * (Kf + Kf.T)
         bf = rhs.ravel()
-        try:
-            y = sla.cho_solve(sla.cho_factor(Kf, lower=False, check_finite=False), bf, check_finite=False)
-        except np.linalg.LinAlgError:
+        cf, info = lapack.dpotrf(Kf, lower=0, overwrite_a=0, clean=0)   # = sla.cho_factor(Kf) + cho_solve,
+        if info == 0:                                                    # the same LAPACK calls without
+            y, info = lapack.dpotrs(cf, bf, lower=0)                     # scipy's validation overhead
+        if info != 0:
             y = sla.lu_solve(sla.lu_factor(Kf, check_finite=False), bf, check_finite=False)
         nb = np.linalg.norm(bf)
         res = float(np.linalg.norm(Kf @ y - bf) / nb) if nb > 0 else 0.0
