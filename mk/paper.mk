@@ -55,9 +55,9 @@ paper-campaigns: paper-plan
 	  echo "$(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS)"; \
 	  $(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS) \
 	    || [ $$? -eq 3 ] || exit $$?; fi
-	@tail -n +2 $(PAPER_PLAN)/adaptive_pairs.txt | while IFS= read -r line; do \
-	  echo "$(ADAPTIVE_CMD) $$line --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
-	  eval "$(ADAPTIVE_CMD) $$line --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
+	@tail -n +2 $(PAPER_PLAN)/adaptive_pairs.txt | while read -r pi pj rest; do \
+	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
+	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
 
 paper: setup
 	@mkdir -p $(PAPER_OUT)
