@@ -159,7 +159,7 @@ class Dense:
             P, Us, Ks = self.stages
             w = self.h * (P @ np.array([s, s * s, s ** 3, s ** 4]))
             # = np.tensordot(w, Us, axes=1), bit for bit (the same (1, S) x (S, 3K) product that tensordot
-            # forms, without its Python overhead; a 1-D w would take another BLAS kernel and round differently)
+            # forms, without its Python overhead)
             w1 = w.reshape(1, -1)
             S = w1.shape[1]
             return (np.dot(w1, Us.reshape(S, -1)).reshape(Us.shape[1:]),

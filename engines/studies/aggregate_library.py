@@ -436,14 +436,11 @@ _WALL_COLUMNS = ("wall_s",)
 
 
 def _without_version(params):
-    """A parameter record without the code version (top level and run_config): a newer version that
-    regenerates a library identically has regenerated it."""
+    """A parameter record without the code version: a newer version that regenerates a library
+    identically has regenerated it (run_config is a dataclass record: it holds no version)."""
     if not isinstance(params, dict):
         return params
-    out = {k: v for k, v in params.items() if k != "version"}
-    if isinstance(out.get("run_config"), dict):
-        out["run_config"] = {k: v for k, v in out["run_config"].items() if k != "version"}
-    return out
+    return {k: v for k, v in params.items() if k != "version"}
 
 
 def compare_libraries(a: str, b: str) -> list:
