@@ -19,7 +19,7 @@
 #        PAPER_ARGS: run options for every encounter (e.g. "--colloid-vdw-cutoff 3e-8");
 #        PLAN_ARGS: options of yade_scripts/paper_plan.py (e.g. "--n-j 8 --grid-n 8").
 #   make paper-plan / paper-campaigns: the steps alone (same variables)
-.PHONY: adaptive-map alpha-table paper paper-plan paper-campaigns
+.PHONY: adaptive-map alpha-table paper paper-run paper-plan paper-campaigns
 
 ADAPTIVE_SCRIPT := yade_scripts/adaptive_map.py
 ADAPTIVE_CMD     = $(subst $(CAMPAIGN_SCRIPT),$(ADAPTIVE_SCRIPT),$(CAMPAIGN_CMD))
@@ -59,9 +59,17 @@ paper-campaigns: paper-plan
 	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
 	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
 
+# every invocation appends its span (start, end epoch s, exit status) to PAPER_WORK/invocations.csv
+# when it ends, also when it fails or is killed (SIGTERM/SIGINT): a resumed run's wall time is the sum
 paper: setup
-	@mkdir -p $(PAPER_OUT)
+	@mkdir -p $(PAPER_OUT) $(PAPER_WORK)
 	@date +%s > $(PAPER_OUT)/started_at
+	@s=$$(cat $(PAPER_OUT)/started_at); \
+	  trap 'rc=$$?; echo "$$s,$$(date +%s),$$rc" >> $(PAPER_WORK)/invocations.csv' EXIT; \
+	  trap 'exit 143' TERM; trap 'exit 130' INT; \
+	  $(MAKE) --no-print-directory paper-run
+
+paper-run:
 	$(MAKE) --no-print-directory demo DEMO_DIR=$(PAPER_WORK)/demo GRID_N=$(PAPER_DEMO_GRID)
 	@if $(call has_target,rotation); then \
 	  $(MAKE) --no-print-directory rotation ROT_LIB=$(PAPER_LIB) ROT_OUT=$(PAPER_WORK)/rotation ROT_SCALE=$(SCALE); \

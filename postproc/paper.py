@@ -448,29 +448,48 @@ def _library_note(library: str) -> str:
         if real == "instant" else ""
 
 
-def _wall_time(inp: PaperInputs) -> str:
-    """The wall time of make paper on this work folder: every invocation (a resumed run redoes nothing
-    already done, so the total is the sum) is appended to WORK/invocations.csv (start, end epoch s)."""
-    if inp.started is None:
-        return "–"
-    now = time.time()
-    log = os.path.join(inp.work or inp.out, "invocations.csv")
-    os.makedirs(os.path.dirname(os.path.abspath(log)), exist_ok=True)
-    with open(log, "a") as fh:
-        fh.write(f"{inp.started:.3f},{now:.3f}\n")
+def _read_invocations(path: str) -> list:
+    """(start, end) epoch s of every finished invocation in a make paper work folder's invocations.csv
+    (lines "start,end[,exit status]", written by mk/paper.mk when an invocation ends, also a failed or
+    killed one; '#' lines are comments); [] if there is none."""
     spans = []
-    with open(log) as fh:
+    try:
+        fh = open(path)
+    except FileNotFoundError:
+        return spans
+    with fh:
         for line in fh:
-            a, _, b = line.strip().partition(",")
-            try:
-                spans.append(float(b) - float(a))
-            except ValueError:
+            if line.lstrip().startswith("#") or not line.strip():
                 continue
-    total, this = sum(spans), now - inp.started
+            fields = line.strip().split(",")
+            try:
+                spans.append((float(fields[0]), float(fields[1])))
+            except (ValueError, IndexError):
+                raise ValueError(f"{path}: unreadable invocation line {line.strip()!r} "
+                                 "(expected 'start,end[,status]' in epoch seconds)") from None
+    return spans
+
+
+def _wall_time(inp: PaperInputs) -> str:
+    """The wall time of make paper on this work folder: the sum over its invocations (a resumed run
+    redoes nothing already done), read from WORK/invocations.csv, plus the invocation still running
+    (``started``, if given and not yet recorded there: the report is its last step).  Reads only."""
+    log = os.path.join(inp.work or inp.out, "invocations.csv")
+    spans = _read_invocations(log)
+    now = time.time()
+    this = None
+    if inp.started is not None and not any(abs(a - inp.started) < 0.5 for a, _ in spans):
+        this = now - inp.started
+        spans.append((inp.started, now))
+    if not spans:
+        return "–"
+    total = sum(b - a for a, b in spans)
+    first = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(min(a for a, _ in spans)))
     if len(spans) == 1:
-        return f"{total / 60:.1f} min ({total:.0f} s)"
-    return (f"{total / 60:.1f} min ({total:.0f} s) summed over {len(spans)} invocations on this work folder "
-            f"(this one {this:.0f} s; {os.path.relpath(log, inp.out)})")
+        return f"{total / 60:.1f} min ({total:.0f} s), started {first}"
+    cur = f"; this one {this:.0f} s so far" if this is not None else ""
+    return (f"{total / 60:.1f} min ({total:.0f} s) summed over {len(spans)} invocations on this work folder, "
+            f"the first started {first}{cur} ({os.path.relpath(log, inp.out)})")
 
 
 def write_report(inp: PaperInputs) -> str:

@@ -7,7 +7,9 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import signal
 import subprocess
+import time
 
 import numpy as np
 import pandas as pd
@@ -353,15 +355,57 @@ def test_make_paper_dry_run(tmp_path):
 
 def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
     """A resumed make paper redoes nothing already done: the report's wall time is the sum over the
-    invocations on the work folder, and says so (a resume alone is not the run's time)."""
+    invocations recorded on the work folder (killed and failed ones too) plus the running one, and
+    says so; a report rebuilt later (no --started) counts only what is recorded, and writes nothing."""
     work = tmp_path / "w"
     monkeypatch.setattr(paper.time, "time", lambda: 1000.0 + 1500.0)
     first = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=1000.0))
-    assert first == "25.0 min (1500 s)"
+    assert first.startswith("25.0 min (1500 s), started 1970-01-01 00:16 UTC")
+    assert not (work / "invocations.csv").exists()                 # the report reads, make writes
+    work.mkdir()
+    (work / "invocations.csv").write_text("# the run's first invocation, killed\n1000,2500,143\n")
     monkeypatch.setattr(paper.time, "time", lambda: 5000.0 + 30.0)
     second = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=5000.0))
-    assert second.startswith("25.5 min (1530 s) summed over 2 invocations") and "this one 30 s" in second
-    assert paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work))) == "–"
+    assert second.startswith("25.5 min (1530 s) summed over 2 invocations") and "this one 30 s so far" in second
+    with open(work / "invocations.csv", "a") as fh:                  # make records the second when it ends
+        fh.write("5000,5030,0\n")
+    monkeypatch.setattr(paper.time, "time", lambda: 9000.0)
+    again = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work), started=5000.0))
+    rebuilt = paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work)))
+    assert again.startswith("25.5 min (1530 s) summed over 2 invocations") and "this one" not in again
+    assert rebuilt == again
+    assert paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(tmp_path / "none"))) == "–"
+    (work / "invocations.csv").write_text("1000;2500\n")
+    with pytest.raises(ValueError, match="unreadable invocation line '1000;2500'"):
+        paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work)))
+
+
+@pytest.mark.parametrize("how", ["fails", "killed"])
+def test_make_paper_records_failed_and_killed_invocations(tmp_path, how):
+    """mk/paper.mk appends each invocation's span and exit status to WORK/invocations.csv when it ends,
+    also when a step fails or the run is stopped with SIGTERM (the full run's first invocations ended
+    so, and their time was otherwise lost).  The run's steps are replaced by a stub."""
+    stub = tmp_path / "stub"
+    stub.write_text("#!/bin/sh\n" + ("exit 7\n" if how == "fails" else "sleep 60\n"))
+    stub.chmod(0o755)
+    cmd = ["make", "--no-print-directory", "paper", f"MAKE={stub}", f"PAPER_OUT={tmp_path}/p", "SCALE=quick"]
+    t0 = time.time()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    log = tmp_path / "p" / "quick" / "invocations.csv"
+    if how == "killed":
+        deadline = time.time() + 60
+        while not (tmp_path / "p" / "started_at").exists() and time.time() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
+        os.killpg(proc.pid, signal.SIGTERM)
+    proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    rows = [line.split(",") for line in log.read_text().split()]
+    assert len(rows) == 1
+    start, end, status = float(rows[0][0]), float(rows[0][1]), int(rows[0][2])
+    assert t0 - 1 <= start <= end <= time.time() + 1
+    assert status == (7 if how == "fails" else 143)
+    assert start == float((tmp_path / "p" / "started_at").read_text())
 
 
 def test_cost_floor_is_the_estimator_floor_of_grid_maps(tmp_path):
