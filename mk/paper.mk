@@ -8,7 +8,8 @@
 #        one row per collision map (grid or adaptive), + .json sidecar, and the fitted correlation
 #        <stem>.correlation.json (+ .json), or a plain statement why none could be fitted
 #        (CSV default: $(OUT)/campaign/*.csv, as make efficiency)
-#   make paper [SCALE=quick|full] [PAPER_OUT=$(OUT)/paper] [PAPER_LIB=data/aggregates] [JOBS=K] [EXECUTOR=mpi]
+#   make paper [SCALE=quick|full] [PAPER_OUT=$(OUT)/paper] [PAPER_LIB=data/aggregates] [PAPER_SUPP=data/aggregates_large]
+#        [JOBS=K] [EXECUTOR=mpi]
 #        sections 1-8 of issue 12: the demo map (Figs 3-4; SCALE=quick: a 10 x 10 grid), the rotation runs
 #        (Figs 7-8) and the set-up picture (Fig 2) where this checkout has those targets, the plan of the
 #        particle-cluster and cluster-cluster campaigns from the library (paper-plan), the campaigns
@@ -27,6 +28,8 @@ ALPHA_TABLE     ?= $(OUT)/paper/alpha_table.csv
 SCALE           ?= quick
 PAPER_OUT       ?= $(OUT)/paper
 PAPER_LIB       ?= data/aggregates
+# the supplementary library (sizes PAPER_LIB lacks: 20 and 27-50; section 4 only); empty: none
+PAPER_SUPP      ?= $(if $(wildcard data/aggregates_large/summary.csv),data/aggregates_large)
 # the runs of each scale in their own folder (a map rerun at another resolution would be refused as
 # 'different parameters'); report.md, figures/, alpha_table.csv at PAPER_OUT
 PAPER_WORK       = $(PAPER_OUT)/$(SCALE)
@@ -46,7 +49,7 @@ alpha-table: setup
 
 paper-plan: setup
 	@mkdir -p $(PAPER_PLAN)
-	$(RUN) yade_scripts/paper_plan.py --library $(PAPER_LIB) --out-dir $(PAPER_PLAN) --scale $(SCALE) --jobs $(JOBS) $(PLAN_ARGS)
+	$(RUN) yade_scripts/paper_plan.py --library $(PAPER_LIB)$(if $(PAPER_SUPP), --supplement $(PAPER_SUPP)) --out-dir $(PAPER_PLAN) --scale $(SCALE) --jobs $(JOBS) $(PLAN_ARGS)
 
 # collision_map.py exit status 3 (some encounter ended in 'error': the CSV is written, the table
 # counts them) does not stop the paper

@@ -209,6 +209,15 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
                                "estimates that bracket it on synthetic maps). Above encounters / 3 the issue's "
                                "'a third of the grid' is out of reach for such an estimator."))
     c.numbers["cost"] = cost
+    versus = adaptive_vs_grid(table, inp)
+    if len(versus):
+        c.tables.append(Table("Section 6: the adaptive estimator beside the grid, same pair and model", versus,
+                              note="agree: the two 95 % intervals overlap; encounters_ratio: adaptive / grid; "
+                                   "half_width_ratio: adaptive / grid (<= 1: the grid's width reached). Aggregate "
+                                   "pairs take the grid (the plan's rule and the floor columns above): the adaptive "
+                                   "estimator's measured cost on them, on synthetic maps with known alpha and on a "
+                                   "real particle-cluster pair, is in docs/paper_results.md."))
+    c.numbers["adaptive_vs_grid"] = versus
     corr, note = fit_for_report(table)
     c.numbers["correlation"] = (corr, note)
     if corr is not None:
@@ -228,6 +237,35 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
         c.tables.append(Table("Correlation", pd.DataFrame([{"correlation": note}])))
     c.numbers["tables"] = (table, plan)
     return table
+
+
+def adaptive_vs_grid(table: pd.DataFrame, inp: PaperInputs) -> pd.DataFrame:
+    """Each adaptive map of the alpha table beside a grid map of the same pair (same files i, j in
+    either order) and the same model (model_hash): a grid row of the table, or the demo's
+    monomer-monomer map; one row per such couple (issue 12 sec 6: agreement within intervals, cost)."""
+    grids = table[table["estimator"] == "grid"]
+    demo = os.path.join(inp.path("demo_dir", "demo"), "monomer__monomer.csv")
+    if os.path.exists(demo) and os.path.exists(demo + ".json"):
+        grids = pd.concat([grids, pd.DataFrame([at.table_row(demo)]).assign(pair_id="demo: monomer__monomer")],
+                          ignore_index=True)
+    rows = []
+    for _, a in table[table["estimator"] != "grid"].iterrows():
+        same = grids[(grids["model_hash"] == a["model_hash"]) &
+                     (((grids["file_i"] == a["file_i"]) & (grids["file_j"] == a["file_j"])) |
+                      ((grids["file_i"] == a["file_j"]) & (grids["file_j"] == a["file_i"])))]
+        for _, g in same.iterrows():
+            hw_a, hw_g = (a["alpha_hi"] - a["alpha_lo"]) / 2, (g["alpha_hi"] - g["alpha_lo"]) / 2
+            rows.append({"pair_id": a["pair_id"], "grid map": g["pair_id"],
+                         "grid alpha": g["alpha"], "grid interval": f"[{g['alpha_lo']:.4g}, {g['alpha_hi']:.4g}]",
+                         "grid encounters": int(g["encounters"]), "adaptive alpha": a["alpha"],
+                         "adaptive interval": f"[{a['alpha_lo']:.4g}, {a['alpha_hi']:.4g}]",
+                         "adaptive encounters": int(a["encounters"]),
+                         "agree": bool(a["alpha_lo"] <= g["alpha_hi"] and g["alpha_lo"] <= a["alpha_hi"]),
+                         "encounters_ratio": a["encounters"] / g["encounters"],
+                         "half_width_ratio": hw_a / hw_g if hw_g > 0 else math.nan})
+    cols = ["pair_id", "grid map", "grid alpha", "grid interval", "grid encounters", "adaptive alpha",
+            "adaptive interval", "adaptive encounters", "agree", "encounters_ratio", "half_width_ratio"]
+    return pd.DataFrame(rows, columns=cols)
 
 
 def _floor(row) -> tuple:

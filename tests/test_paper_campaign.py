@@ -9,6 +9,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -117,6 +118,59 @@ def test_full_plan_and_determinism(tmp_path):
     assert [os.path.basename(v) for v in again["i"]] == [os.path.basename(v) for v in plan["i"]]
 
 
+def test_supplement_fills_missing_sizes_without_changing_the_plan(tmp_path):
+    """A supplementary library adds section-4 pairs for sizes the primary lacks only (never a size
+    the primary has), log-spaced over them, spread over SA; every other row of the plan is the
+    plan without it, row for row."""
+    prim = tmp_path / "prim"
+    sup = tmp_path / "sup"
+    prim.mkdir()
+    sup.mkdir()
+    lib = pp.read_library(_library(prim, sizes=[s for s in range(2, 27) if s != 20]))
+    extra = pp.read_library(_library(sup, sizes=range(2, 51), per=3, seed=9))
+    p = pp.PlanParams.for_scale("full")
+    base, _ = pp.build_plan(lib, p)
+    plan, notes = pp.build_plan(lib, p, extra)
+    added = plan[plan["role"] == "supplement"]
+    assert plan[plan["role"] != "supplement"].reset_index(drop=True).equals(base)
+    assert set(added["section"]) == {"particle-cluster"} and set(added["j"]) == {"monomer"}
+    assert all(str(sup) in f for f in added["i"]) and set(added["n_i"]).isdisjoint(set(lib["n"]))
+    # the sizes only the supplement has: 20 and 27..50; four of them, log-spaced: 20 ... 50
+    assert sorted(set(added["n_i"])) == [20, 27, 37, 50]          # geomspace(20, 50, 4) = 20, 27.1, 36.8, 50
+    assert added["n_i"].value_counts().eq(2).all()
+    for n in (20, 50):
+        at_n = extra[extra["n"] == n]
+        assert sorted(added[added["n_i"] == n]["sa_i"]) == pytest.approx([at_n["sa"].min(), at_n["sa"].max()])
+    assert any("from the supplementary library" in t for t in notes)
+    # section 4 rows stay together, before section 5
+    sec = list(plan["section"])
+    assert sec == sorted(sec, key=lambda t: t != "particle-cluster")
+    # quick: 2 sizes x 1 aggregate; none when the supplement adds nothing new
+    q, _ = pp.build_plan(lib, pp.PlanParams.for_scale("quick"), extra)
+    assert sorted(q[q["role"] == "supplement"]["n_i"]) == [20, 50]
+    same, notes2 = pp.build_plan(lib, p, lib)
+    assert same.equals(base) and any("no size" in t for t in notes2)
+    none, _ = pp.build_plan(lib, pp.PlanParams.for_scale("full", n_supplement=0), extra)
+    assert none.equals(base)
+
+
+def test_plan_script_records_the_supplement(tmp_path):
+    prim, sup = tmp_path / "prim", tmp_path / "sup"
+    prim.mkdir()
+    sup.mkdir()
+    _library(prim, sizes=range(2, 21))
+    _library(sup, sizes=range(2, 41), seed=3)
+    r = subprocess.run([sys.executable, PLAN, "--library", str(prim), "--supplement", str(sup), "--out-dir", str(tmp_path / "plan"),
+                        "--scale", "quick"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    side = json.load(open(tmp_path / "plan" / "plan.csv.json"))
+    assert side["supplement"] == str(sup) and len(side["supplement_summary_sha256"]) == 64
+    plan = pd.read_csv(tmp_path / "plan" / "plan.csv")
+    assert sorted(plan[plan["role"] == "supplement"]["n_i"]) == [21, 40]
+    grid = (tmp_path / "plan" / "grid_pairs.txt").read_text()
+    assert all(os.path.basename(f) in grid for f in plan[plan["role"] == "supplement"]["i"])
+
+
 def test_estimator_rule():
     c = pp.choose_estimator(1, 1, 20, 4)
     assert (c.estimator, c.encounters_grid, c.encounters_adaptive) == ("adaptive", 400, 112)
@@ -206,6 +260,28 @@ def _table_and_plan():
                          "role": role})
     df = pd.DataFrame(rows)
     return df.drop(columns=["section", "role"]), df[["pair_id", "section", "role"]]
+
+
+def test_adaptive_beside_the_grid(tmp_path):
+    """Section 6's table: an adaptive map beside the grid map of the same pair (files in either order)
+    and model only; agreement = overlapping intervals; the cost and width ratios."""
+    base = {"n_i": 2, "n_j": 1, "level": 0.95, "file_i": "a.csv", "file_j": "monomer", "model_hash": "h"}
+    table = pd.DataFrame([
+        dict(base, pair_id="g", estimator="grid", alpha=0.20, alpha_lo=0.18, alpha_hi=0.22, encounters=1600),
+        dict(base, pair_id="ad", estimator="adaptive-stratified", alpha=0.23, alpha_lo=0.215, alpha_hi=0.245,
+             encounters=400),
+        dict(base, pair_id="ad2", estimator="adaptive-stratified", file_i="monomer", file_j="a.csv", alpha=0.30,
+             alpha_lo=0.25, alpha_hi=0.35, encounters=100),
+        dict(base, pair_id="other-model", estimator="adaptive-stratified", model_hash="h2", alpha=0.2,
+             alpha_lo=0.1, alpha_hi=0.3, encounters=10),
+        dict(base, pair_id="alone", estimator="adaptive-stratified", file_i="b.csv", alpha=0.2, alpha_lo=0.1,
+             alpha_hi=0.3, encounters=10)])
+    v = paper.adaptive_vs_grid(table, paper.PaperInputs(out=str(tmp_path), work=str(tmp_path)))
+    assert list(v["pair_id"]) == ["ad", "ad2"] and set(v["grid map"]) == {"g"}
+    ad, ad2 = v.iloc[0], v.iloc[1]
+    assert bool(ad["agree"]) and ad["encounters_ratio"] == pytest.approx(0.25)
+    assert ad["half_width_ratio"] == pytest.approx(0.75)
+    assert not bool(ad2["agree"]) and ad2["half_width_ratio"] == pytest.approx(2.5)
 
 
 def test_figure_data_and_files(tmp_path):
@@ -348,9 +424,10 @@ def test_make_paper_dry_run(tmp_path):
     assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib" in out
     # Fig 2 lands where the report looks for it (PaperInputs setup_dir: WORK/setup/*.png)
     assert f"mkdir -p {work}/setup" in out and f"SETUP_OUT={work}/setup/fig2_setup.png" in out
-    full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout and "paper_plan.py --library data/aggregates" in full.stdout
+    full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p",
+                           "PAPER_SUPP=/x/sup"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout
+    assert "paper_plan.py --library data/aggregates --supplement /x/sup --out-dir" in full.stdout
 
 
 def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):

@@ -9,7 +9,8 @@ the others change single parameters of it.  Selection rules and the estimator ru
 engines/studies/paper_plan.py.  Output folder: plan.csv (+ .json sidecar), grid_pairs.txt (the pair
 table of collision_map.py --table), adaptive_pairs.txt (one adaptive_map.py pair per line), maps.txt
 (the map CSVs the campaigns write: MAPS_ROOT/campaign/ or MAPS_ROOT/adaptive/<pair_id>.csv) and
-setup_pair.txt (the pair of the set-up picture).
+setup_pair.txt (the pair of the set-up picture).  --supplement: a second library whose sizes the
+first lacks join section 4 (the first library's selection is unchanged).
 Deterministic: the same library and options give the same plan.
 Exit status: 0 done, 2 bad input (one line on stderr).
 """
@@ -35,6 +36,8 @@ def build_parser(scale: str = "full") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="paper_plan.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--library", default="data/aggregates", help="aggregate library folder (summary.csv)")
+    p.add_argument("--supplement", default=None, metavar="DIR",
+                   help="a supplementary library for section-4 sizes the library lacks (e.g. data/aggregates_large)")
     p.add_argument("--out-dir", required=True, help="output folder of the plan")
     p.add_argument("--maps-root", default=None,
                    help="folder whose campaign/ and adaptive/ hold the maps (default: --out-dir's parent)")
@@ -52,9 +55,10 @@ def _main(argv) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
     lib = pp.read_library(args.library)
+    sup = pp.read_library(args.supplement) if args.supplement else None
     check_writable(args.out_dir, "--out-dir", folder=True)
-    plan, notes = pp.build_plan(lib, params)
-    paths = pp.write_plan(args.out_dir, plan, params, args.library, notes, args.maps_root)
+    plan, notes = pp.build_plan(lib, params, sup)
+    paths = pp.write_plan(args.out_dir, plan, params, args.library, notes, args.maps_root, args.supplement)
     by = plan["estimator"].value_counts().to_dict()
     print(f"plan ({params.scale}): {len(plan)} pairs ({', '.join(f'{k} {v}' for k, v in sorted(by.items()))}), "
           f"{int(plan['encounters'].sum())} encounters, about {plan['est_cpu_s'].sum() / args.jobs / 60:.0f} min "

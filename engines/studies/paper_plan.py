@@ -11,6 +11,13 @@ Pure and deterministic (no ``yade``, no randomness): the same library summary an
   ranks of the size's SA order: the smallest and largest SA for two), each i against a monomer
   j.  ``scatter_sizes`` (0: every size) limits the sizes that get ``per_size`` aggregates to
   those with the widest SA range (the others get the median-SA one).
+* **Section 4 from a supplementary library** (optional, :func:`select_supplement`): a second library
+  (another run of the same Monte Carlo + DEM process, e.g. more primaries to reach larger sizes)
+  fills sizes the primary library lacks, never replaces one it has: ``n_supplement`` of the sizes
+  in [2, ``beyond_max``] that only the supplement has (nearest in log to ``geomspace`` over their
+  range), ``supplement_per_size`` aggregates each spread over SA, each against a monomer.  The
+  primary's selection is unchanged by it (the plan with a supplement is the plan without it plus
+  these rows, after the other section-4 rows).
 * **Section 5, cluster-cluster (Fig 9):** central i = the ``rod-like`` aggregate of
   ``rod_n`` spheres with SA nearest ``rod_sa`` (paper: 12, 3.3) and the ``round`` one of
   ``round_n`` spheres with SA nearest ``round_sa`` (6, 1.5) (a library without that size: the
@@ -51,7 +58,7 @@ from ..outputs import atomic_write_text, file_sha256, write_frame, write_sidecar
 from .collision_map import default_pair_id
 
 __all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
-           "read_library", "choose_estimator", "select_particle_cluster", "select_centrals",
+           "read_library", "choose_estimator", "select_particle_cluster", "select_supplement", "select_centrals",
            "select_cluster_cluster", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds"]
 
 SCALES = ("quick", "full")
@@ -77,6 +84,8 @@ class PlanParams:
     core_max: largest size of the paper's range (20).
     n_beyond, beyond_max: further sizes in (core_max, beyond_max] where the library has them.
     per_size: aggregates per size (morphology scatter); scatter_sizes: how many sizes get them (0: all).
+    n_supplement, supplement_per_size: section-4 sizes taken from a supplementary library (sizes the
+        primary lacks, in [2, beyond_max]) and aggregates per such size; unused without a supplement.
     rod_n, rod_sa, round_n, round_sa: the central aggregates of section 5 (paper: 12 / 3.3, 6 / 1.5).
     n_j: aggregates j against each central; j_min, j_max: their size range.
     target_half_width: the interval half-width an adaptive pair must reach (the grid's; None: its budget).
@@ -92,6 +101,8 @@ class PlanParams:
     beyond_max: int = 50
     per_size: int = 2
     scatter_sizes: int = 0
+    n_supplement: int = 4
+    supplement_per_size: int = 2
     rod_n: int = 12
     rod_sa: float = 3.3
     round_n: int = 6
@@ -104,12 +115,13 @@ class PlanParams:
 
     @classmethod
     def for_scale(cls, scale: str, **kw) -> "PlanParams":
-        """full: 20 x 20 x 4, 10 + 4 sizes x 2 aggregates, 8 j per central; quick: 6 x 6 x 2, 8 sizes
-        (2 aggregates at 2 of them), 5 j per central (about 20 pairs, 1400 encounters)."""
+        """full: 20 x 20 x 4, 10 + 4 sizes x 2 aggregates (+ 4 x 2 from a supplement), 8 j per central;
+        quick: 6 x 6 x 2, 8 sizes (2 aggregates at 2 of them; + 2 x 1 from a supplement), 5 j per central
+        (about 20 pairs, 1400 encounters)."""
         if scale not in SCALES:
             raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
         base = {} if scale == "full" else dict(grid_n=6, reps=2, n_sizes=8, n_beyond=0, scatter_sizes=2, n_j=5,
-                                              target_half_width=None)
+                                              n_supplement=2, supplement_per_size=1, target_half_width=None)
         base.update(kw)
         return cls(scale=scale, **base)
 
@@ -118,9 +130,11 @@ class PlanParams:
             if not ok:
                 raise ValueError(f"PlanParams: {what}")
         need(self.scale in SCALES, f"scale must be one of {SCALES}, got {self.scale!r}")
-        for name in ("grid_n", "reps", "n_sizes", "per_size", "n_j", "rod_n", "round_n", "j_min"):
+        for name in ("grid_n", "reps", "n_sizes", "per_size", "n_j", "rod_n", "round_n", "j_min",
+                     "supplement_per_size"):
             need(int(getattr(self, name)) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
         need(int(self.n_beyond) >= 0, f"n_beyond must be >= 0, got {self.n_beyond}")
+        need(int(self.n_supplement) >= 0, f"n_supplement must be >= 0, got {self.n_supplement}")
         need(self.core_max >= 2 and self.beyond_max >= self.core_max,
              f"need 2 <= core_max <= beyond_max, got {self.core_max}, {self.beyond_max}")
         need(self.j_max >= self.j_min, f"j_max ({self.j_max}) must be >= j_min ({self.j_min})")
@@ -252,6 +266,27 @@ def select_particle_cluster(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFr
     return out.reset_index(drop=True), notes
 
 
+def select_supplement(lib: pd.DataFrame, supplement: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """Section 4's aggregates i from a supplementary library (module doc): of the sizes in
+    [2, beyond_max] the supplement has and ``lib`` lacks, ``n_supplement`` nearest in log to
+    geomspace over their range, ``supplement_per_size`` each spread over SA; and notes."""
+    notes = []
+    have = set(int(s) for s in lib["n"].unique())
+    avail = sorted(int(s) for s in supplement["n"].unique() if 2 <= s <= p.beyond_max and int(s) not in have)
+    if not p.n_supplement:
+        return supplement.iloc[:0], notes
+    if not avail:
+        notes.append(f"section 4: the supplementary library has no size in 2..{p.beyond_max} the library lacks")
+        return supplement.iloc[:0], notes
+    sizes = _nearest_log(avail, np.geomspace(avail[0], avail[-1], p.n_supplement))
+    parts = [_spread_by_sa(supplement[supplement["n"] == s], p.supplement_per_size) for s in sizes]
+    short = [s for s in sizes if (supplement["n"] == s).sum() < p.supplement_per_size]
+    if short:
+        notes.append(f"section 4: sizes with fewer than {p.supplement_per_size} aggregates in the supplement: {short}")
+    notes.append(f"section 4: sizes {sizes} from the supplementary library (it adds sizes {avail})")
+    return pd.concat(parts).reset_index(drop=True), notes
+
+
 def select_centrals(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
     """Section 5's central aggregates (rows with ``role`` rod-like / round), and notes."""
     rows, notes = [], []
@@ -301,19 +336,24 @@ def _pair(section: str, ri, rj, p: PlanParams, role: str) -> dict:
             "est_cpu_s": float(c.encounters * encounter_seconds(n_sph)), "rule": c.rule, "scale": p.scale}
 
 
-def build_plan(lib: pd.DataFrame, p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
-    """The plan (:data:`PLAN_COLUMNS`, one row per pair: section 4 then 5) and the selection notes."""
+def build_plan(lib: pd.DataFrame, p: PlanParams,
+               supplement: Optional[pd.DataFrame] = None) -> Tuple[pd.DataFrame, List[str]]:
+    """The plan (:data:`PLAN_COLUMNS`, one row per pair: section 4, its supplementary-library rows,
+    then section 5) and the selection notes; ``supplement``: a second library (:func:`read_library`)
+    for the sizes ``lib`` lacks (:func:`select_supplement`), None: none."""
     monomer = {"path": "monomer", "n": 1, "sa": 1.0}
     pc, n1 = select_particle_cluster(lib, p)
+    sup, n0 = (lib.iloc[:0], []) if supplement is None else select_supplement(lib, supplement, p)
     cen, n2 = select_centrals(lib, p)
     js, n3 = select_cluster_cluster(lib, cen, p)
     rows = [_pair("particle-cluster", r, monomer, p, "") for _, r in pc.iterrows()]
+    rows += [_pair("particle-cluster", r, monomer, p, "supplement") for _, r in sup.iterrows()]
     for _, c in cen.iterrows():
         rows += [_pair("cluster-cluster", c, r, p, c["role"]) for _, r in js.iterrows()]
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
     if plan["pair_id"].duplicated().any():
         raise InputError(f"the plan repeats pair ids {sorted(set(plan['pair_id'][plan['pair_id'].duplicated()]))}")
-    return plan, n1 + n2 + n3
+    return plan, n1 + n0 + n2 + n3
 
 
 def _table_line(row, p: PlanParams) -> str:
@@ -337,7 +377,7 @@ def map_csv(maps_root: str, row) -> str:
 
 
 def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, notes: Sequence[str] = (),
-               maps_root: Optional[str] = None) -> dict:
+               maps_root: Optional[str] = None, supplement: Optional[str] = None) -> dict:
     """In out_dir: plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt (pair tables), maps.txt (the
     map CSVs the campaigns write below maps_root, default out_dir's parent, one per line) and
     setup_pair.txt ("i j" of the first cluster-cluster pair, for the set-up picture); returns the paths."""
@@ -355,9 +395,12 @@ def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, no
     first = cc.iloc[0] if len(cc) else (plan.iloc[-1] if len(plan) else None)
     atomic_write_text(paths["setup"], "" if first is None else f"{shlex.quote(first['i'])} {shlex.quote(first['j'])}\n")
     summary = os.path.join(library, "summary.csv")
+    sup_summary = os.path.join(supplement, "summary.csv") if supplement else None
     side = {"what": "plan of the particle-cluster (sec 4) and cluster-cluster (sec 5) campaigns (issue 12), "
                     "engines/studies/paper_plan.py", "version": __version__, "params": p.to_dict(),
             "library": library, "library_summary_sha256": file_sha256(summary) if os.path.exists(summary) else None,
+            "supplement": supplement,
+            "supplement_summary_sha256": file_sha256(sup_summary) if sup_summary and os.path.exists(sup_summary) else None,
             "n_pairs": int(len(plan)), "pairs_by_section": plan["section"].value_counts().to_dict(),
             "pairs_by_estimator": plan["estimator"].value_counts().to_dict(),
             "encounters": int(plan["encounters"].sum()), "est_cpu_s": float(plan["est_cpu_s"].sum()),
