@@ -162,11 +162,7 @@ def neighbour_stats(x, cut=0.02):
 def timeit(fn, budget_s: float, min_rep=3, max_rep=15, warm=True):
     """Median and best of k calls of fn() after an optional warm-up; k from the budget."""
     if warm:
-        t0 = time.perf_counter()
         out = fn()
-        t_first = time.perf_counter() - t0
-    else:
-        t_first, out = None, None
     times = []
     while True:
         t0 = time.perf_counter()

@@ -549,3 +549,22 @@ def test_stiffness_reports_and_time_step():
     np.testing.assert_allclose(stable_time_step(P0, [1.0, 2.0], stiffness=[4.0, 4.0]), [0.25, 0.5])
     with pytest.raises(ValueError):
         stable_time_step(P0, -1.0)
+
+
+def test_torsion_angle_known_angles_sign_and_frame_invariance():
+    """torsion_angle: the signed angle about n from e_i to e_j after projecting both on the plane
+    normal to n (components along n must not matter); swapping e_i, e_j flips the sign; a rotation
+    of the whole frame leaves it unchanged."""
+    theta = np.array([0.0, 0.3, -1.2, 2.9, -3.0])
+    m = len(theta)
+    n = np.tile([0.0, 0.0, 1.0], (m, 1))
+    e_i = np.tile([1.0, 0.0, 0.0], (m, 1)) + np.c_[np.zeros((m, 2)), np.linspace(-2, 2, m)]
+    e_j = np.c_[2.0 * np.cos(theta), 2.0 * np.sin(theta), np.linspace(3, -1, m)]
+    ang, ei, ej = torsion_angle(e_i, e_j, n)
+    assert np.allclose(ang, theta, atol=1e-14)
+    assert np.allclose(np.linalg.norm(ei, axis=1), 1.0) and np.allclose(ej[:, 2], 0.0)
+    back, _, _ = torsion_angle(e_j, e_i, n)
+    assert np.allclose(back, -theta, atol=1e-14)
+    R = Rotation.from_rotvec([0.4, -1.1, 0.7]).as_matrix()
+    rot, _, _ = torsion_angle(e_i @ R.T, e_j @ R.T, n @ R.T)
+    assert np.allclose(rot, theta, atol=1e-12)
