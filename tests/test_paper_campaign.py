@@ -136,7 +136,7 @@ def test_supplement_fills_missing_sizes_without_changing_the_plan(tmp_path):
     assert set(added["section"]) == {"particle-cluster"} and set(added["j"]) == {"monomer"}
     assert all(str(sup) in f for f in added["i"]) and set(added["n_i"]).isdisjoint(set(lib["n"]))
     # the sizes only the supplement has: 20 and 27..50; four of them, log-spaced: 20 ... 50
-    assert sorted(set(added["n_i"])) == [20, 27, 37, 50]          # geomspace(20, 50, 4) = 20, 27.1, 36.8, 50
+    assert sorted(set(added["n_i"])) == [20, 27, 32, 40, 50]      # geomspace(20, 50, 5) = 20, 25.1, 31.6, 39.8, 50
     assert added["n_i"].value_counts().eq(2).all()
     for n in (20, 50):
         at_n = extra[extra["n"] == n]

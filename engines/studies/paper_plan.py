@@ -101,7 +101,7 @@ class PlanParams:
     beyond_max: int = 50
     per_size: int = 2
     scatter_sizes: int = 0
-    n_supplement: int = 4
+    n_supplement: int = 5
     supplement_per_size: int = 2
     rod_n: int = 12
     rod_sa: float = 3.3
@@ -115,7 +115,7 @@ class PlanParams:
 
     @classmethod
     def for_scale(cls, scale: str, **kw) -> "PlanParams":
-        """full: 20 x 20 x 4, 10 + 4 sizes x 2 aggregates (+ 4 x 2 from a supplement), 8 j per central;
+        """full: 20 x 20 x 4, 10 + 4 sizes x 2 aggregates (+ 5 x 2 from a supplement), 8 j per central;
         quick: 6 x 6 x 2, 8 sizes (2 aggregates at 2 of them; + 2 x 1 from a supplement), 5 j per central
         (about 20 pairs, 1400 encounters)."""
         if scale not in SCALES:
