@@ -5,6 +5,8 @@
 #        (data/aggregates/summary.csv.json: every parameter, none from today's defaults) into
 #        $(OUT)/aggregates, then compares: prints "identical" or "differs: ..." (and fails).
 #        Resumable: a killed run resumes from $(OUT)/aggregates/events.journal (same command).
+#   make aggregates AGG_LIBRARY=data/aggregates_large AGG_REGEN=$(OUT)/aggregates_large
+#        the same for the supplementary library (sizes 20 and 27-50; data/aggregates_large/README.md)
 #   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only
 #   make aggregates-new [AGG_OUT=$(OUT)/aggregates-new] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=150]
 #                       [AGG_REALISATION=dem|instant] [JOBS=K] [ARGS="--volume-fraction 1e-4 --restart ..."]

@@ -267,8 +267,12 @@ LIBRARY_BLAS_CORE = "SkylakeX"
 
 
 @pytest.mark.skipif(not os.path.exists(os.path.join(COMMITTED, "summary.csv.json")), reason="no committed library")
-def test_committed_library_prefix_regenerates(tmp_path):
-    """The first events of data/aggregates regenerate identically from its record (DEM: needs yade).
+@pytest.mark.parametrize("folder,k", [(COMMITTED, 16), (os.path.join(ROOT, "data", "aggregates_large"), 12)],
+                         ids=["aggregates", "aggregates_large"])
+def test_committed_library_prefix_regenerates(tmp_path, folder, k):
+    """The first k events of each committed library (data/aggregates: the first merge is event 11;
+    the supplementary data/aggregates_large: 4 merges in its first 12) regenerate identically from
+    its record (DEM: needs yade).
 
     Bit for bit only with the BLAS kernels the library was made with (OpenBLAS SkylakeX: the make
     targets ask for them on AVX-512 machines; engines/blas.py); with other kernels the round-off of
@@ -277,14 +281,13 @@ def test_committed_library_prefix_regenerates(tmp_path):
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     from engines.blas import openblas_core
     exact = openblas_core() == LIBRARY_BLAS_CORE
-    with open(os.path.join(COMMITTED, "summary.csv.json")) as fh:
+    with open(os.path.join(folder, "summary.csv.json")) as fh:
         record = json.load(fh)
-    k = 16                                  # the first merge of data/aggregates is event 11
     spec, missing = spec_from_record(record, str(tmp_path / "lib"), max_events=k, quiet=True)
     print(f"parameters not in the record (defaults used): {missing}")
     res = generate_library(spec)
     ours = pd.read_csv(os.path.join(spec.out, "events.csv")).drop(columns="wall_s")
-    theirs = pd.read_csv(os.path.join(COMMITTED, "events.csv")).drop(columns="wall_s").iloc[:k]
+    theirs = pd.read_csv(os.path.join(folder, "events.csv")).drop(columns="wall_s").iloc[:k]
     if exact:
         pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
     else:
@@ -293,6 +296,6 @@ def test_committed_library_prefix_regenerates(tmp_path):
     assert len(res.summary) >= 1
     for name in res.summary["file"]:       # the aggregates formed in those events (exactly, with its kernels)
         a = load_aggregate(os.path.join(spec.out, name)).centres
-        b = load_aggregate(os.path.join(COMMITTED, name)).centres
+        b = load_aggregate(os.path.join(folder, name)).centres
         assert np.array_equal(a, b) if exact else np.allclose(a, b, rtol=0, atol=1e-8 * np.abs(b).max())
     assert np.isfinite(res.wall_s)
