@@ -20,7 +20,11 @@
 #        PAPER_ARGS: run options for every encounter (e.g. "--colloid-vdw-cutoff 3e-8");
 #        PLAN_ARGS: options of yade_scripts/paper_plan.py (e.g. "--n-j 8 --grid-n 8").
 #   make paper-plan / paper-campaigns: the steps alone (same variables)
-.PHONY: adaptive-map alpha-table paper paper-run paper-plan paper-campaigns
+#   make paper-check [SCALE=full]: section 6's check of the adaptive estimator on aggregate pairs (plan's
+#        check_pairs.txt: a particle-cluster and a cluster-cluster pair at a third of the grid's encounters)
+#        -> PAPER_WORK/adaptive_check/; the report sets each beside its grid map.  Not part of make paper
+#        (at quick scale a third of a 6 x 6 x 2 grid is below the estimator's pilot)
+.PHONY: adaptive-map alpha-table paper paper-run paper-plan paper-campaigns paper-check
 
 ADAPTIVE_SCRIPT := yade_scripts/adaptive_map.py
 ADAPTIVE_CMD     = $(subst $(CAMPAIGN_SCRIPT),$(ADAPTIVE_SCRIPT),$(CAMPAIGN_CMD))
@@ -61,6 +65,11 @@ paper-campaigns: paper-plan
 	@tail -n +2 $(PAPER_PLAN)/adaptive_pairs.txt | while read -r pi pj rest; do \
 	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
 	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
+
+paper-check: paper-plan
+	@tail -n +2 $(PAPER_PLAN)/check_pairs.txt | while read -r pi pj rest; do \
+	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)"; \
+	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)" < /dev/null || exit $$?; done
 
 # every invocation appends its span (start, end epoch s, exit status) to PAPER_WORK/invocations.csv
 # when it ends, also when it fails or is killed (SIGTERM/SIGINT): a resumed run's wall time is the sum

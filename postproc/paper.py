@@ -240,16 +240,20 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
 
 
 def adaptive_vs_grid(table: pd.DataFrame, inp: PaperInputs) -> pd.DataFrame:
-    """Each adaptive map of the alpha table beside a grid map of the same pair (same files i, j in
-    either order) and the same model (model_hash): a grid row of the table, or the demo's
-    monomer-monomer map; one row per such couple (issue 12 sec 6: agreement within intervals, cost)."""
+    """Each adaptive map of the alpha table, and each of WORK/adaptive_check/*.csv (make paper-check),
+    beside a grid map of the same pair (same files i, j in either order) and the same model
+    (model_hash): a grid row of the table, or the demo's monomer-monomer map; one row per such couple
+    (issue 12 sec 6: agreement within intervals, cost)."""
     grids = table[table["estimator"] == "grid"]
     demo = os.path.join(inp.path("demo_dir", "demo"), "monomer__monomer.csv")
     if os.path.exists(demo) and os.path.exists(demo + ".json"):
         grids = pd.concat([grids, pd.DataFrame([at.table_row(demo)]).assign(pair_id="demo: monomer__monomer")],
                           ignore_index=True)
+    checks = sorted(glob.glob(os.path.join(inp.work or inp.out, "adaptive_check", "*.csv")))
+    adaptive = pd.concat([table[table["estimator"] != "grid"]] + [pd.DataFrame([at.table_row(p)]) for p in checks],
+                         ignore_index=True)
     rows = []
-    for _, a in table[table["estimator"] != "grid"].iterrows():
+    for _, a in adaptive.iterrows():
         same = grids[(grids["model_hash"] == a["model_hash"]) &
                      (((grids["file_i"] == a["file_i"]) & (grids["file_j"] == a["file_j"])) |
                       ((grids["file_i"] == a["file_j"]) & (grids["file_j"] == a["file_i"])))]

@@ -201,6 +201,19 @@ def test_write_plan_tables(tmp_path):
     side = json.load(open(paths["plan"] + ".json"))
     assert side["params"]["scale"] == "full" and side["n_pairs"] == len(plan) and side["library_summary_sha256"]
     assert pd.read_csv(paths["plan"])["rule"].str.contains("grid").all()
+    # section 6's check pairs: the first particle-cluster aggregate pair and the cheapest cluster-cluster
+    # pair, each at a third of its grid's encounters
+    chk = cm.read_table(paths["check"])
+    grid = plan[plan["estimator"] == "grid"]
+    first_pc = grid[(grid["section"] == "particle-cluster") & (grid["n_i"] >= 2)].iloc[0]
+    cc = grid[grid["section"] == "cluster-cluster"]
+    cheap = cc[cc["est_cpu_s"] == cc["est_cpu_s"].min()].iloc[0]
+    assert [(r[1], r[2]) for r in chk] == [(first_pc["i"], first_pc["j"]), (cheap["i"], cheap["j"])]
+    for r, g in zip(chk, (first_pc, cheap)):
+        tok = r[3]
+        assert tok[tok.index("--pair-id") + 1] == g["pair_id"]
+        assert int(tok[tok.index("--est-max-encounters") + 1]) == g["encounters_grid"] // 3 == 533
+        assert "--est-target-half-width" not in tok
 
 
 def test_bad_libraries(tmp_path, capsys):
@@ -417,7 +430,9 @@ def test_make_paper_dry_run(tmp_path):
     out = r.stdout
     work = f"{tmp_path}/p/quick"
     assert f"DEMO_DIR={work}/demo GRID_N=10" in out
-    assert f"paper_plan.py --library /nonexistent/lib --out-dir {work}/plan --scale quick --jobs 2" in out
+    # the committed supplementary library by default (PAPER_SUPP)
+    assert (f"paper_plan.py --library /nonexistent/lib --supplement data/aggregates_large --out-dir {work}/plan "
+            "--scale quick --jobs 2") in out
     assert "mpiexec" in out and f"collision_map.py --executor mpi --table {work}/plan/grid_pairs.txt" in out
     assert "adaptive_map.py --executor mpi" in out
     assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
@@ -428,6 +443,9 @@ def test_make_paper_dry_run(tmp_path):
                            "PAPER_SUPP=/x/sup"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout
     assert "paper_plan.py --library data/aggregates --supplement /x/sup --out-dir" in full.stdout
+    none = subprocess.run(["make", "-n", "--no-print-directory", "paper-plan", f"PAPER_OUT={tmp_path}/p", "PAPER_SUPP="],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert "paper_plan.py --library data/aggregates --out-dir" in none.stdout and "--supplement" not in none.stdout
 
 
 def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):

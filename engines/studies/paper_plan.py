@@ -59,7 +59,8 @@ from .collision_map import default_pair_id
 
 __all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
            "read_library", "choose_estimator", "select_particle_cluster", "select_supplement", "select_centrals",
-           "select_cluster_cluster", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds"]
+           "select_cluster_cluster", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds",
+           "check_pairs"]
 
 SCALES = ("quick", "full")
 #: the columns a library summary must have (file relative to the library folder)
@@ -356,6 +357,24 @@ def build_plan(lib: pd.DataFrame, p: PlanParams,
     return plan, n1 + n0 + n2 + n3
 
 
+def check_pairs(plan: pd.DataFrame) -> pd.DataFrame:
+    """The section-6 check of the adaptive estimator against the grid (issue 12): one particle-cluster
+    pair of an aggregate (the first: the smallest i) and one cluster-cluster pair (the cheapest by
+    est_cpu_s, the first on ties), each at a third of its grid's encounters (the issue's budget);
+    plan rows with ``estimator`` = "adaptive", ``encounters`` = encounters_grid // 3."""
+    grid = plan[plan["estimator"] == "grid"]
+    pc = grid[(grid["section"] == "particle-cluster") & (grid["n_i"] >= 2)]
+    cc = grid[grid["section"] == "cluster-cluster"]
+    picks = [pc.iloc[:1], cc.sort_values("est_cpu_s", kind="stable").iloc[:1]]
+    out = pd.concat(picks) if any(len(x) for x in picks) else plan.iloc[:0]
+    return out.assign(estimator="adaptive", encounters=out["encounters_grid"] // 3).reset_index(drop=True)
+
+
+def _check_line(row, p: PlanParams) -> str:
+    opts = ["--pair-id", row["pair_id"], "--est-max-encounters", str(int(row["encounters"])), "--est-seed", str(p.seed)]
+    return " ".join(shlex.quote(str(t)) for t in [row["i"], row["j"]] + opts)
+
+
 def _table_line(row, p: PlanParams) -> str:
     opts = ["--pair-id", row["pair_id"]]
     if row["estimator"] == "grid":
@@ -379,18 +398,21 @@ def map_csv(maps_root: str, row) -> str:
 def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, notes: Sequence[str] = (),
                maps_root: Optional[str] = None, supplement: Optional[str] = None) -> dict:
     """In out_dir: plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt (pair tables), maps.txt (the
-    map CSVs the campaigns write below maps_root, default out_dir's parent, one per line) and
-    setup_pair.txt ("i j" of the first cluster-cluster pair, for the set-up picture); returns the paths."""
+    map CSVs the campaigns write below maps_root, default out_dir's parent, one per line),
+    setup_pair.txt ("i j" of the first cluster-cluster pair, for the set-up picture) and
+    check_pairs.txt (:func:`check_pairs`, adaptive_map.py rows of make paper-check); returns the paths."""
     os.makedirs(out_dir, exist_ok=True)
     maps_root = maps_root if maps_root is not None else os.path.dirname(os.path.abspath(out_dir))
     paths = {k: os.path.join(out_dir, f) for k, f in (("plan", "plan.csv"), ("grid", "grid_pairs.txt"),
                                                       ("adaptive", "adaptive_pairs.txt"), ("maps", "maps.txt"),
-                                                      ("setup", "setup_pair.txt"))}
+                                                      ("setup", "setup_pair.txt"), ("check", "check_pairs.txt"))}
     write_frame(paths["plan"], plan[list(PLAN_COLUMNS)])
     for est in ("grid", "adaptive"):
         lines = ["i j options"] + [_table_line(r, p) for _, r in plan[plan["estimator"] == est].iterrows()]
         atomic_write_text(paths[est], "\n".join(lines) + "\n")
     atomic_write_text(paths["maps"], "".join(map_csv(maps_root, r) + "\n" for _, r in plan.iterrows()))
+    atomic_write_text(paths["check"], "\n".join(["i j options"] + [_check_line(r, p) for _, r in
+                                                                   check_pairs(plan).iterrows()]) + "\n")
     cc = plan[plan["section"] == "cluster-cluster"]
     first = cc.iloc[0] if len(cc) else (plan.iloc[-1] if len(plan) else None)
     atomic_write_text(paths["setup"], "" if first is None else f"{shlex.quote(first['i'])} {shlex.quote(first['j'])}\n")
