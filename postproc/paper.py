@@ -213,10 +213,11 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     if len(versus):
         c.tables.append(Table("Section 6: the adaptive estimator beside the grid, same pair and model", versus,
                               note="agree: the two 95 % intervals overlap; encounters_ratio: adaptive / grid; "
-                                   "half_width_ratio: adaptive / grid (<= 1: the grid's width reached). Aggregate "
-                                   "pairs take the grid (the plan's rule and the floor columns above): the adaptive "
-                                   "estimator's measured cost on them, on synthetic maps with known alpha and on a "
-                                   "real particle-cluster pair, is in docs/paper_results.md."))
+                                   "half_width_ratio: adaptive / grid (<= 1: the grid's width reached). Rows of "
+                                   "aggregate pairs come from make paper-check (a third of the grid's encounters, "
+                                   "the issue's budget): there the width is not reached, as the floor columns above "
+                                   "say it cannot be by an estimator that draws orientations at random; so aggregate "
+                                   "pairs take the grid (the plan's rule; docs/paper_results.md)."))
     c.numbers["adaptive_vs_grid"] = versus
     corr, note = fit_for_report(table)
     c.numbers["correlation"] = (corr, note)
