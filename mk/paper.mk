@@ -93,5 +93,5 @@ paper-run:
 	    J="$$(cut -d' ' -f2 $(PAPER_PLAN)/setup_pair.txt)" SETUP_OUT=$(PAPER_WORK)/setup/fig2_setup.png; \
 	else echo "make paper: no 'setup-figure' target in this checkout: Fig 2 not run"; fi
 	$(RUN) -m postproc.alpha_table $$(cat $(PAPER_PLAN)/maps.txt) --out $(PAPER_OUT)/alpha_table.csv
-	$(RUN) -m postproc.paper --out $(PAPER_OUT) --work $(PAPER_WORK) --scale $(SCALE) --library $(PAPER_LIB) \
+	$(RUN) -m postproc.paper --out $(PAPER_OUT) --work $(PAPER_WORK) --scale $(SCALE) --library $(PAPER_LIB)$(if $(PAPER_SUPP), --supplement $(PAPER_SUPP)) \
 	  --started $$(cat $(PAPER_OUT)/started_at)

@@ -66,6 +66,7 @@ class PaperInputs:
     work: Optional[str] = None
     scale: str = "quick"
     library: str = "data/aggregates"
+    supplement: Optional[str] = None
     demo_dir: Optional[str] = None
     rotation: Optional[str] = None
     setup_dir: Optional[str] = None
@@ -330,6 +331,10 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
         c.section("7 population balance", False, f"no {summary}")
         return
     lib = pd.read_csv(summary)
+    sup = os.path.join(inp.supplement, "summary.csv") if inp.supplement else None
+    sup = sup if sup and os.path.exists(sup) else None
+    if sup:                               # the supplementary library's sizes too (R_out(n), mean S.A. per size)
+        lib = pd.concat([lib, pd.read_csv(sup)], ignore_index=True)
     radius, gamma = 5e-7, 10.0
     if table is not None and len(table):
         with open(str(table["source_csv"].iloc[0]) + ".json") as fh:
@@ -361,7 +366,7 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
                            for k, r in side["time_ratio_to_reference"].items()])
     c.tables.append(Table("Population balance: time to reach a mean size, relative to alpha = 1", ratios,
                           note=f"alpha: {how}; R_out(n) = a {law.prefactor:.3g} n^{law.exponent:.3g} fitted on the "
-                               f"library's sizes {law.n_range}. Figure and curves: `{png}` (+ .json)."))
+                               f"{'libraries' if sup else 'library'}' sizes {law.n_range}. Figure and curves: `{png}` (+ .json)."))
     c.section("7 population balance", True, f"{png}; alpha: {how}")
 
 
@@ -564,6 +569,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--work", default=None, help="the runs' folder (demo/, plan/, rotation/, setup/; default: --out)")
     p.add_argument("--scale", choices=("quick", "full"), default="quick")
     p.add_argument("--library", default="data/aggregates")
+    p.add_argument("--supplement", default=None, help="the supplementary library (make paper PAPER_SUPP): its "
+                                                      "aggregates join the population balance's R_out(n) fit")
     for name in ("demo_dir", "rotation", "setup_dir", "plan", "alpha_table"):
         p.add_argument("--" + name.replace("_", "-"), default=None, help=f"default: below --work ({name})")
     p.add_argument("--started", type=float, default=None, help="epoch seconds make paper started (wall time)")
@@ -575,7 +582,8 @@ def _main(argv) -> int:
     a = build_parser().parse_args(argv)
     if not os.path.isdir(a.out):
         raise InputError(f"--out {a.out!r} is not a folder")
-    inp = PaperInputs(out=a.out, work=a.work, scale=a.scale, library=a.library, demo_dir=a.demo_dir, rotation=a.rotation,
+    inp = PaperInputs(out=a.out, work=a.work, scale=a.scale, library=a.library, supplement=a.supplement,
+                      demo_dir=a.demo_dir, rotation=a.rotation,
                       setup_dir=a.setup_dir, plan=a.plan, alpha_table=a.alpha_table, started=a.started)
     path = write_report(inp)
     print(f"wrote {path}")

@@ -436,7 +436,8 @@ def test_make_paper_dry_run(tmp_path):
     assert "mpiexec" in out and f"collision_map.py --executor mpi --table {work}/plan/grid_pairs.txt" in out
     assert "adaptive_map.py --executor mpi" in out
     assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
-    assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib" in out
+    assert (f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib "
+            "--supplement data/aggregates_large") in out
     # Fig 2 lands where the report looks for it (PaperInputs setup_dir: WORK/setup/*.png)
     assert f"mkdir -p {work}/setup" in out and f"SETUP_OUT={work}/setup/fig2_setup.png" in out
     full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p",
