@@ -544,7 +544,10 @@ def write_report(inp: PaperInputs) -> str:
     """Collect everything and write OUT/report.md (+ sidecar); returns its path."""
     c = collect(inp)
     cl = claims(c, inp.scale, _library_note(inp.library))
-    run_info = {"scale": inp.scale, "library": inp.library + " " + _library_note(inp.library),
+    lib_text = inp.library + " " + _library_note(inp.library)
+    if inp.supplement:
+        lib_text = f"{lib_text.strip()}; supplementary (section-4 sizes it lacks): {inp.supplement}"
+    run_info = {"scale": inp.scale, "library": lib_text,
                 "machine": _machine(), "wall time of make paper": _wall_time(inp)}
     if "mono" in c.numbers:
         m = c.numbers["mono"]
