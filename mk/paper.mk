@@ -33,7 +33,8 @@ SCALE           ?= quick
 PAPER_OUT       ?= $(OUT)/paper
 PAPER_LIB       ?= data/aggregates
 # the supplementary library (sizes PAPER_LIB lacks: 20 and 27-50; section 4 only); empty: none
-PAPER_SUPP      ?= $(if $(wildcard data/aggregates_large/summary.csv),data/aggregates_large)
+# (by default only beside the committed main library: another PAPER_LIB gets none unless named)
+PAPER_SUPP      ?= $(if $(filter data/aggregates data/aggregates/,$(PAPER_LIB)),$(if $(wildcard data/aggregates_large/summary.csv),data/aggregates_large))
 # the runs of each scale in their own folder (a map rerun at another resolution would be refused as
 # 'different parameters'); report.md, figures/, alpha_table.csv at PAPER_OUT
 PAPER_WORK       = $(PAPER_OUT)/$(SCALE)
@@ -67,19 +68,27 @@ paper-campaigns: paper-plan
 	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
 
 paper-check: paper-plan
+	@if [ "$(SCALE)" != full ]; then echo "make paper-check: SCALE=full only (a third of a $(SCALE)-scale grid is below the adaptive estimator's pilot)" >&2; exit 2; fi
 	@tail -n +2 $(PAPER_PLAN)/check_pairs.txt | while read -r pi pj rest; do \
 	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)"; \
 	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)" < /dev/null || exit $$?; done
 
 # every invocation appends its span (start, end epoch s, exit status) to PAPER_WORK/invocations.csv
-# when it ends, also when it fails or is killed (SIGTERM/SIGINT): a resumed run's wall time is the sum
+# when it ends, also when it fails or is killed: SIGTERM/SIGINT to this make, or to its process group,
+# is passed on to the run (paper-run, in the background so that the shell's trap runs at once) and
+# recorded as 143/130.  make -n records nothing (make runs $(MAKE) lines even then).
 paper: setup
 	@mkdir -p $(PAPER_OUT) $(PAPER_WORK)
 	@date +%s > $(PAPER_OUT)/started_at
-	@s=$$(cat $(PAPER_OUT)/started_at); \
+	@s=$$(cat $(PAPER_OUT)/started_at 2>/dev/null); \
+	  if [ -n "$(findstring n,$(firstword -$(MAKEFLAGS)))" ]; then \
+	    $(MAKE) --no-print-directory paper-run PAPER_STARTED=$$s; exit $$?; fi; \
+	  [ -n "$$s" ] || { echo "make paper: no start time in $(PAPER_OUT)/started_at" >&2; exit 2; }; \
 	  trap 'rc=$$?; echo "$$s,$$(date +%s),$$rc" >> $(PAPER_WORK)/invocations.csv' EXIT; \
-	  trap 'exit 143' TERM; trap 'exit 130' INT; \
-	  $(MAKE) --no-print-directory paper-run
+	  $(MAKE) --no-print-directory paper-run PAPER_STARTED=$$s & c=$$!; \
+	  trap 'kill -TERM $$c 2>/dev/null; wait $$c; exit 143' TERM; \
+	  trap 'kill -TERM $$c 2>/dev/null; wait $$c; exit 130' INT; \
+	  wait $$c
 
 paper-run:
 	$(MAKE) --no-print-directory demo DEMO_DIR=$(PAPER_WORK)/demo GRID_N=$(PAPER_DEMO_GRID)
@@ -94,4 +103,4 @@ paper-run:
 	else echo "make paper: no 'setup-figure' target in this checkout: Fig 2 not run"; fi
 	$(RUN) -m postproc.alpha_table $$(cat $(PAPER_PLAN)/maps.txt) --out $(PAPER_OUT)/alpha_table.csv
 	$(RUN) -m postproc.paper --out $(PAPER_OUT) --work $(PAPER_WORK) --scale $(SCALE) --library $(PAPER_LIB)$(if $(PAPER_SUPP), --supplement $(PAPER_SUPP)) \
-	  --started $$(cat $(PAPER_OUT)/started_at)
+	  --started $(if $(PAPER_STARTED),$(PAPER_STARTED),$$(cat $(PAPER_OUT)/started_at))

@@ -332,9 +332,9 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
         return
     lib = pd.read_csv(summary)
     sup = os.path.join(inp.supplement, "summary.csv") if inp.supplement else None
-    sup = sup if sup and os.path.exists(sup) else None
-    if sup:                               # the supplementary library's sizes too (R_out(n), mean S.A. per size)
-        lib = pd.concat([lib, pd.read_csv(sup)], ignore_index=True)
+    if sup:       # the sizes the main library lacks from the supplementary one (as the plan takes them)
+        extra = pd.read_csv(sup)
+        lib = pd.concat([lib, extra[~extra["n"].isin(set(lib["n"]))]], ignore_index=True)
     radius, gamma = 5e-7, 10.0
     if table is not None and len(table):
         with open(str(table["source_csv"].iloc[0]) + ".json") as fh:
@@ -357,6 +357,7 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
     sols = {k: pbe.solve_pbe(pbe.shear_kernel(inp.pbe_k, gamma, law, v), n0, t) for k, v in kernels.items()}
     png = os.path.join(inp.out, "figures", "pbe_growth.png")
     side = pbe.growth_figure(png, sols, gamma, meta={"radius_law": law.__dict__, "K": inp.pbe_k,
+                                                     "libraries": [inp.library] + ([inp.supplement] if sup else []),
                                                      "volume_fraction": PBE_VOLUME_FRACTION, "alpha": how,
                                                      "scale": inp.scale}, target_sizes=PBE_TARGETS)
     c.figures.append(Figure(png, f"Population balance (discrete Smoluchowski, shear kernel, K = {inp.pbe_k}, "
@@ -573,7 +574,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scale", choices=("quick", "full"), default="quick")
     p.add_argument("--library", default="data/aggregates")
     p.add_argument("--supplement", default=None, help="the supplementary library (make paper PAPER_SUPP): its "
-                                                      "aggregates join the population balance's R_out(n) fit")
+                                                      "sizes the library lacks join the population balance's "
+                                                      "R_out(n) fit and mean S.A. per size")
     for name in ("demo_dir", "rotation", "setup_dir", "plan", "alpha_table"):
         p.add_argument("--" + name.replace("_", "-"), default=None, help=f"default: below --work ({name})")
     p.add_argument("--started", type=float, default=None, help="epoch seconds make paper started (wall time)")
@@ -585,6 +587,8 @@ def _main(argv) -> int:
     a = build_parser().parse_args(argv)
     if not os.path.isdir(a.out):
         raise InputError(f"--out {a.out!r} is not a folder")
+    if a.supplement and not os.path.exists(os.path.join(a.supplement, "summary.csv")):
+        raise InputError(f"--supplement {a.supplement!r}: no aggregate library there (no summary.csv)")
     inp = PaperInputs(out=a.out, work=a.work, scale=a.scale, library=a.library, supplement=a.supplement,
                       demo_dir=a.demo_dir, rotation=a.rotation,
                       setup_dir=a.setup_dir, plan=a.plan, alpha_table=a.alpha_table, started=a.started)

@@ -266,12 +266,11 @@ def test_regenerate_from_record_identical(tmp_path):
 LIBRARY_BLAS_CORE = "SkylakeX"
 
 
-@pytest.mark.skipif(not os.path.exists(os.path.join(COMMITTED, "summary.csv.json")), reason="no committed library")
 @pytest.mark.parametrize("folder,k", [(COMMITTED, 16), (os.path.join(ROOT, "data", "aggregates_large"), 12)],
                          ids=["aggregates", "aggregates_large"])
 def test_committed_library_prefix_regenerates(tmp_path, folder, k):
     """The first k events of each committed library (data/aggregates: the first merge is event 11;
-    the supplementary data/aggregates_large: 4 merges in its first 12) regenerate identically from
+    the supplementary data/aggregates_large: 5 merges in its first 12) regenerate identically from
     its record (DEM: needs yade).
 
     Bit for bit only with the BLAS kernels the library was made with (OpenBLAS SkylakeX: the make
@@ -279,6 +278,8 @@ def test_committed_library_prefix_regenerates(tmp_path, folder, k):
     the dense solves differs (~1e-11 relative in strain_end on Prescott kernels), so there the same
     outcomes and aggregates are asserted to 1e-8."""
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
+    if not os.path.exists(os.path.join(folder, "summary.csv.json")):
+        pytest.skip(f"no committed library at {folder}")
     from engines.blas import openblas_core
     exact = openblas_core() == LIBRARY_BLAS_CORE
     with open(os.path.join(folder, "summary.csv.json")) as fh:

@@ -34,6 +34,8 @@ BAD_INPUTS = [
      [PLAN, "--library", "{tmp}", "--out-dir", "{tmp}/plan", "--n-j", "0"], "n_j must be >= 1"),
     ("paper report into a folder that does not exist (issue 12 sec 8)", ["-m", "postproc.paper", "--out", "{tmp}/none"],
      "is not a folder"),
+    ("paper report with a supplementary library that does not exist (issue 12 sec 7)",
+     ["-m", "postproc.paper", "--out", "{tmp}", "--supplement", "{tmp}/nolib"], "no aggregate library there"),
 ]
 
 
@@ -135,7 +137,7 @@ def test_supplement_fills_missing_sizes_without_changing_the_plan(tmp_path):
     assert plan[plan["role"] != "supplement"].reset_index(drop=True).equals(base)
     assert set(added["section"]) == {"particle-cluster"} and set(added["j"]) == {"monomer"}
     assert all(str(sup) in f for f in added["i"]) and set(added["n_i"]).isdisjoint(set(lib["n"]))
-    # the sizes only the supplement has: 20 and 27..50; four of them, log-spaced: 20 ... 50
+    # the sizes only the supplement has: 20 and 27..50; five of them, log-spaced: 20 ... 50
     assert sorted(set(added["n_i"])) == [20, 27, 32, 40, 50]      # geomspace(20, 50, 5) = 20, 25.1, 31.6, 39.8, 50
     assert added["n_i"].value_counts().eq(2).all()
     for n in (20, 50):
@@ -430,20 +432,21 @@ def test_make_paper_dry_run(tmp_path):
     out = r.stdout
     work = f"{tmp_path}/p/quick"
     assert f"DEMO_DIR={work}/demo GRID_N=10" in out
-    # the committed supplementary library by default (PAPER_SUPP)
-    assert (f"paper_plan.py --library /nonexistent/lib --supplement data/aggregates_large --out-dir {work}/plan "
-            "--scale quick --jobs 2") in out
+    # another PAPER_LIB: no supplementary library unless named (PAPER_SUPP)
+    assert f"paper_plan.py --library /nonexistent/lib --out-dir {work}/plan --scale quick --jobs 2" in out
     assert "mpiexec" in out and f"collision_map.py --executor mpi --table {work}/plan/grid_pairs.txt" in out
     assert "adaptive_map.py --executor mpi" in out
     assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
-    assert (f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib "
-            "--supplement data/aggregates_large") in out
+    assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib \\" in out
     # Fig 2 lands where the report looks for it (PaperInputs setup_dir: WORK/setup/*.png)
     assert f"mkdir -p {work}/setup" in out and f"SETUP_OUT={work}/setup/fig2_setup.png" in out
     full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p",
                            "PAPER_SUPP=/x/sup"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout
     assert "paper_plan.py --library data/aggregates --supplement /x/sup --out-dir" in full.stdout
+    default = subprocess.run(["make", "-n", "--no-print-directory", "paper-plan", f"PAPER_OUT={tmp_path}/p"],
+                             cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert "paper_plan.py --library data/aggregates --supplement data/aggregates_large --out-dir" in default.stdout
     none = subprocess.run(["make", "-n", "--no-print-directory", "paper-plan", f"PAPER_OUT={tmp_path}/p", "PAPER_SUPP="],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert "paper_plan.py --library data/aggregates --out-dir" in none.stdout and "--supplement" not in none.stdout
@@ -476,32 +479,52 @@ def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
         paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work)))
 
 
-@pytest.mark.parametrize("how", ["fails", "killed"])
+@pytest.mark.parametrize("how", ["fails", "killed-group", "killed-make", "interrupted-group"])
 def test_make_paper_records_failed_and_killed_invocations(tmp_path, how):
     """mk/paper.mk appends each invocation's span and exit status to WORK/invocations.csv when it ends,
-    also when a step fails or the run is stopped with SIGTERM (the full run's first invocations ended
-    so, and their time was otherwise lost).  The run's steps are replaced by a stub."""
-    stub = tmp_path / "stub"
-    stub.write_text("#!/bin/sh\n" + ("exit 7\n" if how == "fails" else "sleep 60\n"))
+    also when a step fails or the run is stopped: SIGTERM or SIGINT (Ctrl-C) to the process group, or
+    SIGTERM to the make process alone (passed on to the run, which must stop too: the recipe's shell
+    would otherwise hold the signal until the run ended).  The run's steps are a stub."""
+    stub, marker = tmp_path / "stub", tmp_path / "running"
+    stub.write_text("#!/bin/sh\n" + ("exit 7\n" if how == "fails" else f"touch {marker}\nexec sleep 60\n"))
     stub.chmod(0o755)
     cmd = ["make", "--no-print-directory", "paper", f"MAKE={stub}", f"PAPER_OUT={tmp_path}/p", "SCALE=quick"]
     t0 = time.time()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     log = tmp_path / "p" / "quick" / "invocations.csv"
-    if how == "killed":
+    if how != "fails":
         deadline = time.time() + 60
-        while not (tmp_path / "p" / "started_at").exists() and time.time() < deadline:
-            time.sleep(0.1)
-        time.sleep(1.0)
-        os.killpg(proc.pid, signal.SIGTERM)
-    proc.communicate(timeout=120)
+        while not marker.exists() and time.time() < deadline:
+            time.sleep(0.05)
+        assert marker.exists(), "the stub run never started"
+        time.sleep(0.2)
+        if how == "killed-make":
+            os.kill(proc.pid, signal.SIGTERM)
+        else:
+            os.killpg(proc.pid, signal.SIGINT if how == "interrupted-group" else signal.SIGTERM)
+    proc.communicate(timeout=30)                     # the stub's sleep 60 must not outlive the make
     assert proc.returncode != 0
+    assert time.time() - t0 < 30
     rows = [line.split(",") for line in log.read_text().split()]
     assert len(rows) == 1
     start, end, status = float(rows[0][0]), float(rows[0][1]), int(rows[0][2])
     assert t0 - 1 <= start <= end <= time.time() + 1
-    assert status == (7 if how == "fails" else 143)
+    assert status == {"fails": 7, "killed-group": 143, "killed-make": 143, "interrupted-group": 130}[how]
     assert start == float((tmp_path / "p" / "started_at").read_text())
+
+
+def test_make_paper_dry_run_records_nothing(tmp_path):
+    """make -n paper runs the $(MAKE) lines (GNU make does even under -n) but must not record an
+    invocation (it would add a made-up span, or an unreadable line, to the run's wall time)."""
+    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "p" / "quick" / "invocations.csv").exists()
+    (tmp_path / "p").mkdir(exist_ok=True)
+    (tmp_path / "p" / "started_at").write_text("1000\n")                     # an old run's start
+    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and not (tmp_path / "p" / "quick" / "invocations.csv").exists()
 
 
 def test_cost_floor_is_the_estimator_floor_of_grid_maps(tmp_path):

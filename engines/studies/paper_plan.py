@@ -361,7 +361,8 @@ def check_pairs(plan: pd.DataFrame) -> pd.DataFrame:
     """The section-6 check of the adaptive estimator against the grid (issue 12): one particle-cluster
     pair of an aggregate (the first: the smallest i) and one cluster-cluster pair (the cheapest by
     est_cpu_s, the first on ties), each at a third of its grid's encounters (the issue's budget);
-    plan rows with ``estimator`` = "adaptive", ``encounters`` = encounters_grid // 3."""
+    plan rows with ``estimator`` = "adaptive", ``encounters`` = encounters_grid // 3 (their other
+    columns, est_cpu_s, rule, grid_n, stay the grid's: only i, j, pair_id and encounters are used)."""
     grid = plan[plan["estimator"] == "grid"]
     pc = grid[(grid["section"] == "particle-cluster") & (grid["n_i"] >= 2)]
     cc = grid[grid["section"] == "cluster-cluster"]
