@@ -490,7 +490,10 @@ def test_make_paper_records_failed_and_killed_invocations(tmp_path, how):
     stub.chmod(0o755)
     cmd = ["make", "--no-print-directory", "paper", f"MAKE={stub}", f"PAPER_OUT={tmp_path}/p", "SCALE=quick"]
     t0 = time.time()
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    # SIGINT at its default in the child, as in a terminal: a test run from a background job (nohup, CI)
+    # inherits it ignored, and a shell cannot trap a signal ignored on entry
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     log = tmp_path / "p" / "quick" / "invocations.csv"
     if how != "fails":
         deadline = time.time() + 60
