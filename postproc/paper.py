@@ -549,7 +549,7 @@ def write_report(inp: PaperInputs) -> str:
     if inp.supplement:
         lib_text = f"{lib_text.strip()}; supplementary (section-4 sizes it lacks): {inp.supplement}"
     run_info = {"scale": inp.scale, "library": lib_text,
-                "machine": _machine(), "wall time of make paper": _wall_time(inp)}
+                "machine": _machine(), "wall time (every invocation on this work folder)": _wall_time(inp)}
     if "mono" in c.numbers:
         m = c.numbers["mono"]
         run_info["monomer-monomer alpha"] = f"{m['alpha']:.4f} [{m['low']:.4f}, {m['high']:.4f}] ({m['interval']})"
