@@ -4,6 +4,7 @@
 the ``make paper`` entry point (dry run).  Synthetic libraries and maps: no yade, no encounters."""
 from __future__ import annotations
 
+import glob
 import importlib.util
 import json
 import os
@@ -540,3 +541,22 @@ def test_cost_floor_is_the_estimator_floor_of_grid_maps(tmp_path):
     assert paper._floor({"estimator": "grid", "source_csv": path}) == (f.n_floor_low, f.n_floor_high)
     assert 0 < f.n_floor_low < f.n_floor_high
     assert all(np.isnan(v) for v in paper._floor({"estimator": "adaptive-stratified", "source_csv": path}))
+
+
+def test_adaptive_check_maps_beside_the_committed_grid(tmp_path):
+    """adaptive_vs_grid reads WORK/adaptive_check/*.csv and the demo map: on the committed full-scale run
+    (results/paper_full) each check map finds its grid map of the same pair and model, and agrees."""
+    full = os.path.join(ROOT, "results", "paper_full", "full")
+    checks = sorted(glob.glob(os.path.join(full, "adaptive_check", "*.csv")))
+    if not checks:
+        pytest.skip("no committed full-scale run")
+    grid = [os.path.join(full, "campaign", os.path.basename(p)) for p in checks]
+    table = at.build_table(grid + [os.path.join(full, "adaptive", "monomer__monomer.csv")])
+    v = paper.adaptive_vs_grid(table, paper.PaperInputs(out=str(tmp_path), work=full))
+    assert sorted(v["pair_id"]) == sorted(["monomer__monomer"] + [os.path.basename(p)[:-4] for p in checks])
+    assert set(v[v["pair_id"] == "monomer__monomer"]["grid map"]) == {"demo: monomer__monomer"}
+    assert v["agree"].all() and (v["adaptive encounters"] < v["grid encounters"]).all()
+    # without the check folder only the table's adaptive map is set beside a grid (the demo's)
+    alone = paper.adaptive_vs_grid(table, paper.PaperInputs(out=str(tmp_path), work=str(tmp_path),
+                                                            demo_dir=os.path.join(full, "demo")))
+    assert list(alone["pair_id"]) == ["monomer__monomer"]
