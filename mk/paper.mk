@@ -40,6 +40,10 @@ PAPER_SUPP      ?= $(if $(filter data/aggregates data/aggregates/,$(PAPER_LIB)),
 PAPER_WORK       = $(PAPER_OUT)/$(SCALE)
 PAPER_PLAN       = $(PAPER_WORK)/plan
 PAPER_DEMO_GRID  = $(if $(filter quick,$(SCALE)),10,20)
+# adaptive_map.py for each row "i j options" of the pair table $(1) (after its header), maps into $(2)
+adaptive_rows = tail -n +2 $(1) | while read -r pi pj rest; do \
+  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(2) $(PAPER_ARGS)"; \
+  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(2) $(PAPER_ARGS)" < /dev/null || exit $$?; done
 # a target another part of issue 12 provides (make rotation, make setup-figure): run it where it exists
 has_target = grep -qs '^$(1):' $(MAKEFILE_LIST)
 
@@ -63,15 +67,11 @@ paper-campaigns: paper-plan
 	  echo "$(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS)"; \
 	  $(CAMPAIGN_CMD) --table $(PAPER_PLAN)/grid_pairs.txt --out-dir $(PAPER_WORK)/campaign $(PAPER_ARGS) \
 	    || [ $$? -eq 3 ] || exit $$?; fi
-	@tail -n +2 $(PAPER_PLAN)/adaptive_pairs.txt | while read -r pi pj rest; do \
-	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)"; \
-	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive $(PAPER_ARGS)" < /dev/null || exit $$?; done
+	@$(call adaptive_rows,$(PAPER_PLAN)/adaptive_pairs.txt,$(PAPER_WORK)/adaptive)
 
 paper-check: paper-plan
 	@if [ "$(SCALE)" != full ]; then echo "make paper-check: SCALE=full only (a third of a $(SCALE)-scale grid is below the adaptive estimator's pilot)" >&2; exit 2; fi
-	@tail -n +2 $(PAPER_PLAN)/check_pairs.txt | while read -r pi pj rest; do \
-	  echo "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)"; \
-	  eval "$(ADAPTIVE_CMD) --i $$pi --j $$pj $$rest --out-dir $(PAPER_WORK)/adaptive_check $(PAPER_ARGS)" < /dev/null || exit $$?; done
+	@$(call adaptive_rows,$(PAPER_PLAN)/check_pairs.txt,$(PAPER_WORK)/adaptive_check)
 
 # every invocation appends its span (start, end epoch s, exit status) to PAPER_WORK/invocations.csv
 # when it ends, also when it fails or is killed: SIGTERM/SIGINT to this make, or to its process group,

@@ -76,7 +76,8 @@ def prepare_adaptive(spec: MapSpec, params: EstimatorParams) -> PreparedPair:
     meta = {k: v for k, v in pp.meta.items() if k != "grid_n"}
     meta.update(script="adaptive_map", estimator=est)
     side = {k: v for k, v in pp.sidecar.items() if k not in ("grid_n", "reps", "extra_y0", "n_tasks", "extra_rows")}
-    side.update(meta, columns=list(ADAPTIVE_COLUMNS), hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend), blas_core=openblas_core(),
+    side.update(meta, columns=list(ADAPTIVE_COLUMNS), hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend),
+                blas_core=openblas_core(),
                 grid="not a grid (grid_n = 0): start points x0, y0 in units of r_out_i_m + r_out_j_m drawn by the "
                      "estimator's strata (see 'strata'); ix, iy = the initial cell (strata x strata) of each",
                 orientations="quat (x, y, z, w) of i then j: uniform rotations from the estimator's generator "

@@ -366,8 +366,7 @@ def check_pairs(plan: pd.DataFrame) -> pd.DataFrame:
     grid = plan[plan["estimator"] == "grid"]
     pc = grid[(grid["section"] == "particle-cluster") & (grid["n_i"] >= 2)]
     cc = grid[grid["section"] == "cluster-cluster"]
-    picks = [pc.iloc[:1], cc.sort_values("est_cpu_s", kind="stable").iloc[:1]]
-    out = pd.concat(picks) if any(len(x) for x in picks) else plan.iloc[:0]
+    out = pd.concat([pc.iloc[:1], cc.sort_values("est_cpu_s", kind="stable").iloc[:1]])
     return out.assign(estimator="adaptive", encounters=out["encounters_grid"] // 3).reset_index(drop=True)
 
 
