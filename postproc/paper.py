@@ -219,7 +219,6 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
                                    "the issue's budget): there the width is not reached, as the floor columns above "
                                    "say it cannot be by an estimator that draws orientations at random; so aggregate "
                                    "pairs take the grid (the plan's rule; docs/paper_results.md)."))
-    c.numbers["adaptive_vs_grid"] = versus
     corr, note = fit_for_report(table)
     c.numbers["correlation"] = (corr, note)
     if corr is not None:
