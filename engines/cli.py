@@ -25,13 +25,11 @@ import re
 import sys
 from typing import Callable, Optional, Sequence, Type
 
+from .errors import InputError
+
 __all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
            "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv",
            "input_errors", "run_script", "add_vtk_options", "vtk_from_args"]
-
-
-class InputError(ValueError):
-    """Bad command-line, table or file input, detected before any work has run."""
 
 
 @contextlib.contextmanager

@@ -45,7 +45,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from .cli import InputError
+from .errors import InputError, StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
@@ -62,10 +62,6 @@ END_REASONS = ("contact", "passed", "receded", "strain limit", "step limit")
 TRAJECTORY_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "min_gap_m")
 
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
-
-
-class StartError(InputError):
-    """An encounter would start with its bodies in contact or overlapping (an input error)."""
 
 
 def _finite(owner: str, name: str, v) -> float:

@@ -34,7 +34,7 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from .cli import InputError
+from .errors import InputError
 
 __all__ = ["json_default", "plain", "write_sidecar", "write_csv_rows", "write_frame", "atomic_write_text",
            "sidecar_path", "check_writable"]

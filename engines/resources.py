@@ -31,7 +31,7 @@ import os
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
-from .cli import InputError
+from .errors import InputError, MemoryLimitError
 
 __all__ = ["MemoryEstimate", "solve_memory", "available_memory", "require_memory", "MemoryLimitError"]
 
@@ -40,10 +40,6 @@ PAIR_BYTES = 20_000
 DEFAULT_CUTOFF = 7.0        # hydrodynamics.HydroModel().lubrication_cutoff (tested equal)
 BASE_BYTES = 256 << 20
 GIB = float(1 << 30)
-
-
-class MemoryLimitError(InputError):
-    """A run would need more memory than the machine has available."""
 
 
 @dataclass(frozen=True)

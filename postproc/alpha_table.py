@@ -322,7 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _main(argv) -> int:
-    from engines.cli import InputError, input_errors
+    from engines.errors import InputError
+    from engines.cli import input_errors
     from engines.outputs import check_writable
 
     args = build_parser().parse_args(argv)

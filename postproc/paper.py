@@ -582,7 +582,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _main(argv) -> int:
-    from engines.cli import InputError
+    from engines.errors import InputError
     a = build_parser().parse_args(argv)
     if not os.path.isdir(a.out):
         raise InputError(f"--out {a.out!r} is not a folder")

@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 import bad_inputs as bi
-from engines.cli import InputError
+from engines.errors import InputError
 from engines.studies import collision_map as cm
 from engines.studies import paper_plan as pp
 from postproc import alpha_table as at

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from engines import resources
-from engines.cli import InputError
+from engines.errors import InputError
 from engines.flows import SimpleShear
 from engines.hydrodynamics import HydroModel, levels, mobility_solve
 

@@ -8,7 +8,8 @@ import pytest
 
 from engines.aggregates import builtin_aggregate
 from engines.aggregates.morphology import outer_radius
-from engines.cli import InputError, input_errors, run_script
+from engines.errors import InputError
+from engines.cli import input_errors, run_script
 from engines.encounter import (EncounterSetup, StartError, StartPlacement, StopCriteria, any_shape_upstream,
                                body_reach, check_starts, place_pair, start_gap)
 from engines.outputs import check_writable

@@ -26,7 +26,8 @@ import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 
 from engines.campaign import CampaignError, CampaignOptions, terminate_as_interrupt  # noqa: E402
-from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args,
                          yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402

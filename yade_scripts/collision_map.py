@@ -24,7 +24,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.campaign import CampaignError, CampaignOptions, Terminated, terminate_as_interrupt  # noqa: E402
-from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, stop_from_args, yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402
 

@@ -26,7 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          add_vtk_options, config_from_args, dataclass_from_args, input_errors, run_script,
                          stop_from_args, vtk_from_args, yade_argv)
 from engines.encounter import StartPlacement  # noqa: E402

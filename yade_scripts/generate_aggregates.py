@@ -36,7 +36,8 @@ import argparse  # noqa: E402
 
 from engines.aggregates.growth import DemRealisationOptions  # noqa: E402
 from engines.aggregates.montecarlo import MonteCarloParams  # noqa: E402
-from engines.cli import (InputError, add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, str2bool,
                          yade_argv)
 from engines.studies.aggregate_library import LibrarySpec, generate_library  # noqa: E402

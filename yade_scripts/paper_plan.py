@@ -21,7 +21,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import InputError, add_dataclass_options, dataclass_from_args, input_errors, run_script  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import add_dataclass_options, dataclass_from_args, input_errors, run_script  # noqa: E402
 from engines.outputs import check_writable  # noqa: E402
 from engines.studies import paper_plan as pp  # noqa: E402
 

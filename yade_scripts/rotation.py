@@ -26,7 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 import time  # noqa: E402
 
-from engines.cli import (InputError, add_run_options, config_from_args, input_errors, run_script,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_run_options, config_from_args, input_errors, run_script,  # noqa: E402
                          yade_argv)
 
 

@@ -25,7 +25,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 
 import argparse  # noqa: E402
 
-from engines.cli import (InputError, add_run_options, add_vtk_options, config_from_args, input_errors,  # noqa: E402
+from engines.errors import InputError  # noqa: E402
+from engines.cli import (add_run_options, add_vtk_options, config_from_args, input_errors,  # noqa: E402
                          parse_quat, run_script, vtk_from_args, yade_argv)
 from engines.dynamics import MODES  # noqa: E402
 

@@ -48,6 +48,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from ..errors import AggregateError
 from ..outputs import atomic_write_text
 
 __all__ = [
@@ -74,10 +75,6 @@ DEFAULT_CONTACT_TOL = 1e-3
 RADIUS_REL_TOL = 1e-6
 BUILTIN_NAMES = ("monomer", "doublet", "tetrahedron", "rod:N")
 _REQUIRED = ("x", "y", "z", "radius")
-
-
-class AggregateError(ValueError):
-    """Invalid aggregate geometry or file."""
 
 
 @dataclass(frozen=True)

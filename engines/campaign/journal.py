@@ -36,6 +36,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..errors import CampaignError
 from ..outputs import json_default
 
 __all__ = ["CampaignError", "task_key", "task_digest", "fingerprint", "task_rng", "journal_path",
@@ -43,10 +44,6 @@ __all__ = ["CampaignError", "task_key", "task_digest", "fingerprint", "task_rng"
 
 JOURNAL_FORMAT = 1
 _JOURNAL_MAGIC = "shearagg-campaign-journal"
-
-
-class CampaignError(RuntimeError):
-    """A campaign cannot start or go on (bad inputs, foreign journal, locked journal, ...)."""
 
 
 def task_key(task) -> str:

@@ -52,6 +52,8 @@ from typing import Any, Callable, Generic, Optional, Protocol, TypeVar
 
 import numpy as np
 
+from ..errors import StepError
+
 __all__ = ["StepControl", "StepError", "Step", "Integration", "System", "advance", "integrate", "SCHEMES",
            "DEFAULT_TOL", "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
 
@@ -68,10 +70,6 @@ SAFETY = 0.9
 MAX_GROWTH = 2.0
 MAX_SHRINK = 0.2
 GUARD_SHRINK = 0.5
-
-
-class StepError(RuntimeError):
-    """A time step cannot be taken stably (it would need dt below dt_min), or a state is not finite."""
 
 
 @dataclass(frozen=True)

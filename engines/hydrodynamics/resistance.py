@@ -46,6 +46,7 @@ from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
 from .. import jit
+from ..errors import OverlapError
 from . import compiled, farfield, levels
 from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
 from .levels import LEVELS, global_indices
@@ -61,10 +62,6 @@ __all__ = [
     "check_overlap",
     "correction_weight",
 ]
-
-
-class OverlapError(ValueError):
-    """Two spheres overlap by more than the tolerated amount."""
 
 
 @dataclass(frozen=True)

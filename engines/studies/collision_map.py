@@ -50,7 +50,7 @@ from .. import __version__
 from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
 from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, run_campaign, task_rng
-from ..cli import InputError
+from ..errors import InputError
 from ..config import RunConfig
 from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns

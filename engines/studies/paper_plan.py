@@ -53,7 +53,7 @@ import pandas as pd
 from postproc.estimator import EstimatorParams
 
 from .. import __version__
-from ..cli import InputError
+from ..errors import InputError
 from ..outputs import atomic_write_text, file_sha256, write_frame, write_sidecar
 from .collision_map import default_pair_id
 
