@@ -10,7 +10,7 @@ import pytest
 from scipy.special import expit
 
 from postproc import alpha_table as at
-from postproc import synthetic as syn
+import synthetic as syn
 
 
 def _map(tmp_path, i, j, name, vdw_cutoff=20e-9, hit_radius=0.6):

@@ -6,14 +6,11 @@ sampled points against the reference, and the summary compares outcomes, min gap
 import json
 import os
 import subprocess
-import sys
 
 import pandas as pd
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
+from paths import PY, ROOT, YADEPY
 
 
 @pytest.mark.yade

@@ -3,10 +3,8 @@ import csv
 import json
 import os
 import subprocess
-import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+from paths import PY, ROOT
 
 
 def test_bench_hydro_quick(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 
 from engines.blas import openblas_core
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from paths import ROOT
 
 
 def _core_in_child(coretype):

@@ -7,7 +7,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import textwrap
 import time
 
@@ -21,11 +20,7 @@ from engines.studies import collision_map as cm
 from engines.studies.collision_map import encounter_grid
 from fakes import FAKE_COLUMNS, FakeJob, fake_error_row, fake_tasks
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-TESTS = os.path.join(ROOT, "tests")
-ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{TESTS}:{YADEPY}", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+from paths import ENV, PY, ROOT
 META = {"what": "fake", "seed": 1}
 
 # a fake campaign in a subprocess: argv = out n reps executor jobs [json FakeJob kwargs]
@@ -367,7 +362,8 @@ def test_make_map_with_a_bad_option_leaves_no_folder(tmp_path):
 
 def test_columns_and_outcomes_have_one_definition():
     """The CSV contract: the library's columns are the documented ones; postproc reads the same lists."""
-    from postproc import efficiency, synthetic
+    import synthetic
+    from postproc import efficiency
     assert list(cm.COLUMNS) == COLUMNS == synthetic.CAMPAIGN_COLUMNS
     assert cm.OUTCOMES == ("aggregated", "missed", "undetermined", "error") == efficiency.OUTCOMES
 

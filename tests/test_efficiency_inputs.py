@@ -13,9 +13,9 @@ import pytest
 
 from engines.outputs import write_sidecar
 from postproc import efficiency as eff
-from postproc import synthetic as syn
+import synthetic as syn
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from paths import ROOT
 
 
 def _grid(n=4, reps=2, **kw):

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from postproc import efficiency as eff
 from postproc import estimator as est
-from postproc import synthetic as syn
+import synthetic as syn
 from engines.studies.collision_map import EncounterJob
 from fakes import DISK_RADIUS, disk_encounter
 

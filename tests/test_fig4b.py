@@ -12,7 +12,7 @@ import pytest
 
 from postproc import efficiency as eff
 from postproc import figures as figs
-from postproc import synthetic as syn
+import synthetic as syn
 
 EXTRA = (1.2, 1.5, 2.0, 3.0, 4.0, 6.0)
 

@@ -9,7 +9,6 @@ import json
 import math
 import os
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -21,10 +20,7 @@ from engines.aggregates.montecarlo import MonteCarloParams, instant_sticking
 from engines.aggregates.morphology import morphology
 from engines.encounter import StopCriteria
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{YADEPY}", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+from paths import ENV, PY, ROOT
 SCRIPT = os.path.join(ROOT, "yade_scripts", "generate_aggregates.py")
 A = 500e-9
 SUMMARY_FIRST = ["file", "n", "r_out_m", "sa", "rg_m"]
@@ -219,7 +215,7 @@ def test_dem_monomer_monomer_doublet(dem):
     d = np.linalg.norm(out.centres[0] - out.centres[1])
     assert abs(d - 2 * cfg.radius) <= 1e-9 * 2 * cfg.radius and d >= 2 * cfg.radius * (1 - 1e-15)
     assert np.allclose(out.centre_of_mass, 0, atol=1e-20)
-    assert wall < 30
+    # its speed is the machine's: make bench-encounter times the canonical monomer-monomer encounter
 
 
 def test_dem_monomer_doublet_keeps_contact_geometry(dem):
@@ -253,7 +249,6 @@ def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     Q = Q - Q.mean(axis=0)
     assert np.max(np.abs(Q - P)) < 5e-9                       # differs only by the closed nm gap
     assert np.max(np.abs(Q - P)) > 0
-    assert wall < 60
 
 
 def test_dem_miss_returns_none(dem):

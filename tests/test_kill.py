@@ -13,7 +13,6 @@ import random
 import shutil
 import signal
 import subprocess
-import sys
 import textwrap
 import time
 
@@ -21,11 +20,7 @@ import pytest
 
 from engines.campaign import CampaignError, Journal, journal_path, read_journal
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{os.path.join(ROOT, 'tests')}:{YADEPY}", OMP_NUM_THREADS="1",
-           OPENBLAS_NUM_THREADS="1")
+from paths import ENV, PY, ROOT
 SCRIPT = os.path.join(ROOT, "yade_scripts", "collision_map.py")
 MPIEXEC = ["mpiexec", "--allow-run-as-root", "--oversubscribe"]
 

@@ -4,7 +4,6 @@ import dataclasses
 import os
 import re
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,9 +13,7 @@ from engines.config import RunConfig
 from engines.encounter import StartPlacement, StopCriteria
 from engines.flows import FLOWS, LinearFlow, PureExtension, SimpleShear, named_flow
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+from paths import PY, ROOT, YADEPY
 
 
 def _python_files(*folders):

@@ -8,7 +8,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -26,11 +25,7 @@ from engines.studies.aggregate_library import (JOURNAL_NAME, LibrarySpec, compar
                                                library_parameters, spec_from_record)
 from fakes import FlakySticking
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-ENV = dict(os.environ, PYTHONPATH=f"{ROOT}:{os.path.join(ROOT, 'tests')}:{YADEPY}", OMP_NUM_THREADS="1",
-           OPENBLAS_NUM_THREADS="1")
+from paths import ENV, PY, ROOT
 SCRIPT = os.path.join(ROOT, "yade_scripts", "generate_aggregates.py")
 COMMITTED = os.path.join(ROOT, "data", "aggregates")
 

@@ -24,9 +24,9 @@ from engines.studies import paper_plan as pp
 from postproc import alpha_table as at
 from postproc import paper as paper
 from postproc import paper_figures as pf
-from postproc import synthetic as syn
+import synthetic as syn
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from paths import ROOT
 PLAN = "yade_scripts/paper_plan.py"
 BAD_INPUTS = [
     ("campaign plan without a library (issue 12 sec 4)", [PLAN, "--library", "{tmp}/nolib", "--out-dir", "{tmp}/plan"],

@@ -14,9 +14,9 @@ from engines.studies.collision_map import EncounterJob
 from fakes import DISK_RADIUS, disk_encounter
 from postproc import alpha_table as at
 from postproc import estimator as est
-from postproc import synthetic as syn
+import synthetic as syn
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from paths import ROOT
 
 
 def _script(name):

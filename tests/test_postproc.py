@@ -17,9 +17,9 @@ import pytest
 
 from postproc import efficiency as eff
 from postproc import figures as figs
-from postproc import synthetic as syn
+import synthetic as syn
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from paths import ROOT
 
 
 def _disc_alpha(n, r):

@@ -1,6 +1,7 @@
-"""Synthetic campaign files of exactly the shape ``engines.studies.collision_map`` writes.
+"""Synthetic campaign files of exactly the shape ``engines.studies.collision_map`` writes (a test fixture module).
 
-For tests, the notebook's demo fallback and trying the post-processing without a
+For the tests (``import synthetic``: pytest puts tests/ on sys.path; the ``synthetic_map`` fixture of
+conftest.py), the notebook's demo fallback and trying the post-processing without a
 campaign.  Nothing here is physics: hits are drawn from a prescribed hit
 probability p(x, y) (default: 1 inside the circle x^2 + y^2 < r^2, units of
 R_out,i + R_out,j), deflections from a prescribed power law.  Every file written
