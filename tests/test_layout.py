@@ -1,5 +1,7 @@
-"""The layout's promises: layering, one definition per concept, options generated from the dataclasses,
-named flows, no import side effects of the YADE adapters."""
+"""The layout's promises: the floors (no import circle, no import up a floor, no library module importing postproc,
+no private name imported across modules, short modules and scripts: tests/layout.py reads them from the code),
+ARCHITECTURE.md's tree is the real tree, features named instead of tracker items, one definition per concept,
+options generated from the dataclasses, named flows, no import side effects of the YADE adapters."""
 import dataclasses
 import os
 import re
@@ -13,6 +15,7 @@ from engines.config import RunConfig
 from engines.encounter import StartPlacement, StopCriteria
 from engines.flows import FLOWS, LinearFlow, PureExtension, SimpleShear, named_flow
 
+import layout
 from paths import PY, ROOT, YADEPY
 
 
@@ -65,6 +68,149 @@ def test_importing_the_adapters_leaves_the_environment_and_main_alone():
     assert r.returncode == 0, r.stderr
     assert "ENV []" in r.stdout and "MAIN []" in r.stdout, r.stdout
 
+
+
+# ----------------------------------------------------------------------------- floors (tests/layout.py)
+
+def test_no_import_circle():
+    """Module-level and function-level imports of engines/ and postproc/ never run in a circle."""
+    assert layout.circles(layout.import_graph(ROOT)) == []
+
+
+def test_no_import_runs_up_a_floor():
+    """Every project module is on a floor (layout.FLOORS) and imports only its own floor and lower ones."""
+    assert layout.upward_imports(layout.import_graph(ROOT)) == []
+
+
+def test_the_library_does_not_import_postproc():
+    assert layout.library_imports_postproc(layout.import_graph(ROOT)) == []
+
+
+def test_no_private_name_is_imported_across_modules():
+    assert layout.private_imports(ROOT) == []
+
+
+def test_modules_and_scripts_are_short():
+    """No module of engines/ or postproc/ over 600 lines (layout.MAX_MODULE_LINES), no script of yade_scripts/ over
+    120 (layout.MAX_SCRIPT_LINES)."""
+    assert layout.long_files(ROOT) == []
+
+
+def test_the_architecture_tree_is_the_real_tree():
+    """ARCHITECTURE.md's tree names every folder and module of engines/, postproc/, yade_scripts/, bench/, tools/,
+    docs/, campaigns/, .ci/, mk/ (and tests/' folders), and nothing that is not there."""
+    assert layout.tree_differences(ROOT) == []
+
+
+def test_code_and_docs_name_features_not_tracker_items():
+    assert layout.tracker_words(ROOT) == []
+
+
+# the checker itself, on made-up trees
+
+def _tree(tmp_path, files: dict):
+    for rel, text in files.items():
+        p = tmp_path / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text)
+    return str(tmp_path)
+
+
+GOOD = {
+    "engines/__init__.py": "",
+    "engines/errors.py": "class InputError(ValueError):\n    pass\n",
+    "engines/hydrodynamics/__init__.py": "from .solve import solve\n",
+    "engines/hydrodynamics/solve.py": "from engines.errors import InputError\n\ndef solve():\n    from . import levels\n",
+    "engines/hydrodynamics/levels.py": "import numpy as np\nLEVELS = ()\n",
+    "engines/config.py": "from engines.hydrodynamics import solve\nimport engines.hydrodynamics.levels as lv\n",
+    "engines/studies/__init__.py": "",
+    "engines/studies/collision_map.py": "from ..config import *\ndef run():\n    from engines.yade import runs\n",
+    "engines/yade/__init__.py": "",
+    "engines/yade/runs.py": "from engines.config import RunConfig\n",
+    "postproc/__init__.py": "",
+    "postproc/efficiency.py": "from engines.studies.collision_map import run, __doc__\n",
+    "yade_scripts/map.py": "from postproc.efficiency import run\n" + "x = 1\n" * 100,
+}
+
+
+def test_the_checker_passes_a_good_tree(tmp_path):
+    root = _tree(tmp_path, GOOD)
+    graph = layout.import_graph(root)
+    assert graph["engines.config"] == {"engines.hydrodynamics.solve": 1, "engines.hydrodynamics.levels": 2}
+    assert "engines.hydrodynamics.levels" in graph["engines.hydrodynamics.solve"]        # function level, relative
+    assert "engines.yade.runs" in graph["engines.studies.collision_map"]
+    assert layout.circles(graph) == [] and layout.upward_imports(graph) == []
+    assert layout.library_imports_postproc(graph) == [] and layout.private_imports(root) == []
+    assert layout.long_files(root) == []
+
+
+def test_the_checker_finds_a_circle_hidden_in_a_function(tmp_path):
+    root = _tree(tmp_path, {**GOOD, "engines/hydrodynamics/levels.py": "def f():\n    from .solve import solve\n"})
+    assert layout.circles(layout.import_graph(root)) == [["engines.hydrodynamics.levels",
+                                                           "engines.hydrodynamics.solve"]]
+
+
+def test_the_checker_finds_an_import_up_a_floor_and_into_postproc(tmp_path):
+    root = _tree(tmp_path, {**GOOD, "engines/hydrodynamics/levels.py": "import engines.config\n",
+                            "engines/studies/adaptive.py": "def f():\n    from postproc import efficiency\n"})
+    graph = layout.import_graph(root)
+    assert layout.upward_imports(graph) == ["engines.hydrodynamics.levels (floor 1) -> engines.config (floor 2)",
+                                            "engines.studies.adaptive (floor 4) -> postproc.efficiency (floor 5)"]
+    assert layout.library_imports_postproc(graph) == ["engines.studies.adaptive -> postproc.efficiency"]
+    assert layout.circles(graph) == [["engines.config", "engines.hydrodynamics.levels", "engines.hydrodynamics.solve"]]
+
+
+def test_the_checker_places_every_module_on_a_floor(tmp_path):
+    root = _tree(tmp_path, {**GOOD, "engines/newthing.py": ""})
+    assert layout.upward_imports(layout.import_graph(root)) == ["engines.newthing: on no floor (add it to FLOORS)"]
+    assert layout.floor_of("engines.aggregates.growth") == 2 and layout.floor_of("engines.aggregates.geometry") == 1
+    assert layout.floor_of("engines") == 0 and layout.floor_of("postproc.paper") == 5
+
+
+def test_the_checker_finds_a_private_import(tmp_path):
+    root = _tree(tmp_path, {**GOOD, "postproc/figures.py": "def _save():\n    pass\n",
+                            "postproc/paper.py": "from .figures import _save\n",
+                            "yade_scripts/map.py": "from engines.hydrodynamics.levels import _table\n"})
+    assert layout.private_imports(root) == ["postproc/paper.py:1: from postproc.figures import _save",
+                                            "yade_scripts/map.py:1: from engines.hydrodynamics.levels import _table"]
+
+
+def test_the_checker_finds_long_files(tmp_path):
+    root = _tree(tmp_path, {**GOOD, "engines/config.py": "x = 1\n" * 601, "yade_scripts/map.py": "x = 1\n" * 121})
+    assert layout.long_files(root) == ["engines/config.py (601 lines > 600)", "yade_scripts/map.py (121 lines > 120)"]
+
+
+TREE = """# Architecture
+
+```
+engines/             the package
+  errors.py          errors
+  hydrodynamics/     SD
+    solve.py         the solve,
+                     on two lines
+  gone.py            not there
+mk/                  make
+tests/               pytest
+```
+"""
+
+
+def test_the_checker_compares_the_tree_with_the_folders(tmp_path):
+    root = _tree(tmp_path, {"ARCHITECTURE.md": TREE, "engines/__init__.py": "", "engines/errors.py": "",
+                            "engines/hydrodynamics/__init__.py": "", "engines/hydrodynamics/solve.py": "",
+                            "engines/hydrodynamics/levels.py": "", "engines/hydrodynamics/data/t.npz": "",
+                            "mk/a.mk": "", "tests/test_x.py": "", "tests/sub/y.txt": ""})
+    assert layout.tree_entries(TREE) == ["engines/", "engines/errors.py", "engines/hydrodynamics/",
+                                         "engines/hydrodynamics/solve.py", "engines/gone.py", "mk/", "tests/"]
+    assert layout.tree_differences(root) == ["not there: engines/gone.py", "missing: engines/hydrodynamics/data/",
+                                             "missing: engines/hydrodynamics/levels.py", "missing: tests/sub/"]
+
+
+def test_the_checker_finds_tracker_words(tmp_path):
+    word = "iss" + "ue"
+    root = _tree(tmp_path, {"README.md": f"the paper campaign\nsee {word} 12\n", "mk/a.mk": f"# {word} #9\n",
+                            "tests/t.py": "# it" + "em 4: a case\n# the items\n", "results/r.md": f"{word} 3\n"})
+    assert [w.split(": ")[0] for w in layout.tracker_words(root)] == ["README.md:2", "mk/a.mk:1", "tests/t.py:1"]
 
 # ----------------------------------------------------------------------------- options
 
