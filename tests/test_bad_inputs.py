@@ -1,5 +1,6 @@
 """Bad input to the encounter, shear and library scripts: one line, exit status 2, before any work
-(issue 11, items 2, 5, 9, 12); and docs/bad_inputs.md is the table of every BAD_INPUTS list.
+(starts in contact, outputs that cannot be written, bad options and files, solves too large for the
+memory); and docs/bad_inputs.md is the table of every BAD_INPUTS list.
 
 The case format and how a case runs: tests/bad_inputs.py.
 """
@@ -41,36 +42,36 @@ def _big(tmp):
 
 
 BAD_INPUTS = [
-    ("spheres start overlapping (issue 11 item 2)",
+    ("spheres start overlapping",
      [ENC, "--upstream", "0.5", "--x0", "0.1", "--y0", "0.1"], "the bodies start in contact or overlapping"),
-    ("a map whose upstream cannot separate the bodies (item 2)",
+    ("a map whose upstream cannot separate the bodies",
      [MAP, "--grid-n", "4", "--upstream", "0.5", "--out", "{tmp}/map.csv"], "upstream 0.5 cannot separate the bodies"),
-    ("output folder is a file (item 5)",
+    ("output folder is a file",
      lambda tmp: [SHEAR, "--agg", "rod:6", "--out", str(_a_file(tmp) / "x.csv")], "is not a folder"),
-    ("output folder cannot take files (item 5)",
+    ("output folder cannot take files",
      [SHEAR, "--agg", "rod:6", "--out", "/proc/no-such-folder/x.csv"], "cannot be written"),
-    ("trajectory is a folder (item 5)", [ENC, "--trajectory", "{tmp}"], "is a folder, not a file"),
-    ("outcome and trajectory the same file (item 5)",
+    ("trajectory is a folder", [ENC, "--trajectory", "{tmp}"], "is a folder, not a file"),
+    ("outcome and trajectory the same file",
      [ENC, "--out", "{tmp}/r.csv", "--trajectory", "{tmp}/r.csv"], "name the same file"),
-    ("library folder is a file (item 5)", lambda tmp: [LIB, "--out", str(_a_file(tmp))], "is not a folder"),
-    ("negative contact gap (item 9)", [ENC, "--contact-gap", "-1"], "StopCriteria.contact_gap must be > 0"),
-    ("unknown builtin aggregate (item 9)", [ENC, "--i", "rod:0"], "rod"),
-    ("missing aggregate file (item 9)", [ENC, "--j", "{tmp}/missing.csv"], "is neither a builtin"),
-    ("aggregate file is a folder (item 9)", [ENC, "--j", "{tmp}"], "cannot read aggregate file"),
-    ("overlapping spheres in an aggregate file (item 9)",
+    ("library folder is a file", lambda tmp: [LIB, "--out", str(_a_file(tmp))], "is not a folder"),
+    ("negative contact gap", [ENC, "--contact-gap", "-1"], "StopCriteria.contact_gap must be > 0"),
+    ("unknown builtin aggregate", [ENC, "--i", "rod:0"], "rod"),
+    ("missing aggregate file", [ENC, "--j", "{tmp}/missing.csv"], "is neither a builtin"),
+    ("aggregate file is a folder", [ENC, "--j", "{tmp}"], "cannot read aggregate file"),
+    ("overlapping spheres in an aggregate file",
      lambda tmp: [ENC, "--i", str(_overlapping(tmp))], "overlap"),
-    ("quaternion of zero length (item 9)", [ENC, "--quat-i", "0,0,0,0"], "non-zero quaternion"),
-    ("negative strain (item 9)", [SHEAR, "--strain", "-1"], "--strain must be finite and > 0"),
-    ("quaternion with 2 numbers (item 9)", [SHEAR, "--quat", "1,2"], "--quat needs 4 numbers"),
-    ("negative shear rate (item 9)", [SHEAR, "--shear-rate", "-5"], "shear_rate"),
-    ("library of aggregates of size 0 (item 9)", [LIB, "--out", "{tmp}/lib", "--max-size", "0"],
+    ("quaternion of zero length", [ENC, "--quat-i", "0,0,0,0"], "non-zero quaternion"),
+    ("negative strain", [SHEAR, "--strain", "-1"], "--strain must be finite and > 0"),
+    ("quaternion with 2 numbers", [SHEAR, "--quat", "1,2"], "--quat needs 4 numbers"),
+    ("negative shear rate", [SHEAR, "--shear-rate", "-5"], "shear_rate"),
+    ("library of aggregates of size 0", [LIB, "--out", "{tmp}/lib", "--max-size", "0"],
      "max_size must be an integer >= 2"),
-    ("a library whose upstream cannot separate every shape (item 2)",
+    ("a library whose upstream cannot separate every shape",
      [LIB, "--out", "{tmp}/lib", "--upstream", "1.5"], "a library needs --upstream >= 2"),
-    ("a library with encounters too large for the memory (item 12)",
+    ("a library with encounters too large for the memory",
      [LIB, "--out", "{tmp}/lib", "--max-size", "6000"], "the largest DEM encounter (--max-size 6000) of 11998"),
-    ("aggregate of 10^4 spheres (item 12)", lambda tmp: [SHEAR, "--agg", str(_big(tmp))], "GiB for its dense"),
-    ("encounter with an aggregate of 10^4 spheres (item 12)",
+    ("aggregate of 10^4 spheres", lambda tmp: [SHEAR, "--agg", str(_big(tmp))], "GiB for its dense"),
+    ("encounter with an aggregate of 10^4 spheres",
      lambda tmp: [ENC, "--i", str(_big(tmp))], "an encounter of 10001 spheres needs about"),
 ]
 

@@ -1,4 +1,5 @@
-"""What ``postproc.efficiency`` reads and refuses (issue 11, items 4, 6, 7, 8, 10, 13).
+"""What ``postproc.efficiency`` reads and refuses: incomplete or restarted campaigns, real error rows,
+undecided runs, relative paths (make notebook).
 
 BAD_INPUTS: (description, argv of ``python3 -m postproc.efficiency``, expected message substring),
 run in a folder holding the files :func:`make_files` writes (collected for the docs' bad-input table).
@@ -116,7 +117,7 @@ def test_complete_campaign_has_no_caveats(tmp_path, capsys):
     assert eff.load_campaign(path).caveats == []
 
 
-# ---------------------------------------------------------------------------- item 8 on DataFrames
+# ---------------------------------------------------------------------------- the checks on DataFrames
 
 def test_dataframe_duplicates_and_incomplete_grid_are_errors_unless_allowed():
     df = _grid()
@@ -130,7 +131,7 @@ def test_dataframe_duplicates_and_incomplete_grid_are_errors_unless_allowed():
     assert eff.collision_efficiency(df, n_boot=0).caveats == []
 
 
-# ---------------------------------------------------------------------------- item 6: real error rows
+# ---------------------------------------------------------------------------- real error rows
 
 def test_error_rows_as_collision_map_writes_them(tmp_path):
     """An error row has empty cells (steps, strain, ...): read, counted and bracketed."""
@@ -147,7 +148,7 @@ def test_error_rows_as_collision_map_writes_them(tmp_path):
     assert r.alpha_undetermined_miss <= r.alpha <= r.alpha_undetermined_hit
 
 
-# ---------------------------------------------------------------------------- item 7: undecided runs
+# ---------------------------------------------------------------------------- undecided runs
 
 def test_all_undetermined_interval_contains_every_possible_alpha():
     df = _grid(n=4, reps=1)
@@ -172,7 +173,7 @@ def test_interval_contains_the_undecided_bracket():
     assert (clean.ci_low, clean.ci_high) == (clean.bootstrap_low, clean.bootstrap_high)
 
 
-# ---------------------------------------------------------------------------- item 13: make notebook
+# ---------------------------------------------------------------------------- make notebook
 
 @pytest.mark.slow
 def test_make_notebook_with_a_relative_csv(tmp_path):

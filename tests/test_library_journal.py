@@ -1,4 +1,4 @@
-"""The aggregate library's generation machinery (issue 12 sec 1): journal, resume after a kill,
+"""The aggregate library's generation machinery: journal, resume after a kill,
 refusal of other parameters, speculative parallel realisation, progress, the parameter record.
 
 Fakes without physics (tests/fakes.FlakySticking: misses drawn from the event's stream) and the

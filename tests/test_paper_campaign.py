@@ -1,4 +1,4 @@
-"""The paper's campaigns (issue 12 secs 4-5, 8): the plan chosen from a library
+"""The paper's campaigns (the particle-cluster and cluster-cluster campaigns, the report): the plan chosen from a library
 (engines/studies/paper_plan.py, yade_scripts/paper_plan.py), the data and figures of Figs 5, 6, 9
 (postproc/paper_figures.py), the report with its sections present or absent (postproc/paper.py) and
 the ``make paper`` entry point (dry run).  Synthetic libraries and maps: no yade, no encounters."""
@@ -29,13 +29,13 @@ import synthetic as syn
 from paths import ROOT
 PLAN = "yade_scripts/paper_plan.py"
 BAD_INPUTS = [
-    ("campaign plan without a library (issue 12 sec 4)", [PLAN, "--library", "{tmp}/nolib", "--out-dir", "{tmp}/plan"],
+    ("campaign plan without a library", [PLAN, "--library", "{tmp}/nolib", "--out-dir", "{tmp}/plan"],
      "no aggregate library at"),
-    ("campaign plan with no aggregates j (issue 12 sec 5)",
+    ("campaign plan with no aggregates j",
      [PLAN, "--library", "{tmp}", "--out-dir", "{tmp}/plan", "--n-j", "0"], "n_j must be >= 1"),
-    ("paper report into a folder that does not exist (issue 12 sec 8)", ["-m", "postproc.paper", "--out", "{tmp}/none"],
+    ("paper report into a folder that does not exist", ["-m", "postproc.paper", "--out", "{tmp}/none"],
      "is not a folder"),
-    ("paper report with a supplementary library that does not exist (issue 12 sec 7)",
+    ("paper report with a supplementary library that does not exist",
      ["-m", "postproc.paper", "--out", "{tmp}", "--supplement", "{tmp}/nolib"], "no aggregate library there"),
 ]
 

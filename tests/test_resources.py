@@ -1,4 +1,4 @@
-"""engines.resources: the memory estimate of the dense hydrodynamic solve (issue 11 item 12)."""
+"""engines.resources: the memory estimate of the dense hydrodynamic solve."""
 import tracemalloc
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Rotation in shear (issue 12 section 3): period and aligned fraction on synthetic signals with known
+"""Rotation in shear (the paper's Figs 7-8): period and aligned fraction on synthetic signals with known
 answers, Jeffery's limits, the summary's format; the aggregate picks of engines.studies.rotation."""
 import json
 import os
