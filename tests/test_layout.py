@@ -74,36 +74,57 @@ def test_importing_the_adapters_leaves_the_environment_and_main_alone():
 
 def test_no_import_circle():
     """Module-level and function-level imports of engines/ and postproc/ never run in a circle."""
-    assert layout.circles(layout.import_graph(ROOT)) == []
+    found = [" -> ".join(c) for c in layout.circles(layout.import_graph(ROOT))]
+    assert not found, "import circles:\n" + "\n".join(found)
 
 
 def test_no_import_runs_up_a_floor():
     """Every project module is on a floor (layout.FLOORS) and imports only its own floor and lower ones."""
-    assert layout.upward_imports(layout.import_graph(ROOT)) == []
+    found = layout.upward_imports(layout.import_graph(ROOT))
+    assert not found, "\n" + "\n".join(found)
 
 
 def test_the_library_does_not_import_postproc():
-    assert layout.library_imports_postproc(layout.import_graph(ROOT)) == []
+    found = layout.library_imports_postproc(layout.import_graph(ROOT))
+    assert not found, "\n" + "\n".join(found)
 
 
 def test_no_private_name_is_imported_across_modules():
-    assert layout.private_imports(ROOT) == []
+    found = layout.private_imports(ROOT)
+    assert not found, "\n" + "\n".join(found)
 
 
 def test_modules_and_scripts_are_short():
     """No module of engines/ or postproc/ over 600 lines (layout.MAX_MODULE_LINES), no script of yade_scripts/ over
     120 (layout.MAX_SCRIPT_LINES)."""
-    assert layout.long_files(ROOT) == []
+    found = layout.long_files(ROOT)
+    assert not found, "\n" + "\n".join(found)
 
 
 def test_the_architecture_tree_is_the_real_tree():
     """ARCHITECTURE.md's tree names every folder and module of engines/, postproc/, yade_scripts/, bench/, tools/,
     docs/, campaigns/, .ci/, mk/ (and tests/' folders), and nothing that is not there."""
-    assert layout.tree_differences(ROOT) == []
+    found = layout.tree_differences(ROOT)
+    assert not found, "\n" + "\n".join(found)
 
 
 def test_code_and_docs_name_features_not_tracker_items():
-    assert layout.tracker_words(ROOT) == []
+    found = layout.tracker_words(ROOT)
+    assert not found, "\n" + "\n".join(found)
+
+
+
+def test_the_readme_is_a_guide():
+    """A newcomer reaches the first runnable command within the first 20 lines, and every page the README and
+    docs/ link to exists."""
+    readme = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    assert "make demo" in "\n".join(readme.splitlines()[:20])
+    for page in ["README.md"] + [os.path.join("docs", f) for f in sorted(os.listdir(os.path.join(ROOT, "docs")))
+                                 if f.endswith(".md")]:
+        text = open(os.path.join(ROOT, page), encoding="utf-8").read()
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text):
+            if "://" not in target:
+                assert os.path.exists(os.path.join(ROOT, os.path.dirname(page), target)), f"{page} -> {target}"
 
 
 # the checker itself, on made-up trees
