@@ -141,7 +141,8 @@ GOOD = {
     "engines/__init__.py": "",
     "engines/errors.py": "class InputError(ValueError):\n    pass\n",
     "engines/hydrodynamics/__init__.py": "from .solve import solve\n",
-    "engines/hydrodynamics/solve.py": "from engines.errors import InputError\n\ndef solve():\n    from . import levels\n",
+    "engines/hydrodynamics/solve.py": ("from engines.errors import InputError\n\n"
+                                        "def solve():\n    from . import levels\n"),
     "engines/hydrodynamics/levels.py": "import numpy as np\nLEVELS = ()\n",
     "engines/config.py": "from engines.hydrodynamics import solve\nimport engines.hydrodynamics.levels as lv\n",
     "engines/studies/__init__.py": "",
