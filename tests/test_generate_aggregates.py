@@ -197,9 +197,14 @@ def test_cli_reaches_100_instant(tmp_path):
 
 @pytest.fixture(scope="module")
 def dem():
+    """(RunConfig(), dem_realise): ``dem_realise(cfg, **options)`` is an engines.yade.realise.DemRealiser
+    with the keyword fields of DemRealisationOptions (upstream, stop, region, impact, max_shift_fraction)."""
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     from engines.config import RunConfig
-    from engines.yade.realise import dem_realise
+    from engines.yade.realise import DemRealiser
+
+    def dem_realise(cfg, **options):
+        return DemRealiser(cfg, DemRealisationOptions(**options))
     return RunConfig(), dem_realise
 
 

@@ -6,6 +6,7 @@ from the sampled data (or exactly, where known), so noise does not fail them
 pair weights, time not advancing) exceed them by many standard errors.
 """
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -15,13 +16,27 @@ from scipy.stats import chi2
 
 from engines.aggregates import Aggregate, builtin_aggregate, validate_aggregate
 from engines.aggregates.montecarlo import (
-    ConstantKernel, MonteCarloParams, ShearKernel, instant_sticking, number_density,
+    MonteCarloParams, ShearKernel, instant_sticking, number_density,
     run_monte_carlo,
 )
 from engines.aggregates.morphology import outer_radius
 
 A = 500e-9
 GAMMA = 10.0
+
+
+@dataclass(frozen=True)
+class ConstantKernel:
+    """k_ij = K (m^3/s), independent of the pair (the analytic N(t) of the tests below)."""
+
+    K: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.K) and self.K > 0):
+            raise ValueError(f"K must be finite and > 0, got {self.K!r}")
+
+    def __call__(self, r_i, r_j, n_i, n_j):
+        return np.full(np.broadcast(np.asarray(r_i), np.asarray(r_j)).shape, self.K, dtype=float)
 
 
 def rod_merge(ai, aj, rng):

@@ -65,7 +65,6 @@ from .morphology import enclosing_sphere
 __all__ = [
     "MonteCarloParams",
     "ShearKernel",
-    "ConstantKernel",
     "Event",
     "MonteCarloResult",
     "MonteCarloProcess",
@@ -156,20 +155,6 @@ class ShearKernel:
 
     def __call__(self, r_i, r_j, n_i, n_j):
         return (4.0 / 3.0) * self.shear_rate * (np.asarray(r_i) + np.asarray(r_j)) ** 3
-
-
-@dataclass(frozen=True)
-class ConstantKernel:
-    """k_ij = K (m^3/s), independent of the pair (tests: analytic N(t))."""
-
-    K: float
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.K) and self.K > 0):
-            raise ValueError(f"K must be finite and > 0, got {self.K!r}")
-
-    def __call__(self, r_i, r_j, n_i, n_j):
-        return np.full(np.broadcast(np.asarray(r_i), np.asarray(r_j)).shape, self.K, dtype=float)
 
 
 #: kernel(r_out_i, r_out_j, n_i, n_j) -> k_ij (m^3/s), numpy-broadcasting.

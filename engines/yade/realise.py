@@ -23,7 +23,7 @@ from ..config import RunConfig
 from ..encounter import OUTCOMES, EncounterSetup, StartPlacement, quaternion_columns
 from .runs import run_encounter
 
-__all__ = ["DemRealiser", "dem_realise"]
+__all__ = ["DemRealiser"]
 
 
 @dataclass
@@ -86,16 +86,3 @@ class DemRealiser:
         rec["wall_s"] = time.perf_counter() - t0
         self.records.append(rec)
         return merged
-
-
-def dem_realise(cfg: RunConfig, options: DemRealisationOptions | None = None, **kwargs) -> DemRealiser:
-    """The DEM realisation ``realise(agg_i, agg_j, rng) -> Aggregate | None`` for the Monte Carlo.
-
-    ``options`` or keyword fields of :class:`DemRealisationOptions` (upstream, stop, region,
-    impact, max_shift_fraction).
-    """
-    if options is None:
-        options = DemRealisationOptions(**kwargs)
-    elif kwargs:
-        raise TypeError("pass either options or keyword fields, not both")
-    return DemRealiser(cfg, options)
