@@ -1,4 +1,4 @@
-"""Rotation in shear (issue 12 section 3): period and aligned fraction on synthetic signals with known
+"""Rotation in shear (the paper's Figs 7-8): period and aligned fraction on synthetic signals with known
 answers, Jeffery's limits, the summary's format; the aggregate picks of engines.studies.rotation."""
 import json
 import os
@@ -215,6 +215,22 @@ def test_rotation_script_end_to_end(tmp_path):
         for f in a["figures"]:
             assert (out / f).exists() and (out / (f + ".json")).exists()
         assert (out / a["modes"]["rigid"]["table"]).exists()
+    runs = pd.read_csv(out / study.RUNS_NAME)                   # the campaign CSV: one row per run
+    assert list(runs.columns) == list(study.RUN_COLUMNS) and len(runs) == 4
+    assert list(runs["key"]) == sorted(f"{a}:{m}" for a in ("rod-like", "round") for m in ("rigid", "flexible"))
+    assert set(runs["outcome"]) == {"ok"} and (runs["steps"] > 0).all()
+    for row in runs.itertuples():
+        assert (out / row.table).exists()
+    side = json.loads((out / (study.RUNS_NAME + ".json")).read_text())
+    from engines.outputs import file_sha256
+    assert side["status"] == "complete" and side["n_rows"] == 4
+    assert side["csv_sha256"] == file_sha256(str(out / study.RUNS_NAME)) and "blas_core" in side
     mtime = (out / "tables" / "round_rigid.csv").stat().st_mtime_ns
     assert mod.main(argv) == 0                                   # a rerun reuses the tables
     assert (out / "tables" / "round_rigid.csv").stat().st_mtime_ns == mtime
+    assert json.loads((out / (study.RUNS_NAME + ".json")).read_text())["ran_this_session"] == 0
+    os.unlink(out / "tables" / "round_flexible.csv")            # a table gone: that run (only) runs again
+    assert mod.main(argv) == 0
+    assert (out / "tables" / "round_flexible.csv").exists()
+    assert (out / "tables" / "round_rigid.csv").stat().st_mtime_ns == mtime
+    assert json.loads((out / (study.RUNS_NAME + ".json")).read_text())["ran_this_session"] == 1

@@ -4,33 +4,48 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
 
 * :data:`TARGETS`: the paper's two aggregates, a rod-like 12-sphere one (S.A. near 3.3) and a
   round 6-sphere one (S.A. near 1.5); :func:`pick_aggregate` takes from a library's summary.csv
-  the aggregate of that size whose S.A. is nearest (a file given by the user overrides it);
+  the aggregate of that size whose S.A. is nearest (a file given by the user overrides it:
+  :func:`study_aggregates`);
 * :class:`RotationScale`: how many Jeffery orbits each mode runs (``SCALES``: ``full`` three
   orbits in both modes; ``quick`` three rigid, 0.6 flexible: one half orbit), with a margin on the equivalent
-  spheroid's period (the measured period may be longer);
+  spheroid's period (the measured period may be longer); :func:`rotation_scale` (a scale by name,
+  its orbits optionally overridden);
 * :func:`start_quaternion`: the start orientation, longest axis n1 in the shear plane at
   ``tilt`` from the flow direction (towards the way it turns: the first flip comes at once, so
   every orbit simulated is a complete one), shortest axis along the vorticity;
-* :func:`rotation_tasks` / :func:`run_rotation_task`: one task per aggregate and mode, its
-  time-series CSV (+ sidecar) written by the worker; a table whose sidecar records the same task
-  is reused (a killed campaign resumes).
-
-The analysis (period, aligned fraction, figures, rotation_summary.json) is postproc.rotation;
-``yade_scripts/rotation.py`` runs both (``make rotation``).
+* :func:`rotation_tasks` / :func:`run_rotation_task`: one task per aggregate and mode; the worker
+  writes its time series ``OUT/tables/<label>_<mode>.csv`` (+ sidecar) and returns one summary
+  row (:data:`RUN_COLUMNS`);
+* :func:`run_rotation_tasks`: the tasks through the campaign runner (engines.campaign.run_campaign):
+  ``OUT/rotation_runs.csv`` holds one row per task (key, steps, wall time, its table), its journal
+  ``OUT/rotation_runs.csv.journal`` is the resume (a killed run resumes: finished tasks are not
+  rerun; a task whose table is gone, or whose table's sidecar records another run, runs again; a
+  failed task runs again on the next invocation), its sidecar the lifecycle (``running`` ->
+  ``complete``, ``n_rows``, ``csv_sha256``).  The time series stay their own files: a CSV row
+  per time step of four runs of different lengths is not one table;
+* :func:`run_rotation`: the whole study of ``yade_scripts/rotation.py`` (``make rotation``): the
+  aggregates, the tasks, the runs, then the analysis (period, aligned fraction, figures,
+  rotation_summary.json/.csv), which is postproc.rotation's: the caller passes it in
+  (:class:`RotationAnalysis`), so this library module never imports postproc.
 """
 from __future__ import annotations
 
 import dataclasses
 import json
 import os
+import sys
+import time
 from dataclasses import dataclass
+from typing import Optional, Protocol
+
 import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-__all__ = ["Target", "TARGETS", "RotationScale", "SCALES", "read_library", "pick_aggregate",
-           "start_quaternion", "RotationTask", "rotation_tasks", "done", "run_rotation_task", "table_path",
-           "equivalent_aspect_ratio"]
+__all__ = ["Target", "TARGETS", "RotationScale", "SCALES", "rotation_scale", "read_library", "pick_aggregate",
+           "study_aggregates", "start_quaternion", "RotationTask", "rotation_tasks", "done", "run_rotation_task",
+           "table_path", "equivalent_aspect_ratio", "RUN_COLUMNS", "RUNS_NAME", "run_rotation_tasks",
+           "RotationAnalysis", "RotationSpec", "run_rotation"]
 
 
 @dataclass(frozen=True)
@@ -193,12 +208,177 @@ def done(task: RotationTask) -> bool:
     return json.loads(json.dumps(task.record())) == meta.get("task")
 
 
+#: columns of OUT/rotation_runs.csv: one row per task (its time series: the file ``table``, relative to OUT)
+RUN_COLUMNS = ("key", "label", "mode", "strain", "outcome", "steps", "wall_s", "table", "error")
+#: the campaign CSV of the runs, in the output folder (journal and sidecar beside it)
+RUNS_NAME = "rotation_runs.csv"
+
+
+def _run_row(task: RotationTask, outcome: str, steps=None, wall_s=None, error: str = "") -> dict:
+    return {"key": task.key, "label": task.label, "mode": task.mode, "strain": task.strain, "outcome": outcome,
+            "steps": steps, "wall_s": wall_s, "table": os.path.join("tables", os.path.basename(task.out)),
+            "error": error}
+
+
 def run_rotation_task(task: RotationTask) -> dict:
-    """Run one task in this process (YADE), write its table (+ sidecar); returns {key, wall_s, steps}."""
+    """Run one task in this process (YADE), write its table (+ sidecar); returns its row (RUN_COLUMNS)."""
     from ..aggregates import load_aggregate
     from ..yade.runs import run_shear_single
 
     agg = load_aggregate(task.file)
     run = run_shear_single(agg, task.cfg, task.strain, mode=task.mode, orientation=task.quat)
     run.save(task.out, {"script": "rotation.py", "task": task.record(), "wall_s": run.wall_s})
-    return {"key": task.key, "wall_s": run.wall_s, "steps": run.steps}
+    return _run_row(task, "ok", run.steps, run.wall_s)
+
+
+def _error_row(task: RotationTask, message: str) -> dict:
+    return _run_row(task, "error", error=message)
+
+
+def run_rotation_tasks(tasks: list, out_dir: str, jobs: int, meta: dict):
+    """Run the tasks not yet journalled (engines.campaign.run_campaign, ``jobs`` local processes; 1: in
+    this process), longest first; writes OUT/rotation_runs.csv and its sidecar; returns the
+    CampaignResult (rows sorted by key).  See the module docstring for the resume."""
+    from ..blas import openblas_core
+    from ..campaign import CampaignOptions, run_campaign
+    from ..jit import resolve_backend
+    from ..outputs import write_sidecar
+
+    out_csv = os.path.join(out_dir, RUNS_NAME)
+    order = sorted(tasks, key=lambda t: -t.strain * (30.0 if t.mode == "flexible" else 1.0))   # longest first
+    options = CampaignOptions(executor="local" if jobs > 1 else "serial", jobs=jobs, label="rotation",
+                              retry_errors=True)
+    side = dict(meta, columns=list(RUN_COLUMNS), status="running", executor=options.executor, jobs=jobs,
+                hydro_backend_resolved=resolve_backend(tasks[0].cfg.hydro.backend) if tasks else None,
+                blas_core=openblas_core())
+
+    def on_row(task, row, err):
+        if err is None:
+            print(f"[rotation] {task.key}: strain {task.strain:g}, {row['steps']} steps, {row['wall_s']:.1f} s "
+                  f"-> {task.out}", file=sys.stderr, flush=True)
+
+    # the journal's fingerprint is the study's name: every parameter of a run is in its task (its
+    # digest), so another scale or configuration reruns the tasks it changes instead of refusing
+    res = run_campaign(order, run_rotation_task, out_csv, RUN_COLUMNS, {"study": "rotation", "format": 1},
+                       _error_row, options, on_row=on_row, on_start=lambda total, skipped: write_sidecar(out_csv, side),
+                       redo=lambda t: not done(t))
+    side.update(status="complete" if res.complete else "incomplete", n_rows=len(res.rows),
+                csv_sha256=res.csv_sha256, n_errors=res.errors, ran_this_session=res.ran,
+                skipped_from_journal=res.skipped)
+    write_sidecar(out_csv, side)
+    return res
+
+
+def rotation_scale(name: str, orbits: Optional[str] = None) -> RotationScale:
+    """``SCALES[name]``, or with ``orbits`` "RIGID,FLEXIBLE" its orbits per mode replaced (name
+    "custom").  ValueError for anything else than two positive numbers."""
+    scale = SCALES[name]
+    if orbits is None:
+        return scale
+    parts = [float(v) for v in orbits.split(",")]
+    if len(parts) != 2:
+        raise ValueError(f"give two numbers RIGID,FLEXIBLE, got {orbits!r}")
+    return dataclasses.replace(scale, name="custom", rigid_orbits=parts[0], flexible_orbits=parts[1])
+
+
+def study_aggregates(library: str, given: dict, radius: float) -> list:
+    """The study's aggregates, one per :data:`TARGETS` label: the file in ``given`` ({label: path or
+    None}) or the library's pick; dicts with label, file, n, sa, morphology.  ValueError for a
+    missing library, size or file, or a primary radius other than the run's ``radius``."""
+    from ..aggregates import load_aggregate
+    from ..aggregates.morphology import morphology
+
+    summary = None if all(given.get(t.label) for t in TARGETS) else read_library(library)
+    aggs = []
+    for t in TARGETS:
+        if given.get(t.label):
+            a = {"label": t.label, "file": given[t.label]}
+        else:
+            a = pick_aggregate(summary, library, t)
+        agg = load_aggregate(a["file"])
+        if abs(agg.radius - radius) > 1e-6 * radius:
+            raise ValueError(f"{a['file']!r}: primary radius {agg.radius:g} m differs from the run's {radius:g} m")
+        m = morphology(agg.centres, agg.radius)
+        aggs.append(dict(a, n=agg.n, sa=m.shape_anisotropy, morphology=m))
+    return aggs
+
+
+class RotationAnalysis(Protocol):
+    """The analysis of the runs (postproc.rotation is one: the script passes that module)."""
+
+    def analyse_run(self, table: pd.DataFrame, rate: float, aspect_ratio: float) -> dict: ...
+
+    def rotation_figures(self, agg: dict, tables: dict, rate: float, out_dir: str, meta: dict,
+                         theta0: float = 0.0, note: str = "") -> list: ...
+
+    def jeffery_period(self, r: float) -> float: ...
+
+    def jeffery_fraction(self, r: float) -> float: ...
+
+    def write_summary(self, out_dir: str, aggregates: list, scale: str, wall_s: float, meta: dict) -> str: ...
+
+
+@dataclass(frozen=True)
+class RotationSpec:
+    """What ``make rotation`` runs: the library (its summary.csv), the files that override its picks
+    (``rod``, ``round``: None = the library's), the output folder, the scale, the RunConfig and the
+    local worker processes."""
+
+    library: str
+    out: str
+    scale: RotationScale
+    config: object
+    jobs: int = 2
+    rod: Optional[str] = None
+    round: Optional[str] = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.jobs, int) and self.jobs >= 1):
+            raise ValueError(f"jobs must be an integer >= 1, got {self.jobs!r}")
+
+
+def run_rotation(spec: RotationSpec, analysis: RotationAnalysis) -> int:
+    """The study (see the module docstring): picks and checks the aggregates and the output folder
+    (InputError), runs the tasks, analyses them with ``analysis``, prints one line per aggregate and
+    mode and the summary's path (stdout).  Returns 0, or 1 when a run failed (its message on stderr;
+    the finished runs are kept, the same command reruns the failed ones)."""
+    from ..cli import input_errors
+    from ..outputs import check_writable
+
+    t0 = time.perf_counter()
+    cfg, scale = spec.config, spec.scale
+    with input_errors():
+        aggs = study_aggregates(spec.library, {"rod-like": spec.rod, "round": spec.round}, cfg.radius)
+    check_writable(spec.out, "--out", folder=True)
+    tasks = rotation_tasks(aggs, cfg, scale, spec.out)
+    meta = {"script": "rotation.py", "scale": scale, "library": spec.library, "config": cfg.to_dict()}
+    res = run_rotation_tasks(tasks, spec.out, spec.jobs, meta)
+    if res.errors or not res.complete:
+        for key, msg in sorted(res.error_messages.items()):
+            print(f"rotation.py: {key} failed: {(msg or '').splitlines()[0] if msg else 'error'}", file=sys.stderr)
+        return 1
+    rows = {r["key"]: r for r in res.rows}
+    records = []
+    for a in aggs:
+        r = equivalent_aspect_ratio(a["morphology"].semi_axes)
+        mine = [t for t in tasks if t.label == a["label"]]
+        tables = {t.mode: pd.read_csv(t.out) for t in mine}
+        modes = {}
+        for t in mine:
+            res_t = analysis.analyse_run(tables[t.mode], cfg.shear_rate, r)
+            modes[t.mode] = dict(res_t, steps=int(rows[t.key]["steps"]), wall_s=float(rows[t.key]["wall_s"]),
+                                 table=os.path.relpath(t.out, spec.out))
+        info = {"label": a["label"], "file": a["file"], "n": a["n"], "sa": a["sa"], "aspect_ratio": r}
+        pngs = analysis.rotation_figures(info, tables, cfg.shear_rate, spec.out, meta,
+                                         theta0=float(np.radians(scale.tilt_deg)), note=scale.note())
+        records.append(dict(info, modes=modes, figures=[os.path.relpath(p, spec.out) for p in pngs],
+                            jeffery={"aspect_ratio": r, "period_strain": analysis.jeffery_period(r),
+                                     "frac_within_20deg": analysis.jeffery_fraction(r)}))
+        for mode, v in modes.items():
+            print(f"{a['label']} ({a['n']} spheres, S.A. {a['sa']:.2f}) {mode}: period {v['jeffery_period_strain']:.3g} "
+                  f"strain ({v['period_method']}), within 20 deg {v['frac_within_20deg']:.3f}, "
+                  f"{v['orbits']:.2f} orbits; Jeffery r = {r:.2f}: {v['jeffery_theory_period_strain']:.3g}, "
+                  f"{v['jeffery_theory_frac_within_20deg']:.3f}")
+    path = analysis.write_summary(spec.out, records, scale.name, time.perf_counter() - t0, meta)
+    print(f"summary: {path}")
+    return 0
