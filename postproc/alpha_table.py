@@ -47,7 +47,7 @@ from engines.aggregates import resolve_aggregate
 from engines.aggregates.morphology import morphology
 from engines.campaign import fingerprint
 from engines.outputs import atomic_write_text, json_default, write_frame, write_sidecar
-from engines.studies.collision_map import _agg_digest
+from engines.studies.map_format import aggregate_digest
 
 from . import efficiency as eff
 from . import estimator as est
@@ -106,7 +106,7 @@ def _read_sidecar(path: str) -> dict:
 def _morph(spec: str, radius: float, record: Optional[dict], base: str):
     s = spec if os.path.isabs(spec) or not os.path.exists(os.path.join(base, spec)) else os.path.join(base, spec)
     agg = resolve_aggregate(s, radius)
-    if record and record.get("sha256") and record["sha256"] != _agg_digest(agg):
+    if record and record.get("sha256") and record["sha256"] != aggregate_digest(agg):
         raise ValueError(f"aggregate {spec!r} differs from the one the map ran with (sha256 mismatch)")
     m = morphology(agg.centres, radius)
     return agg.n, m.shape_anisotropy, m.outer_radius

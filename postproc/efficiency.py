@@ -81,7 +81,7 @@ import numpy as np
 import pandas as pd
 
 from engines.outputs import atomic_write_text, file_sha256, json_default
-from engines.studies.collision_map import OUTCOMES
+from engines.studies.map_format import OUTCOMES, node_position
 
 __all__ = [
     "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "CampaignFileError", "EfficiencyResult",
@@ -366,8 +366,8 @@ def node_weights(data, undetermined: str = "exclude") -> pd.DataFrame:
     cnt = {o: np.bincount(node[oc == o], minlength=n * n) for o in OUTCOMES}
     k = np.arange(n * n)
     out = pd.DataFrame({"ix": k // n, "iy": k % n})
-    out["x_c"] = (out["ix"] + 0.5) / n
-    out["y_c"] = (out["iy"] + 0.5) / n
+    out["x_c"] = node_position(out["ix"], n)
+    out["y_c"] = node_position(out["iy"], n)
     out["n_aggregated"] = cnt["aggregated"]
     out["n_missed"] = cnt["missed"]
     out["n_undetermined"] = cnt["undetermined"]
@@ -398,7 +398,7 @@ def _grid_bound(weights: pd.DataFrame, n: int):
     lo = np.minimum.reduce([w] + nbs)
     hi = np.maximum.reduce([w] + nbs)
     boundary = lo != hi
-    y = np.broadcast_to(((np.arange(n) + 0.5) / n)[None, :], (n, n))
+    y = np.broadcast_to(node_position(np.arange(n), n)[None, :], (n, n))
     return (alpha_from_weights(lo, y, n), alpha_from_weights(hi, y, n), int(boundary.sum()))
 
 
@@ -468,7 +468,7 @@ def _bootstrap(df: pd.DataFrame, n: int, undetermined: str, n_boot: int, seed, l
     und = np.isin(df["outcome"].to_numpy()[order], UNDECIDED).astype(float)
     uniq, start, k = np.unique(node, return_index=True, return_counts=True)
     row_node = np.repeat(np.arange(len(uniq)), k)          # node slot of each row
-    y_c = ((uniq % n) + 0.5) / n
+    y_c = node_position(uniq % n, n)
     rng = np.random.default_rng(seed)
     alphas = np.empty(n_boot)
     chunk = max(1, min(n_boot, 2_000_000 // max(1, len(node))))

@@ -28,6 +28,7 @@ from engines.aggregates import Aggregate  # noqa: E402
 from engines.aggregates.morphology import outer_radius  # noqa: E402
 from engines.encounter import EncounterSetup, StartPlacement, StopCriteria  # noqa: E402
 from engines.outputs import write_sidecar  # noqa: E402
+from engines.studies.map_format import node_position  # noqa: E402
 
 __all__ = ["setup_figure", "main"]
 
@@ -70,7 +71,7 @@ def setup_figure(agg_i: Aggregate, agg_j: Aggregate, start: StartPlacement, png:
     sq = np.array([[0, 0], [R, 0], [R, R], [0, R], [0, 0]], dtype=float)
     ax.plot(*_view(sq[:, 0], sq[:, 1], np.full(5, z0)), "g--", lw=1.0,
             label=rf"$(x_0, y_0)$ grid square, {grid_n}$\times${grid_n} nodes")
-    nodes = (np.arange(grid_n) + 0.5) / grid_n * R
+    nodes = node_position(np.arange(grid_n), grid_n) * R
     gx, gy = np.meshgrid(nodes, nodes)
     ax.scatter(*_view(gx.ravel(), gy.ravel(), np.full(gx.size, z0)), s=0.3, c="g", alpha=0.3, depthshade=False)
     _spheres(ax, xi, a, "C0")

@@ -1,4 +1,4 @@
-"""The adaptive stratified estimator of alpha (postproc/estimator.py) on synthetic capture regions
+"""The adaptive stratified estimator of alpha (engines/studies/estimator.py; the readers of postproc/estimator.py) on synthetic capture regions
 with known alpha: coverage of its interval, cost against the grid, bracket, retirement, validation.
 
 Synthetic maps (no physics): outcomes are a function of the start point (x0, y0) (units of
@@ -13,7 +13,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from postproc import efficiency as eff
-from postproc import estimator as est
+from engines.studies import estimator as est
+from postproc import estimator as pest
 from postproc import synthetic as syn
 from engines.studies.collision_map import EncounterJob
 from fakes import DISK_RADIUS, disk_encounter
@@ -217,7 +218,7 @@ def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
     r = am.run_adaptive(pp, params, opts)
     direct = est.run_estimator(disk(DISK_RADIUS)[0], params)        # the same design without the campaign
     assert r.alpha == direct.alpha and r.n_encounters == direct.n_encounters == 120
-    again = est.estimate_from_files(out)
+    again = pest.estimate_from_files(out)
     assert again.alpha == r.alpha and (again.ci_low, again.ci_high) == (r.ci_low, r.ci_high)
     df = __import__("pandas").read_csv(out)
     assert list(df.columns) == list(am.ADAPTIVE_COLUMNS) and len(df) == 120
@@ -246,7 +247,7 @@ def test_sampling_floor_is_the_neyman_bound_of_the_orientation_variance():
     # the smoothing's excess (the band is a few nodes wide: omega(1 - omega) of a 3 x 3 mean is larger)
     _, _, p_hit = oriented(0.6, 0.3)
     df = syn.synthetic_campaign(grid_n=20, reps=64, p_hit=p_hit, seed=3)
-    f = est.sampling_floor(df, half_width=0.01)
+    f = pest.sampling_floor(df, half_width=0.01)
     exact = _node_spread(p_hit, 20)
     assert f.spread_low == pytest.approx(exact, rel=0.05)
     assert exact < f.spread_high < 1.6 * exact
@@ -261,18 +262,18 @@ def test_sampling_floor_brackets_the_exact_floor_with_four_repetitions(eps):
     _, _, p_hit = oriented(0.6, eps)
     exact = _node_spread(p_hit, 20)
     for seed in range(5):
-        f = est.sampling_floor(syn.synthetic_campaign(grid_n=20, reps=4, p_hit=p_hit, seed=seed), half_width=0.01)
+        f = pest.sampling_floor(syn.synthetic_campaign(grid_n=20, reps=4, p_hit=p_hit, seed=seed), half_width=0.01)
         assert f.spread_low < exact < f.spread_high
 
 
 def test_sampling_floor_of_a_sharp_boundary_is_zero_and_needs_repetitions():
     df = syn.synthetic_campaign(grid_n=10, reps=4, hit_radius=0.6, seed=0)   # omega 0 or 1 at every node
-    f = est.sampling_floor(df, half_width=0.01)
+    f = pest.sampling_floor(df, half_width=0.01)
     assert f.spread_low == 0.0 and f.n_floor_low == 0 and f.n_mixed_nodes == 0
     with pytest.raises(ValueError, match="2 decided runs per node"):
-        est.sampling_floor(syn.synthetic_campaign(grid_n=10, reps=1, seed=0), half_width=0.01)
+        pest.sampling_floor(syn.synthetic_campaign(grid_n=10, reps=1, seed=0), half_width=0.01)
     with pytest.raises(ValueError, match="half-width must be > 0"):
-        est.sampling_floor(df)   # the grid's own interval has width 0 here
+        pest.sampling_floor(df)   # the grid's own interval has width 0 here
 
 
 def test_sampling_floor_of_the_fuzzy_maps_against_a_third_of_the_grid():

@@ -13,7 +13,7 @@ import pytest
 from engines.studies.collision_map import EncounterJob
 from fakes import DISK_RADIUS, disk_encounter
 from postproc import alpha_table as at
-from postproc import estimator as est
+from engines.studies import estimator as est
 from postproc import synthetic as syn
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -32,7 +32,7 @@ from engines.cli import (add_dataclass_options, add_run_options, add_stop_option
                          yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402
 from engines.studies.adaptive_map import run_adaptive_map  # noqa: E402
-from postproc.estimator import EstimatorParams  # noqa: E402
+from engines.studies.estimator import EstimatorParams  # noqa: E402
 
 DESIGNS = ("auto", "aggregates", "orientation-free")
 
@@ -54,7 +54,7 @@ def build_parser(design: EstimatorParams = EstimatorParams()) -> argparse.Argume
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("pair (engines.studies.collision_map.MapSpec)")
     add_dataclass_options(p, cm.MapSpec, only=("i", "j", "pair_id"), group=g)
-    e = p.add_argument_group("estimator (postproc.estimator.EstimatorParams; defaults: the design's)")
+    e = p.add_argument_group("estimator (engines.studies.estimator.EstimatorParams; defaults: the design's)")
     e.add_argument("--design", choices=DESIGNS, default="auto",
                    help="auto: orientation-free for two monomers, aggregates otherwise (default: auto)")
     add_dataclass_options(p, EstimatorParams, prefix="est", group=e, defaults=dataclasses.asdict(design))

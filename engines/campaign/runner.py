@@ -39,7 +39,7 @@ from ..outputs import file_sha256, sidecar_path, write_csv_rows
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
 
-__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign"]
+__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign", "format_duration"]
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,8 @@ class CampaignOptions:
 
 
 
-def _fmt_s(s: float) -> str:
+def format_duration(s: float) -> str:
+    """A duration in seconds as "1h02m03s", "2m03s" or "3s" ("?" if not finite): progress lines."""
     if not math.isfinite(s):
         return "?"
     s = int(round(s))
@@ -106,7 +107,7 @@ class Progress:
         eta = remaining / rate if rate > 0 else (0.0 if remaining == 0 else math.inf)
         pct = 100.0 * done / self.total if self.total else 100.0
         return (f"[{self.label}] {done}/{self.total} done ({pct:.1f}%), {self.errors} errors, "
-                f"{rate:.3g} tasks/s, elapsed {_fmt_s(el)}, ETA {_fmt_s(eta)}")
+                f"{rate:.3g} tasks/s, elapsed {format_duration(el)}, ETA {format_duration(eta)}")
 
     def update(self, error: bool = False, force: bool = False) -> None:
         self.new += 0 if force else 1

@@ -1,4 +1,4 @@
-"""Adaptive collision map of one pair: the estimator of ``postproc.estimator`` driven by the
+"""Adaptive collision map of one pair: the estimator of ``engines.studies.estimator`` driven by the
 collision-map encounters (``engines.studies.collision_map``), resumable like a grid map.
 
 Pure at import (no ``yade``; the workers import it through ``EncounterJob``).
@@ -13,7 +13,7 @@ Pure at import (no ``yade``; the workers import it through ``EncounterJob``).
   again replays the same deterministic design (start points and orientations from the seed,
   decisions from the journalled outcomes) and reruns nothing finished.
 * The sidecar records the map's parameters, the estimator's, its final strata (the design the
-  estimate needs: ``postproc.estimator.estimate_from_files``) and the estimate.
+  estimate needs: ``postproc.estimator.estimate_from_files`` reads them) and the estimate.
 
 Method: ``docs/paper_results.md``.
 """
@@ -23,7 +23,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Optional
 
-from postproc.estimator import ESTIMATOR_NAME, EstimatorParams, run_estimator, strata_records
+from .estimator import ESTIMATOR_NAME, EstimatorParams, run_estimator, strata_records
 
 from ..campaign import CampaignError, CampaignOptions, ExecutorPool, run_campaign
 from ..blas import openblas_core
@@ -86,7 +86,7 @@ def prepare_adaptive(spec: MapSpec, params: EstimatorParams) -> PreparedPair:
 
 
 class EncounterRunner:
-    """``run(batch) -> outcomes`` for :func:`postproc.estimator.run_estimator`: the batch's
+    """``run(batch) -> outcomes`` for :func:`engines.studies.estimator.run_estimator`: the batch's
     encounters join every earlier one in one journalled campaign (finished ones are skipped)."""
 
     def __init__(self, pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool):
@@ -115,7 +115,7 @@ class EncounterRunner:
 
 def run_adaptive(pp: PreparedPair, params: EstimatorParams, options: CampaignOptions = CampaignOptions(),
                  pool: Optional[ExecutorPool] = None):
-    """Run (or resume) one prepared adaptive map; returns the ``postproc.estimator.EstimatorResult``
+    """Run (or resume) one prepared adaptive map; returns the ``engines.studies.estimator.EstimatorResult``
     and writes the CSV (every encounter) and its sidecar (parameters, strata, estimate)."""
     own = pool is None
     if own:

@@ -75,7 +75,7 @@ from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResu
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
 from ..campaign import ExecutorPool, Journal
-from ..campaign.runner import _fmt_s
+from ..campaign.runner import format_duration as _fmt_s
 from ..config import RunConfig, dataclass_from_record, dataclass_record
 from ..outputs import plain, sidecar_path, write_frame, write_sidecar
 

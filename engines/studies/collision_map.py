@@ -1,7 +1,8 @@
 """Collision map of one aggregate pair (the paper's section 2.3 grid): tasks, rows, metadata, runs.
 
-Pure at import (no ``yade``; the worker imports it on its first encounter), so
-post-processing imports :data:`COLUMNS` and :data:`OUTCOMES` from here.
+Pure at import (no ``yade``; the worker imports it on its first encounter).  The CSV format
+(:data:`COLUMNS`, :data:`OUTCOMES`, the node positions, the aggregate digest) is
+``engines.studies.map_format``, which post-processing reads.
 
 Grid: aggregate i's centre of mass at the origin; j's starts at the cell
 centres of the square [0, R_out,i + R_out,j]^2 (x > 0, y > 0), i.e.
@@ -35,7 +36,6 @@ Exit status of :func:`run_maps` (:attr:`MapsResult.exit_status`): 0 all encounte
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import os
 import re
@@ -44,35 +44,24 @@ import sys
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
-import numpy as np
-
 from .. import __version__
 from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
 from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, run_campaign, task_rng
 from ..errors import InputError
 from ..config import RunConfig
-from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
 from ..encounter import check_starts
 from ..resources import require_memory
 from ..blas import openblas_core
 from ..jit import resolve_backend
 from ..outputs import write_csv_rows, write_sidecar
+from .map_format import COLUMNS, FORMAT, OUTCOMES, aggregate_digest, node_position
 
 __all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
            "PreparedPair", "prepare_pair", "read_table", "default_pair_id", "trajectory_name",
            "write_trajectory", "run_prepared", "run_maps", "MapsResult"]
 
-#: the columns of a collision-map CSV, in order
-COLUMNS = ("pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "rep",
-           "qi_x", "qi_y", "qi_z", "qi_w", "qj_x", "qj_y", "qj_z", "qj_w",
-           "outcome", "steps", "strain", "t_end_s", "wall_s", "min_gap_m", "max_y_dev",
-           "r_out_i_m", "r_out_j_m", "end")
-#: outcomes a row can have: an encounter's, or "error" (the encounter failed to run)
-OUTCOMES = ENCOUNTER_OUTCOMES + ("error",)
-
-FORMAT = 1
 
 
 # ---------------------------------------------------------------------------
@@ -127,7 +116,7 @@ def encounter_grid(grid_n: int, reps: int, seed: int, extra_y0: Sequence[float] 
         for iy in range(n):
             for rep in range(int(reps)):
                 qi, qj = quats(task_rng(seed, 0, ix, iy, rep))
-                tasks.append(EncounterTask("grid", ix, iy, rep, (ix + 0.5) / n, (iy + 0.5) / n, qi, qj))
+                tasks.append(EncounterTask("grid", ix, iy, rep, node_position(ix, n), node_position(iy, n), qi, qj))
     for k, y0 in enumerate(extra_y0):
         y0 = float(y0)
         if not (math.isfinite(y0) and y0 > 0):
@@ -283,12 +272,6 @@ class PreparedPair:
     reps: int
 
 
-def _agg_digest(agg: Aggregate) -> str:
-    h = hashlib.sha256(np.ascontiguousarray(agg.centres, dtype="<f8").tobytes())
-    h.update(repr(float(agg.radius)).encode())
-    return h.hexdigest()
-
-
 def prepare_pair(spec: MapSpec) -> PreparedPair:
     """Validate a map (InputError before any work) and build its tasks, metadata and task function."""
     pair_id = spec.name
@@ -339,8 +322,8 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
     # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
     meta = {"script": "collision_map.py", "format": FORMAT, "version": __version__,
             "pair_id": pair_id, "i": spec.i, "j": spec.j,
-            "agg_i": {"n": agg_i.n, "sha256": _agg_digest(agg_i)},
-            "agg_j": {"n": agg_j.n, "sha256": _agg_digest(agg_j)},
+            "agg_i": {"n": agg_i.n, "sha256": aggregate_digest(agg_i)},
+            "agg_j": {"n": agg_j.n, "sha256": aggregate_digest(agg_j)},
             "grid_n": int(spec.grid_n), "upstream": float(spec.upstream), "seed": int(spec.seed),
             "contact_gap_m": float(stop.contact_gap), "miss_factor": float(stop.miss_factor),
             "recede_factor": None if stop.recede_factor is None else float(stop.recede_factor),

@@ -25,7 +25,7 @@ Pure and deterministic (no ``yade``, no randomness): the same library summary an
   ``j_sizes`` spanning SA (for each of ``linspace(min SA, max SA, n_j)`` the unused candidate of
   nearest SA; ties: smaller n, then smaller id), the centrals themselves excluded.
 * **Estimator per pair** (:func:`choose_estimator`): the grid of ``grid_n`` x ``grid_n`` nodes x
-  ``reps`` orientations, or the adaptive estimator (``postproc.estimator``), whichever needs
+  ``reps`` orientations, or the adaptive estimator (``engines.studies.estimator``), whichever needs
   fewer encounters for the grid's interval width, by the measured encounter ratios of
   ``docs/paper_results.md`` (:data:`ADAPTIVE_RATIO`) and the adaptive design's pilot minimum.
   Two monomers: about 0.28 of the grid's encounters (so the adaptive estimator at 20 x 20, the
@@ -50,7 +50,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 import pandas as pd
 
-from postproc.estimator import EstimatorParams
+from .estimator import EstimatorParams
 
 from .. import __version__
 from ..errors import InputError
