@@ -7,7 +7,8 @@
 #        Resumable: a killed run resumes from $(OUT)/aggregates/events.journal (same command).
 #   make aggregates AGG_LIBRARY=data/aggregates_large AGG_REGEN=$(OUT)/aggregates_large
 #        the same for the supplementary library (sizes 20 and 27-50; data/aggregates_large/README.md)
-#   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only
+#   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only (no generation):
+#        prints "... identical" or "... differs: ..." (and fails)
 #   make aggregates-new [AGG_OUT=$(OUT)/aggregates-new] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=150]
 #                       [AGG_REALISATION=dem|instant] [JOBS=K] [ARGS="--volume-fraction 1e-4 --restart ..."]
 #        a new library -> AGG_OUT/agg_n<N>_id<id>.csv (one aggregate each), summary.csv (+ .json sidecar),
@@ -32,8 +33,7 @@ aggregates: setup
 	  --compare $(AGG_LIBRARY) $(ARGS)
 
 aggregates-check:
-	$(AGG_ENV) $(PY) -c "import sys; from engines.studies.aggregate_library import compare_libraries as c; \
-	d = c('$(AGG_REGEN)', '$(AGG_LIBRARY)'); print('identical' if not d else 'differs: ' + '; '.join(d)); sys.exit(bool(d))"
+	$(AGG_CMD) --out $(AGG_REGEN) --compare $(AGG_LIBRARY) --compare-only
 
 aggregates-new: setup
 	@mkdir -p $(AGG_OUT)

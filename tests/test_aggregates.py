@@ -53,7 +53,7 @@ def test_load_any_column_order_extra_columns_comments(tmp_path):
 
 
 def test_load_spreadsheet_csv_with_byte_order_mark(tmp_path):
-    """Issue 11 item 11: a CSV saved by a spreadsheet starts with a UTF-8 BOM (and has CRLF line ends)."""
+    """A CSV saved by a spreadsheet starts with a UTF-8 BOM (and has CRLF line ends)."""
     p = tmp_path / "excel.csv"
     p.write_bytes("x,y,z,radius\r\n-5e-7,0,0,5e-7\r\n5e-7,0,0,5e-7\r\n".encode("utf-8-sig"))
     agg = load_aggregate(p)

@@ -170,6 +170,28 @@ def test_cli_instant_library(tmp_path):
         assert os.path.exists(os.path.join(out, "figures", f + ".json"))
     with open(os.path.join(out, "figures", "rg_vs_n.png.json")) as fh:
         assert 1.0 < json.load(fh)["fractal_fit"]["fractal_dimension"] < 3.0
+    from engines.outputs import file_sha256                  # the sidecar's lifecycle, as a campaign's
+    assert side["status"] == "complete" and side["n_rows"] == len(df)
+    assert side["csv_sha256"] == file_sha256(os.path.join(out, "summary.csv"))
+    assert "blas_core" in side and side["hydro_backend_resolved"] is None     # instant: no hydrodynamics
+
+
+def test_cli_compare_only(tmp_path):
+    """--compare-only (make aggregates-check) compares two libraries without generating."""
+    args = ["--realisation", "instant", "--n-particles", "30", "--max-size", "5", "--figures", "false", "--quiet"]
+    a, b, c = (str(tmp_path / k) for k in "abc")
+    run_cli("--out", a, "--seed", "1", *args)
+    run_cli("--out", b, "--seed", "1", *args)
+    run_cli("--out", c, "--seed", "2", *args)
+    before = sorted(os.listdir(a))
+    r = run_cli("--out", a, "--compare", b, "--compare-only")
+    assert r.stdout.strip() == f"{a} vs {b}: identical" and sorted(os.listdir(a)) == before
+    r = subprocess.run([PY, SCRIPT, "--out", a, "--compare", c, "--compare-only"], env=ENV, capture_output=True,
+                       text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 1 and r.stdout.startswith(f"{a} vs {c}: differs: ") and "summary.csv differs" in r.stdout
+    r = subprocess.run([PY, SCRIPT, "--out", a, "--compare-only"], env=ENV, capture_output=True, text=True,
+                       timeout=120, cwd=ROOT)
+    assert r.returncode == 2 and "--compare-only needs --compare DIR" in r.stderr
 
 
 def test_cli_instant_reproducible(tmp_path):
@@ -216,7 +238,7 @@ def test_dem_monomer_monomer_doublet(dem):
     t = time.perf_counter()
     out = realise(m, m, rng)
     wall = time.perf_counter() - t
-    print(f"DEM monomer + monomer: {wall:.2f} s")
+    print(f"DEM monomer + monomer: {wall:.2f} s")      # printed only: speed is make bench's, not a test's
     assert isinstance(out, Aggregate) and out.n == 2
     rec = realise.records[-1]
     assert rec["dem_outcome"] == "aggregated"
@@ -224,7 +246,6 @@ def test_dem_monomer_monomer_doublet(dem):
     d = np.linalg.norm(out.centres[0] - out.centres[1])
     assert abs(d - 2 * cfg.radius) <= 1e-9 * 2 * cfg.radius and d >= 2 * cfg.radius * (1 - 1e-15)
     assert np.allclose(out.centre_of_mass, 0, atol=1e-20)
-    assert wall < 30
 
 
 def test_dem_monomer_doublet_keeps_contact_geometry(dem):
@@ -239,7 +260,7 @@ def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     t = time.perf_counter()
     out = realise(m, d, rng)
     wall = time.perf_counter() - t
-    print(f"DEM monomer + doublet: {wall:.2f} s")
+    print(f"DEM monomer + doublet: {wall:.2f} s")      # printed only: speed is make bench's, not a test's
     assert out is not None and out.n == 3
     P = np.asarray(out.centres)
     assert np.isclose(np.linalg.norm(P[1] - P[2]), 2 * a, rtol=1e-9)   # the doublet stays rigid
@@ -258,7 +279,6 @@ def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     Q = Q - Q.mean(axis=0)
     assert np.max(np.abs(Q - P)) < 5e-9                       # differs only by the closed nm gap
     assert np.max(np.abs(Q - P)) > 0
-    assert wall < 60
 
 
 def test_dem_miss_returns_none(dem):

@@ -1,4 +1,4 @@
-"""The aggregate library's generation machinery (issue 12 sec 1): journal, resume after a kill,
+"""The aggregate library's generation machinery (the paper's sec 2.2): journal, resume after a kill,
 refusal of other parameters, speculative parallel realisation, progress, the parameter record.
 
 Fakes without physics (tests/fakes.FlakySticking: misses drawn from the event's stream) and the
@@ -155,12 +155,15 @@ def test_killed_generation_resumes_to_the_same_library(tmp_path, reference, sig,
     assert rc == {signal.SIGKILL: -9, signal.SIGTERM: 143, signal.SIGINT: 130}[sig], p.stderr.read()
     killed_at = journal_lines(out) - 1
     assert 14 <= killed_at and not os.path.exists(os.path.join(out, "summary.csv"))
+    with open(os.path.join(out, "summary.csv.json")) as fh:   # the sidecar says it is not finished
+        assert json.load(fh)["status"] == "running"
     p = generate(out, jobs, sleep=0.05)              # the same command: resumes
     assert p.wait(timeout=120) == 0, p.stderr.read()
     assert library_files(out) == library_files(reference)
     assert compare_libraries(out, reference) == []
     with open(os.path.join(out, "summary.csv.json")) as fh:
-        assert json.load(fh)["statistics"]["n_events"] > killed_at
+        side = json.load(fh)
+    assert side["statistics"]["n_events"] > killed_at and side["status"] == "complete"
 
 
 def test_other_parameters_refused_naming_the_parameter(tmp_path):

@@ -1,4 +1,4 @@
-"""VTK output for ParaView (issue 12 section 8): YADE's VTKRecorder frames and a .pvd time index of
+"""VTK output for ParaView: YADE's VTKRecorder frames and a .pvd time index of
 encounter and shear runs; the files exist, parse, and hold one point per sphere."""
 import os
 import xml.etree.ElementTree as ET

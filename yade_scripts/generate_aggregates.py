@@ -2,7 +2,6 @@
 
     /usr/bin/python3 yade_scripts/generate_aggregates.py --out out/aggregates --seed 0 --max-size 20
     yade -n -x yade_scripts/generate_aggregates.py --out lib --realisation instant --max-size 100 --n-particles 1000
-
 (plain python needs PYTHONPATH=<repo>:/usr/lib/x86_64-linux-gnu/yade-double/py and OMP_NUM_THREADS=1.)
 
 --n-particles N0 monomers at --volume-fraction (paper: 1e-4) aggregate at the rates of eq 10
@@ -20,7 +19,8 @@ only the realisations in flight are lost); other parameters are refused with the
 differing one named (--restart moves the old journal aside).
 --from-record DIR/summary.csv.json takes every parameter of the library from that sidecar
 (none from today's defaults: make aggregates); --compare DIR then says "identical" or
-"differs: ..." (exit 1).
+"differs: ..." (exit 1); --compare-only compares --out with --compare without generating
+(make aggregates-check).
 Inputs and the output folder are checked before the run; every file is written atomically.
 Exit status: 0 done (a warning names sizes that could not be formed), 1 differs (--compare),
 2 bad input (one line on stderr), 130 interrupted, 143 / 129 terminated (SIGTERM / SIGHUP).
@@ -40,10 +40,9 @@ from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, str2bool,
                          yade_argv)
-from engines.studies.aggregate_library import LibrarySpec, generate_library  # noqa: E402
+from engines.studies.aggregate_library import LibrarySpec  # noqa: E402
 
-#: the Monte Carlo parameters set on the command line (radius and shear rate come from the run options)
-_MC_OPTIONS = ("n_particles", "volume_fraction", "max_size", "max_consecutive_misses")
+_MC_OPTIONS = ("n_particles", "volume_fraction", "max_size", "max_consecutive_misses")   # radius, rate: run options
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "refused; only --out, --jobs, --restart, progress and output options apply)")
     g.add_argument("--compare", metavar="DIR", default=None,
                    help="after generating, compare with the library in DIR: prints identical / differs: ...")
+    g.add_argument("--compare-only", action="store_true",
+                   help="do not generate: compare the library in --out with --compare's")
     add_dataclass_options(p, MonteCarloParams, only=_MC_OPTIONS, group=g, defaults={"n_particles": 200})
     d = p.add_argument_group("DEM encounter (--realisation dem)")
     add_stop_options(p, group=d)
@@ -69,92 +70,46 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: options that run a library without changing it (allowed with --from-record)
-_RUN_ONLY = ("out", "jobs", "restart", "progress_interval_s", "quiet", "from_record", "compare", "figures", "n_draw")
+_RUN = ("out", "jobs", "restart", "quiet", "progress_interval_s")
+_RUN_ONLY = _RUN + ("from_record", "compare", "compare_only", "figures", "n_draw")
 
 
-def _spec_from_record(parser, argv, args):
-    """The LibrarySpec of --from-record; refuses options that would change the recorded library."""
-    import json
-
-    from engines.studies.aggregate_library import spec_from_record
-    def name(dest):
-        return dest.split("__")[-1]
-
-    changed = sorted(k for k, v in vars(args).items()
-                     if name(k) not in _RUN_ONLY and not k.startswith("__fields__") and v != parser.get_default(k))
-    if changed:
-        raise InputError(f"--from-record takes every library parameter from the record; do not also set "
-                         f"--{'-'.join(p for p in changed[0].split('__') if p).replace('_', '-')}")
-    run = {k: getattr(args, "__" + k) for k in ("out", "jobs", "restart", "quiet", "progress_interval_s")}
-    try:
-        with open(args.from_record) as fh:
-            record = json.load(fh)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"--from-record {args.from_record}: cannot read it ({exc})") from None
-    with input_errors(f"--from-record {args.from_record}: "):
-        spec, missing = spec_from_record(record, argv=tuple(argv), **run)
-    if missing:
-        print(f"generate_aggregates.py: warning: not in the record (today's defaults used): {', '.join(missing)}",
-              file=sys.stderr)
-    return spec
-
-
-def _main(argv) -> int:
-    from engines.campaign import CampaignError, Terminated, terminate_as_interrupt
-    from engines.outputs import check_writable
-
-    parser = build_parser()
-    argv = yade_argv(argv)
-    args = parser.parse_args(argv)
-    if args.from_record is not None:
-        spec = _spec_from_record(parser, argv, args)
-        cfg, upstream, stop = spec.config, spec.dem.upstream, spec.dem.stop
-    else:
+def _spec(parser, argv, args) -> LibrarySpec:
+    """The LibrarySpec of the options, or of --from-record (refusing options that would change it)."""
+    from engines.studies.library_run import spec_from_record_file
+    if args.from_record is None:
         with input_errors():
             cfg = config_from_args(args)
             upstream, stop = stop_from_args(args)
-            spec = dataclass_from_args(
+            return dataclass_from_args(
                 LibrarySpec, args, config=cfg, argv=tuple(argv),
                 monte_carlo=dataclass_from_args(MonteCarloParams, args, radius=cfg.radius, shear_rate=cfg.shear_rate),
                 dem=dataclass_from_args(DemRealisationOptions, args, upstream=upstream, stop=stop))
-    if args.compare is not None and not os.path.isfile(os.path.join(args.compare, "summary.csv.json")):
-        raise InputError(f"--compare {args.compare}: no library there (summary.csv.json missing)")
+    changed = sorted(k for k, v in vars(args).items() if k.split("__")[-1] not in _RUN_ONLY
+                     and not k.startswith("__fields__") and v != parser.get_default(k))
+    if changed:
+        raise InputError(f"--from-record takes every library parameter from the record; do not also set "
+                         f"--{'-'.join(p for p in changed[0].split('__') if p).replace('_', '-')}")
+    return spec_from_record_file(args.from_record, argv=tuple(argv), **{k: getattr(args, "__" + k) for k in _RUN})
+
+
+def _main(argv) -> int:
+    from engines.campaign import terminate_as_interrupt
+    from engines.studies.library_run import report_comparison, run_library
+
+    parser, argv = build_parser(), yade_argv(argv)
+    args = parser.parse_args(argv)
+    if args.compare_only:                   # make aggregates-check
+        return report_comparison(getattr(args, "__out"), args.compare)
+    spec = _spec(parser, argv, args)
     if args.n_draw < 0:
         raise InputError(f"--n-draw must be >= 0, got {args.n_draw}")
-    if spec.realisation == "dem":
-        from engines.encounter import any_shape_upstream
-        from engines.resources import require_memory
-        need = any_shape_upstream(cfg.radius, stop.contact_gap)
-        if upstream < need:     # the aggregates' shapes are not known before they grow
-            raise InputError(f"--upstream {upstream:g} cannot separate aggregates of every shape at the start "
-                             f"of their encounters; a library needs --upstream >= {need:g}")
-        largest = 2 * spec.monte_carlo.max_size - 2      # both partners below max_size
-        require_memory(largest, cfg.hydro.level, f"the largest DEM encounter (--max-size {spec.monte_carlo.max_size})",
-                       cfg.hydro.lubrication_cutoff)
-    check_writable(spec.out, "--out", folder=True)
 
     def figures(fig_dir, rows, aggs, radius, meta):
         from postproc.library import write_figures   # matplotlib only when figures are wanted
         return write_figures(fig_dir, rows, aggs, radius, meta, args.n_draw)
-    try:
-        with terminate_as_interrupt():
-            generate_library(spec, figures=figures if args.figures else None)
-    except CampaignError as exc:
-        raise InputError(str(exc)) from None
-    except Terminated as exc:
-        print(f"generate_aggregates.py: terminated ({exc}); finished events are in {spec.out}/events.journal: "
-              "run the same command again to resume", file=sys.stderr)
-        return 128 + exc.signum
-    except KeyboardInterrupt:
-        print(f"generate_aggregates.py: interrupted; finished events are in {spec.out}/events.journal: "
-              "run the same command again to resume", file=sys.stderr)
-        return 130
-    if args.compare is not None:
-        from engines.studies.aggregate_library import compare_libraries
-        diffs = compare_libraries(spec.out, args.compare)
-        print(f"{spec.out} vs {args.compare}: " + ("identical" if not diffs else "differs: " + "; ".join(diffs)))
-        return 1 if diffs else 0
-    return 0
+    with terminate_as_interrupt():
+        return run_library(spec, figures=figures if args.figures else None, compare=args.compare)
 
 
 def main(argv=None) -> int:

@@ -38,7 +38,12 @@ any ``jobs`` and across interruptions:
   event k from ``task_rng(seed, 1, k)`` (engines.aggregates.growth), so each realisation is a
   pure function of (seed, k, the two aggregates).
 * **Journal** (DIR/events.journal, the campaign journal of engines.campaign.journal): every
-  finished realisation (merged centres, DEM record) is appended, flushed and fsync'ed.  A
+  finished realisation (merged centres, DEM record) is appended, flushed and fsync'ed.  The
+  library drives :class:`~engines.campaign.Journal` itself, not ``run_campaign``: its tasks are
+  not known in advance (event k+1 is sampled from the state after event k, and a merge discards
+  the events realised speculatively after it), so there is no task list to hand to a runner,
+  and its outputs are not one row per task; the journal is the resume record of a sequential
+  process.  A
   killed run (Ctrl-C, SIGTERM, SIGKILL) loses only the realisations in flight; the same
   command resumes: the Monte Carlo is replayed from the start with the journalled
   realisations (exact floats) and goes on where it stopped.  A journal written with other
@@ -50,10 +55,17 @@ any ``jobs`` and across interruptions:
   history is the serial one.
 * **Progress**: one line per event (or per ``progress_interval_s``): events, merges, largest
   size, sizes still missing, elapsed, ETA (from the fraction of the size range formed).
+* **Sidecar lifecycle**: DIR/summary.csv.json says ``status`` "running" once the journal is
+  accepted and "complete" with ``n_rows`` and ``csv_sha256`` (of summary.csv) at the end, as a
+  campaign's sidecar does; it records the BLAS kernels (``blas_core``) and, with the DEM
+  realisation, the hydrodynamic kernels' backend as resolved (``hydro_backend_resolved``): a
+  library regenerates bit for bit only with the same BLAS kernels.
 * **Record**: the sidecar's ``parameters`` (:func:`library_parameters`: seed, Monte Carlo,
   fill rule, DEM options, the complete RunConfig, all fields exact) rebuilds the spec
   (:func:`spec_from_record`), so a library is regenerated with what it recorded, whatever the
   defaults are now; :func:`compare_libraries` says whether two libraries are identical.
+
+The command line's run (input checks, signals, the comparison's report): engines.studies.library_run.
 """
 from __future__ import annotations
 
@@ -70,14 +82,15 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..blas import openblas_core
 from ..aggregates import Aggregate, save_aggregate
 from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResult, grow_aggregates
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
-from ..campaign import ExecutorPool, Journal
-from ..campaign.runner import format_duration as _fmt_s
+from ..campaign import ExecutorPool, Journal, format_duration
 from ..config import RunConfig, dataclass_from_record, dataclass_record
-from ..outputs import plain, sidecar_path, write_frame, write_sidecar
+from ..jit import resolve_backend
+from ..outputs import file_sha256, plain, sidecar_path, write_frame, write_sidecar
 
 __all__ = ["SUMMARY_COLUMNS", "REALISATIONS", "LibrarySpec", "LibraryResult", "LibraryRealise", "library_rows",
            "library_parameters", "spec_from_record", "generate_library", "compare_libraries", "JOURNAL_NAME",
@@ -290,7 +303,7 @@ class _Progress:
         ms = (",".join(map(str, miss)) if len(miss) <= 8 else f"{len(miss)} sizes") if miss else "none"
         print(f"[library] event {info['index'] + 1} (round {info['round']}): {info['size_i']} + {info['size_j']} -> "
               f"{what}; {info['events']} events, {info['merges']} merges, largest {info['largest']}, missing {ms}, "
-              f"elapsed {_fmt_s(el)}, ETA ~{_fmt_s(eta)}", file=sys.stderr, flush=True)
+              f"elapsed {format_duration(el)}, ETA ~{format_duration(eta)}", file=sys.stderr, flush=True)
 
 
 def _dem_statistics(records: list) -> tuple:
@@ -350,8 +363,11 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
         params["realise"] = repr(realise)
     else:
         realise = LibraryRealise(spec.realisation, spec.config, spec.dem)
+    summary_csv = os.path.join(spec.out, "summary.csv")
     journal = Journal(os.path.join(spec.out, JOURNAL_NAME), params, restart=spec.restart)
     try:
+        write_sidecar(summary_csv, {"script": "generate_aggregates.py", "version": __version__, "status": "running",
+                                    "parameters": params, "journal": JOURNAL_NAME})
         growth = _grow(spec, realise, journal)
     finally:
         journal.close()
@@ -364,7 +380,6 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
     for name, agg, _ in lib:
         save_aggregate(os.path.join(spec.out, name), agg)
     rows = [r for _, _, r in lib]
-    summary_csv = os.path.join(spec.out, "summary.csv")
     summary = pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
     write_frame(summary_csv, summary)
     ev = growth.events
@@ -407,7 +422,9 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
             "library": {"n_files": len(rows), "sizes": sizes,
                         "aggregates_per_size": {str(int(k)): int(v) for k, v in by_n.items()},
                         "selection": "every aggregate formed (merge products, as formed)"},
-            "journal": JOURNAL_NAME, "timing": timing}
+            "journal": JOURNAL_NAME, "timing": timing, "status": "complete", "n_rows": len(rows),
+            "csv_sha256": file_sha256(summary_csv), "blas_core": openblas_core(),
+            "hydro_backend_resolved": resolve_backend(spec.config.hydro.backend) if spec.realisation == "dem" else None}
     figs = []
     if figures is not None and rows:
         figs = figures(os.path.join(spec.out, "figures"), rows, [agg for _, agg, _ in lib], a,
@@ -474,3 +491,4 @@ def compare_libraries(a: str, b: str) -> list:
         from ..campaign.journal import first_difference
         diffs.append(f"parameters differ ({first_difference(pa, pb)})")
     return diffs
+
