@@ -50,6 +50,16 @@ def library_bytes(folder):
     return out
 
 
+def instant_libraries(tmp_path, n0: int, max_size: int, seeds) -> list:
+    """Instant libraries of N0 monomers up to max_size, one per seed, in tmp_path/a, b, ...: their folders."""
+    args = ["--realisation", "instant", "--n-particles", str(n0), "--max-size", str(max_size), "--figures", "false",
+            "--quiet"]
+    outs = [str(tmp_path / chr(ord("a") + k)) for k in range(len(seeds))]
+    for out, seed in zip(outs, seeds):
+        run_cli("--out", out, "--seed", str(seed), *args)
+    return outs
+
+
 def min_pair_distance(P):
     D = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=-1)
     np.fill_diagonal(D, np.inf)
@@ -178,11 +188,7 @@ def test_cli_instant_library(tmp_path):
 
 def test_cli_compare_only(tmp_path):
     """--compare-only (make aggregates-check) compares two libraries without generating."""
-    args = ["--realisation", "instant", "--n-particles", "30", "--max-size", "5", "--figures", "false", "--quiet"]
-    a, b, c = (str(tmp_path / k) for k in "abc")
-    run_cli("--out", a, "--seed", "1", *args)
-    run_cli("--out", b, "--seed", "1", *args)
-    run_cli("--out", c, "--seed", "2", *args)
+    a, b, c = instant_libraries(tmp_path, 30, 5, seeds=(1, 1, 2))
     before = sorted(os.listdir(a))
     r = run_cli("--out", a, "--compare", b, "--compare-only")
     assert r.stdout.strip() == f"{a} vs {b}: identical" and sorted(os.listdir(a)) == before
@@ -195,11 +201,7 @@ def test_cli_compare_only(tmp_path):
 
 
 def test_cli_instant_reproducible(tmp_path):
-    args = ["--realisation", "instant", "--n-particles", "60", "--max-size", "10", "--figures", "false", "--quiet"]
-    a, b, c = (str(tmp_path / k) for k in "abc")
-    run_cli("--out", a, "--seed", "5", *args)
-    run_cli("--out", b, "--seed", "5", *args)
-    run_cli("--out", c, "--seed", "6", *args)
+    a, b, c = instant_libraries(tmp_path, 60, 10, seeds=(5, 5, 6))
     la, lb, lc = library_bytes(a), library_bytes(b), library_bytes(c)
     assert la == lb
     assert la["summary.csv"] != lc["summary.csv"]
