@@ -18,7 +18,7 @@ from .flows import FLOWS, LinearFlow, SimpleShear, named_flow
 from .hydrodynamics import HydroModel
 from .outputs import plain
 
-__all__ = ["RunConfig", "dataclass_record", "dataclass_from_record"]
+__all__ = ["RunConfig", "dataclass_record", "dataclass_from_record", "model_record"]
 
 
 @dataclass(frozen=True)
@@ -68,16 +68,27 @@ class RunConfig:
                              f"not in flow {self.flow_name!r}")
 
     def to_dict(self) -> dict:
-        """Every parameter and model choice, JSON-ready (vdW cutoff in m or None)."""
+        """Every parameter and model choice, JSON-ready (vdW cutoff in m or None): the
+        :func:`dataclass_record` of each part, non-finite floats as None, the flow by its description."""
+        rec = dataclass_record(self)
         return {
             "version": __version__,
-            "shear_rate": self.shear_rate,
-            "density": self.density,
+            "shear_rate": rec["shear_rate"],
+            "density": rec["density"],
             "flow": FLOWS[self.flow_name].description,
-            "colloids": plain(dataclasses.asdict(self.colloids)),
-            "hydro": plain(dataclasses.asdict(self.hydro)),
-            "control": plain(dataclasses.asdict(self.control)),
+            "colloids": plain(rec["colloids"]),
+            "hydro": plain(rec["hydro"]),
+            "control": plain(rec["control"]),
         }
+
+
+def model_record(config: dict, mode: str) -> dict:
+    """The sidecars' short "model" block, read from a :meth:`RunConfig.to_dict` record: SD level,
+    lubrication, vdW cutoff and retardation, step scheme, and ``mode`` (what a run simulates)."""
+    col, hyd, ctl = config["colloids"], config["hydro"], config["control"]
+    return {"sd_level": hyd.get("level"), "lubrication": hyd.get("lubrication"),
+            "vdw_cutoff_m": col.get("vdw_cutoff"), "retardation": col.get("retardation"),
+            "mode": mode, "step_scheme": ctl.get("scheme")}
 
 
 def dataclass_record(obj) -> dict:

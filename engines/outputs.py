@@ -37,7 +37,7 @@ import numpy as np
 from .errors import InputError
 
 __all__ = ["json_default", "plain", "write_sidecar", "write_csv_rows", "write_frame", "atomic_write_text",
-           "sidecar_path", "check_writable"]
+           "sidecar_path", "check_writable", "csv_cell", "file_sha256"]
 
 
 def json_default(o):
@@ -95,7 +95,8 @@ def write_sidecar(path: str, payload: dict) -> str:
     return side
 
 
-def _cell(v) -> str:
+def csv_cell(v) -> str:
+    """One CSV cell as :func:`write_csv_rows` writes it: None empty, floats as repr, ints and bools as str."""
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
@@ -113,7 +114,7 @@ def write_csv_rows(path: str, columns: Sequence[str], rows: Iterable[dict]) -> N
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(list(columns))
     for r in rows:
-        w.writerow([_cell(r.get(c)) for c in columns])
+        w.writerow([csv_cell(r.get(c)) for c in columns])
     atomic_write_text(path, buf.getvalue())
 
 

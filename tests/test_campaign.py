@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from engines.campaign import (CampaignError, CampaignOptions, Journal, Progress, journal_path, read_journal,
-                              run_campaign, task_rng)
+                              run_tasks, task_rng)
 from engines.outputs import write_sidecar
 from engines.studies import collision_map as cm
 from engines.studies.collision_map import encounter_grid
@@ -38,7 +38,7 @@ FAKE_SCRIPT = textwrap.dedent("""
         kw = json.loads(sys.argv[6]) if len(sys.argv) > 6 else {}
         for k in ("fail_keys", "crash_keys"):
             kw[k] = tuple(kw.get(k, ()))
-        r = run_campaign(fake_tasks(n, reps), FakeJob(seed=1, **kw), out, FAKE_COLUMNS, {"what": "fake", "seed": 1},
+        r = run_tasks(fake_tasks(n, reps), FakeJob(seed=1, **kw), out, FAKE_COLUMNS, {"what": "fake", "seed": 1},
                          fake_error_row, CampaignOptions(executor=ex, jobs=jobs, quiet=True))
         print("RESULT", r.total, r.skipped, r.ran, r.errors, r.complete)
 """)
@@ -126,11 +126,11 @@ def test_resume_after_sigkill_of_local_pool(tmp_path, fake_script):
 def test_torn_last_line_is_dropped(tmp_path):
     out = tmp_path / "t.csv"
     tasks = fake_tasks(3, 1)
-    run_campaign(tasks[:4], FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    run_tasks(tasks[:4], FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
     jp = journal_path(out)
     with open(jp, "ab") as fh:
         fh.write(b'{"key": "g0002.0002.000", "digest": "ab", "status": "o')     # killed mid-write
-    r = run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    r = run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
     assert (r.skipped, r.ran, r.complete) == (4, 5, True)
     for ln in open(jp):
         json.loads(ln)                                                       # every line whole again
@@ -140,11 +140,11 @@ def test_torn_last_line_is_dropped(tmp_path):
 def test_foreign_parameters_refused_then_restart(tmp_path):
     out = tmp_path / "f.csv"
     tasks = fake_tasks(2, 1)
-    run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
     with pytest.raises(CampaignError, match="different parameters"):
-        run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
+        run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
                      fake_error_row, opts(executor="serial"))
-    r = run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
+    r = run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
                      fake_error_row, opts(executor="serial", restart=True))
     assert r.ran == 4 and os.path.exists(journal_path(out) + ".old")
 
@@ -166,17 +166,17 @@ def test_restart_moves_the_old_csv_aside_with_the_journal(tmp_path):
     no old CSV beside its new journal; the old CSV and its sidecar are kept as .old."""
     out = tmp_path / "r.csv"
     tasks = fake_tasks(2, 1)
-    run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
     write_sidecar(str(out), {"status": "complete", "gamma": 10})
     old_csv = out.read_text()
     with pytest.raises(KeyboardInterrupt):
-        run_campaign(tasks, _InterruptAt("g0001.0000.000"), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
+        run_tasks(tasks, _InterruptAt("g0001.0000.000"), out, FAKE_COLUMNS, {"what": "fake", "seed": 2},
                      fake_error_row, opts(executor="serial", restart=True))
     assert not out.exists()
     assert (tmp_path / "r.csv.old").read_text() == old_csv
     assert json.load(open(tmp_path / "r.csv.old.json"))["gamma"] == 10
     assert os.path.exists(journal_path(out) + ".old")
-    r = run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2}, fake_error_row,
+    r = run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, {"what": "fake", "seed": 2}, fake_error_row,
                      opts(executor="serial"))
     assert r.complete and r.skipped == 2 and r.csv_sha256 == hashlib.sha256(out.read_bytes()).hexdigest()
 
@@ -186,9 +186,9 @@ def test_redo_reruns_journalled_tasks_missing_an_output(tmp_path):
     those tasks run again, with the same rows; tasks with the output are not rerun."""
     out, count = tmp_path / "o.csv", tmp_path / "count.txt"
     tasks = fake_tasks(2, 1)
-    run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
+    run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row, opts(executor="serial"))
     before = read_csv(out)
-    r = run_campaign(tasks, FakeJob(seed=1, count_file=str(count)), out, FAKE_COLUMNS, META, fake_error_row,
+    r = run_tasks(tasks, FakeJob(seed=1, count_file=str(count)), out, FAKE_COLUMNS, META, fake_error_row,
                      opts(executor="serial"), redo=lambda t: t.ix == 1)
     assert (r.skipped, r.ran) == (2, 2) and sorted(lines(count)) == ["g0001.0000.000", "g0001.0001.000"]
     assert read_csv(out) == before
@@ -212,8 +212,8 @@ def test_changed_task_reruns_same_key_with_new_content(tmp_path):
     g2 = encounter_grid(2, 1, seed=3)
     g3 = encounter_grid(3, 1, seed=3)                # same keys (0,0,0).., other x0, y0
     enc_row = lambda t: {"key": t.key}                              # noqa: E731
-    run_campaign(g2, _KeyRow(), out, ("key",), META, lambda t, m: enc_row(t), opts(executor="serial"))
-    r = run_campaign(g3, _KeyRow(), out, ("key",), META, lambda t, m: enc_row(t), opts(executor="serial"))
+    run_tasks(g2, _KeyRow(), out, ("key",), META, lambda t, m: enc_row(t), opts(executor="serial"))
+    r = run_tasks(g3, _KeyRow(), out, ("key",), META, lambda t, m: enc_row(t), opts(executor="serial"))
     assert r.skipped == 0 and r.ran == 9
     del fn
 
@@ -230,14 +230,14 @@ def test_same_seed_same_csv_whatever_the_job_count(tmp_path):
     ref = None
     for ex, jobs in (("serial", 1), ("local", 2), ("local", 3)):
         out = tmp_path / f"d_{ex}{jobs}.csv"
-        r = run_campaign(tasks[::-1], FakeJob(seed=7, sleep_s=0.002), out, FAKE_COLUMNS, META, fake_error_row,
+        r = run_tasks(tasks[::-1], FakeJob(seed=7, sleep_s=0.002), out, FAKE_COLUMNS, META, fake_error_row,
                          opts(executor=ex, jobs=jobs))
         assert r.complete
         rows = read_csv(out)
         assert [x["key"] for x in rows] == sorted(t.key for t in tasks)
         ref = ref or rows
         assert rows == ref
-    other = run_campaign(tasks, FakeJob(seed=8), tmp_path / "o.csv", FAKE_COLUMNS, META, fake_error_row,
+    other = run_tasks(tasks, FakeJob(seed=8), tmp_path / "o.csv", FAKE_COLUMNS, META, fake_error_row,
                          opts(executor="serial"))
     assert read_csv(other.out_csv) != ref
 
@@ -265,7 +265,7 @@ def test_failing_and_crashing_tasks_are_recorded(tmp_path):
     out = tmp_path / "e.csv"
     tasks = fake_tasks(4, 1)
     job = FakeJob(seed=1, fail_keys=("g0001.0002.000",), crash_keys=("g0003.0000.000", "g0002.0002.000"))
-    r = run_campaign(tasks, job, out, FAKE_COLUMNS, META, fake_error_row, opts(executor="local", jobs=2))
+    r = run_tasks(tasks, job, out, FAKE_COLUMNS, META, fake_error_row, opts(executor="local", jobs=2))
     assert r.complete and r.errors == 3
     rows = {x["key"]: x for x in read_csv(out)}
     assert len(rows) == 16
@@ -273,7 +273,7 @@ def test_failing_and_crashing_tasks_are_recorded(tmp_path):
     assert bad == {"g0001.0002.000", "g0003.0000.000", "g0002.0002.000"}
     assert "fake failure" in r.error_messages["g0001.0002.000"]
     assert "worker process died" in r.error_messages["g0003.0000.000"]
-    r2 = run_campaign(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row,
+    r2 = run_tasks(tasks, FakeJob(seed=1), out, FAKE_COLUMNS, META, fake_error_row,
                       opts(executor="serial", retry_errors=True))
     assert r2.ran == 3 and r2.errors == 0
 

@@ -32,13 +32,13 @@ MPIEXEC = ["mpiexec", "--allow-run-as-root", "--oversubscribe"]
 # argv: out n reps executor jobs sleep_s pidfile; the campaign process writes its pid to pidfile
 FAKE = textwrap.dedent("""
     import os, sys
-    from engines.campaign import CampaignOptions, run_campaign
+    from engines.campaign import CampaignOptions, run_tasks
     from fakes import FAKE_COLUMNS, FakeJob, fake_error_row, fake_tasks
     if __name__ == "__main__":
         out, n, reps, ex, jobs, sleep_s, pidfile = sys.argv[1:8]
         with open(pidfile, "w") as fh:
             fh.write(str(os.getpid()))
-        r = run_campaign(fake_tasks(int(n), int(reps)), FakeJob(seed=1, sleep_s=float(sleep_s)), out, FAKE_COLUMNS,
+        r = run_tasks(fake_tasks(int(n), int(reps)), FakeJob(seed=1, sleep_s=float(sleep_s)), out, FAKE_COLUMNS,
                          {"what": "fake"}, fake_error_row, CampaignOptions(executor=ex, jobs=int(jobs), quiet=True))
         print("RESULT", r.total, r.skipped, r.ran, r.complete)
 """)

@@ -35,11 +35,13 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import file_sha256, sidecar_path, write_csv_rows
+from ..outputs import file_sha256, sidecar_path, write_csv_rows, write_sidecar
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
+from .study import Study, trusted_csv
 
-__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign", "format_duration"]
+__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign", "run_tasks", "campaign_sidecar",
+           "write_finished_sidecar", "format_duration"]
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,10 @@ def _call(fn, task):
 
 @dataclass(frozen=True)
 class CampaignResult:
-    """What a campaign did: total tasks, skipped (journalled before), ran now, errors (all), complete."""
+    """What a campaign did: total tasks, skipped (journalled before), ran now, errors (all), complete.
+
+    from_csv: nothing ran and nothing was written: a finished CSV (its sidecar the proof) held every
+    task; ``rows`` are then its cells as written (strings)."""
 
     out_csv: str
     journal: str
@@ -152,9 +157,20 @@ class CampaignResult:
     rows: list = field(default_factory=list, repr=False)
     error_messages: dict = field(default_factory=dict, repr=False)
     csv_sha256: Optional[str] = None
+    from_csv: bool = False
 
 
-def _move_stale_csv(out_csv: str, label: str) -> None:
+def _is_error(row: dict) -> bool:
+    return row.get("outcome") == "error"
+
+
+def _row_finished(row: dict, options: CampaignOptions, redo, task) -> bool:
+    if _is_error(row):
+        return not options.retry_errors
+    return redo is None or not redo(task)
+
+
+def _move_stale_csv(out_csv: str, label: str, why: str = "it was not written by this journal") -> None:
     """Move a CSV (and its sidecar) left by other parameters to ``<out>.old`` (+ ``.old.json``)."""
     out_csv = os.fspath(out_csv)
     if not os.path.exists(out_csv):
@@ -162,18 +178,21 @@ def _move_stale_csv(out_csv: str, label: str) -> None:
     os.replace(out_csv, out_csv + ".old")
     if os.path.exists(sidecar_path(out_csv)):
         os.replace(sidecar_path(out_csv), sidecar_path(out_csv + ".old"))
-    print(f"[{label}] {out_csv} was not written by this journal: moved it to {out_csv}.old",
+    print(f"[{label}] {out_csv}: {why}: moved it to {out_csv}.old",
           file=sys.stderr, flush=True)
 
 
-def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns: Sequence[str],
-                 meta: dict, error_row: Callable[[Any, str], dict],
-                 options: CampaignOptions = CampaignOptions(),
-                 pool: Optional[ExecutorPool] = None,
-                 on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None,
-                 on_start: Optional[Callable[[int, int], None]] = None,
-                 redo: Optional[Callable[[Any], bool]] = None) -> CampaignResult:
-    """Run every task not yet in the journal of ``out_csv``; write the CSV when all are finished.
+def run_tasks(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns: Sequence[str],
+              meta: dict, error_row: Callable[[Any, str], dict],
+              options: CampaignOptions = CampaignOptions(),
+              pool: Optional[ExecutorPool] = None,
+              on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None,
+              on_start: Optional[Callable[[int, int], None]] = None,
+              redo: Optional[Callable[[Any], bool]] = None,
+              task_columns: Optional[Callable[[Any], dict]] = None,
+              partial: bool = False) -> CampaignResult:
+    """Run every task not yet in the journal of ``out_csv``; write the CSV when all are finished
+    (the engine of :func:`run_campaign`, which adds the sidecar; no sidecar is written here).
 
     tasks: objects with a unique string ``key`` (dataclasses or dicts).
     fn: picklable task function, ``fn(task) -> row dict``.
@@ -181,10 +200,18 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
     error_row(task, message): the CSV row of a failed task (outcome "error").
     pool: an :class:`ExecutorPool` to share between campaigns (else one is made from options).
     on_row(task, row, error): called in this process after each task is journalled.
-    on_start(total, skipped): called once the journal is accepted, before any task runs.
+    on_start(total, skipped): called once the journal is accepted, before any task runs (not at
+        all when a finished CSV already holds every task).
     redo(task): True for a task journalled as finished (status ok) that must run again for an
         output it did not write then (e.g. a trajectory asked for later); its new row replaces
         the journalled one.
+    task_columns(task): the columns that identify a task's row in the CSV
+        (:meth:`engines.campaign.Study.task_columns`): with it, a CSV without a journal whose
+        sidecar proves it finished (:func:`engines.campaign.study.trusted_csv`) is this campaign's
+        record: its rows count as finished tasks.  Every task there: nothing runs and nothing is
+        written (``CampaignResult.from_csv``).  Some to run: the rows found seed a new journal.
+    partial: the tasks are a stage of a growing design (an adaptive map): a finished CSV holding
+        rows beyond them (later stages) still counts as holding them.
     """
     t_start = time.monotonic()
     tasks = list(tasks)
@@ -194,9 +221,38 @@ def run_campaign(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, colum
         raise CampaignError(f"duplicate task keys: {dup}")
     digests = {k: task_digest(t) for k, t in zip(keys, tasks)}
     jpath = journal_path(out_csv)
+    seed_rows, trusted = {}, None
+    if task_columns is not None and not os.path.exists(jpath):
+        trusted, why, foreign = trusted_csv(out_csv, meta)
+        if foreign and not options.restart:
+            raise CampaignError(f"{out_csv} is a finished campaign of other parameters: {why}; use another "
+                                f"output, or restart (--restart) to move it to .old")
+        if trusted is not None:
+            seed_rows = trusted.match(tasks, keys, task_columns)
+            done = all(k in seed_rows and _row_finished(seed_rows[k], options, redo, t) for k, t in zip(keys, tasks))
+            if done and (partial or len(seed_rows) == len(trusted.rows)):
+                if not options.quiet:
+                    print(f"[{options.label}] {len(tasks)} tasks, all already done: {out_csv} (its sidecar says "
+                          f"complete and its csv_sha256 matches; no journal needed)", file=sys.stderr, flush=True)
+                rows = [seed_rows[k] for k in sorted(keys)]
+                errs = {k: trusted.errors.get(k) or "error" for k in sorted(keys) if _is_error(seed_rows[k])}
+                return CampaignResult(os.fspath(out_csv), jpath, len(tasks), len(tasks), 0, len(errs), True,
+                                      time.monotonic() - t_start, rows, errs, trusted.sha256, from_csv=True)
+        elif why is not None:
+            print(f"[{options.label}] {out_csv} is not taken as finished: {why}", file=sys.stderr, flush=True)
     journal = Journal(jpath, meta, restart=options.restart)
     try:
-        if journal.fresh:
+        if journal.fresh and seed_rows:
+            for k in sorted(seed_rows):          # the finished CSV's rows: the new journal's first entries
+                row = seed_rows[k]
+                journal.append(k, digests[k], row, (trusted.errors.get(k) or "error") if _is_error(row) else None)
+            if len(seed_rows) < len(trusted.rows):
+                _move_stale_csv(out_csv, options.label, f"{len(trusted.rows) - len(seed_rows)} of its rows are "
+                                f"not tasks of this campaign (its {len(seed_rows)} others are in the new journal)")
+            elif not options.quiet:
+                print(f"[{options.label}] {len(seed_rows)} finished tasks taken from {out_csv} (its sidecar says "
+                      f"complete) into a new journal", file=sys.stderr, flush=True)
+        elif journal.fresh:
             _move_stale_csv(out_csv, options.label)
 
         def finished(k, t):
@@ -317,3 +373,72 @@ def _execute(pending: list, fn, pool: ExecutorPool, record) -> None:
             pool.reset()
             ex, n = pool.get(len(queue) + len(suspects))
             limit = _inflight_limit(pool, n)
+
+
+# --------------------------------------------------------------------------- a study's campaign and its sidecar
+def campaign_sidecar(study: Study, options: CampaignOptions, pool: ExecutorPool) -> dict:
+    """The sidecar of ``study`` while it runs: its static keys, its record, ``status`` "running", the
+    executor and local jobs, and (a study with a ``backend``) the kernels' backend as resolved here
+    (``HydroModel.backend`` "auto" -> numba or numpy) and the BLAS kernels (engines/blas.py): not model
+    choices, outside the fingerprint."""
+    side = dict(study.sidecar)
+    side.update(study.record)
+    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None)
+    if study.backend is not None:
+        from ..blas import openblas_core
+        from ..jit import resolve_backend
+        side.update(hydro_backend_resolved=resolve_backend(study.backend), blas_core=openblas_core())
+    return side
+
+
+def write_finished_sidecar(study: Study, result: CampaignResult, side: dict, **extra) -> dict:
+    """Write the sidecar of a run that ended: ``side`` (:func:`campaign_sidecar`) with ``status``
+    "complete" (CSV written) or "incomplete", ``n_rows`` and ``csv_sha256`` (the CSV it describes: a
+    reader, and a later resume without journal, check them), the error count and messages, what ran
+    now and what was found finished, the study's ``summary(result)``, then ``extra``; returns it."""
+    side = dict(side)
+    side.update(status="complete" if result.complete else "incomplete", n_rows=len(result.rows),
+                csv_sha256=result.csv_sha256, n_errors=result.errors, ran_this_session=result.ran,
+                skipped_from_journal=result.skipped,
+                errors=[{"key": k, "message": (m or "").splitlines()[0] if m else ""}
+                        for k, m in sorted(result.error_messages.items())])
+    side.update(study.summary(result))
+    side.update(extra)
+    write_sidecar(study.out_csv, side)
+    return side
+
+
+def run_campaign(study: Study, options: CampaignOptions = CampaignOptions(), pool: Optional[ExecutorPool] = None,
+                 partial: bool = False,
+                 on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None) -> CampaignResult:
+    """Run (or resume) ``study``: its sidecar "running" once the campaign is accepted, every task not
+    yet finished (:func:`run_tasks`: journal, or a finished CSV its sidecar proves), the CSV, then
+    the finished sidecar (:func:`write_finished_sidecar`).  A CSV that already held every task is
+    left as it is, sidecar included (``CampaignResult.from_csv``).
+
+    pool: an :class:`ExecutorPool` to share between campaigns (else one is made from options).
+    partial: one stage of a growing design (see :func:`run_tasks`): the sidecar is left "running"
+        for the caller to finish (:func:`campaign_sidecar`, :func:`write_finished_sidecar`).
+    on_row(task, row, error): called in this process after each task is journalled.
+    """
+    own = pool is None
+    if own:
+        pool = ExecutorPool(options.executor, options.jobs)
+    ok = False
+    try:
+        side = campaign_sidecar(study, options, pool)
+
+        def on_start(total, skipped):
+            write_sidecar(study.out_csv, side)
+            study.prepare()
+
+        res = run_tasks(study.tasks, study.job, study.out_csv, study.columns, study.record, study.error_row,
+                        options, pool, on_row=on_row, on_start=on_start, redo=study.redo,
+                        task_columns=study.task_columns, partial=partial)
+        if not res.from_csv and not partial:
+            write_finished_sidecar(study, res, side)
+        ok = True
+        return res
+    finally:
+        if own:
+            pool.close(cancel=not ok)

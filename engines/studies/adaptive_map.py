@@ -3,15 +3,18 @@ collision-map encounters (``engines.studies.collision_map``), resumable like a g
 
 Pure at import (no ``yade``; the workers import it through ``EncounterJob``).
 
-* A pair is validated and described exactly as a grid map (:class:`MapSpec`,
-  :func:`prepare_pair`); ``grid_n`` is ignored and every row says ``grid_n = 0`` (not a grid:
+* A map is a pair set-up (:func:`engines.studies.collision_map.prepare_setup`: aggregates, start
+  placement, stop criteria, configuration, validated exactly as a grid map's) times the adaptive
+  design (:class:`AdaptiveDesign`).  Every row says ``grid_n = 0`` (not a grid:
   ``postproc.efficiency`` refuses the file), ``ix, iy`` = the initial stratum (cell) the start
   point was drawn in, ``rep = 0``; extra columns ``stage``, ``sample`` (the encounter's number),
   ``stratum`` (the stratum it was drawn in).
-* Each stage of the design is one :func:`engines.campaign.run_campaign` over *every* encounter
-  so far (keys ``a<sample>``): the journal skips those already run, so a killed run started
-  again replays the same deterministic design (start points and orientations from the seed,
-  decisions from the journalled outcomes) and reruns nothing finished.
+* Each stage of the design is one :func:`engines.campaign.run_campaign` (``partial``) over *every*
+  encounter so far (keys ``a<sample>``): the journal skips those already run, so a killed run
+  started again replays the same deterministic design (start points and orientations from the
+  seed, decisions from the journalled outcomes) and reruns nothing finished.  A finished map
+  (sidecar "complete", its ``n_rows`` and ``csv_sha256`` those of the CSV) replays from its CSV
+  alone: nothing runs and nothing is written.
 * The sidecar records the map's parameters, the estimator's, its final strata (the design the
   estimate needs: ``postproc.estimator.estimate_from_files`` reads them) and the estimate.
 
@@ -19,23 +22,19 @@ Method: ``docs/paper_results.md``.
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Optional
 
+from ..campaign import (CampaignError, CampaignOptions, ExecutorPool, campaign_sidecar, run_campaign,
+                        write_finished_sidecar)
+from ..errors import InputError
+from .collision_map import (EncounterJob, EncounterTask, MapSpec, PairSetup, PreparedPair, encounter_grid,
+                            prepare_setup)
 from .estimator import ESTIMATOR_NAME, EstimatorParams, run_estimator, strata_records
+from .map_format import ADAPTIVE_COLUMNS
 
-from ..campaign import CampaignError, CampaignOptions, ExecutorPool, run_campaign
-from ..blas import openblas_core
-from ..jit import resolve_backend
-from ..outputs import write_sidecar
-from .collision_map import COLUMNS, EncounterJob, EncounterTask, MapSpec, PreparedPair, prepare_pair
-
-__all__ = ["ADAPTIVE_COLUMNS", "AdaptiveTask", "AdaptiveJob", "EncounterRunner", "prepare_adaptive",
-           "run_adaptive", "run_adaptive_map"]
-
-#: the columns of an adaptive map CSV: the grid map's, then the design's
-ADAPTIVE_COLUMNS = COLUMNS + ("stage", "sample", "stratum")
+__all__ = ["ADAPTIVE_COLUMNS", "AdaptiveTask", "AdaptiveJob", "AdaptiveDesign", "AdaptiveStage",
+           "EncounterRunner", "prepare_adaptive", "run_adaptive", "run_adaptive_map"]
 
 
 @dataclass(frozen=True)
@@ -57,6 +56,18 @@ class AdaptiveJob:
 
     job: EncounterJob
 
+    @property
+    def pair_id(self) -> str:
+        return self.job.pair_id
+
+    @property
+    def cfg(self):
+        return self.job.cfg
+
+    @property
+    def traj_dir(self) -> Optional[str]:
+        return self.job.traj_dir
+
     def _design(self, task: AdaptiveTask, row: dict) -> dict:
         row.update(stage=task.stage, sample=task.sample, stratum=task.stratum)
         return row
@@ -68,21 +79,44 @@ class AdaptiveJob:
         return self._design(task, self.job.error_row(task, message))
 
 
+@dataclass(frozen=True)
+class AdaptiveDesign:
+    """The adaptive stratified design of :mod:`engines.studies.estimator` with ``params``."""
+
+    params: EstimatorParams = EstimatorParams()
+
+    def study(self, setup: PairSetup) -> PreparedPair:
+        """The map's description (no tasks yet: the design draws them stage by stage)."""
+        # the starts are drawn inside the grid's square: its centre, with the grid's first orientations,
+        # is checked as a grid map of one node would be
+        setup.check(encounter_grid(1, 1, setup.seed))
+        meta = dict(setup.record(), script="adaptive_map", estimator=dict(self.params.to_dict(), name=ESTIMATOR_NAME))
+        side = dict(setup.sidecar(), columns=list(ADAPTIVE_COLUMNS),
+                    grid="not a grid (grid_n = 0): start points x0, y0 in units of r_out_i_m + r_out_j_m drawn by "
+                         "the estimator's strata (see 'strata'); ix, iy = the initial cell (strata x strata) of each",
+                    orientations="quat (x, y, z, w) of i then j: uniform rotations from the estimator's generator "
+                                 "numpy SeedSequence(estimator.seed, spawn_key=(2,))")
+        return PreparedPair(setup.job(0), [], meta, side, setup.out_csv, 1, setup=setup, columns=ADAPTIVE_COLUMNS)
+
+
+@dataclass(frozen=True)
+class AdaptiveStage(PreparedPair):
+    """The study of one stage: every encounter drawn so far (``job``: an :class:`AdaptiveJob`)."""
+
+    columns: tuple = ADAPTIVE_COLUMNS
+
+    def task_columns(self, task) -> dict:
+        return dict(super().task_columns(task), stage=task.stage, sample=task.sample, stratum=task.stratum)
+
+    def summary(self, result) -> dict:
+        return {}
+
+
 def prepare_adaptive(spec: MapSpec, params: EstimatorParams) -> PreparedPair:
     """Validate a pair (InputError before any work, as a grid map) and describe its adaptive map."""
-    pp = prepare_pair(dataclasses.replace(spec, grid_n=1, reps=1, extra_y0=()))
-    job = dataclasses.replace(pp.job, grid_n=0)
-    est = dict(params.to_dict(), name=ESTIMATOR_NAME)
-    meta = {k: v for k, v in pp.meta.items() if k != "grid_n"}
-    meta.update(script="adaptive_map", estimator=est)
-    side = {k: v for k, v in pp.sidecar.items() if k not in ("grid_n", "reps", "extra_y0", "n_tasks", "extra_rows")}
-    side.update(meta, columns=list(ADAPTIVE_COLUMNS), hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend),
-                blas_core=openblas_core(),
-                grid="not a grid (grid_n = 0): start points x0, y0 in units of r_out_i_m + r_out_j_m drawn by the "
-                     "estimator's strata (see 'strata'); ix, iy = the initial cell (strata x strata) of each",
-                orientations="quat (x, y, z, w) of i then j: uniform rotations from the estimator's generator "
-                             "numpy SeedSequence(estimator.seed, spawn_key=(2,))")
-    return PreparedPair(job, [], meta, side, pp.out_csv, 1)
+    if not spec.out_csv:
+        raise InputError("--out FILE.csv or --out-dir DIR is required")
+    return AdaptiveDesign(params).study(prepare_setup(spec))
 
 
 class EncounterRunner:
@@ -95,6 +129,12 @@ class EncounterRunner:
         self.tasks: list = []
         self.results: list = []
 
+    def stage(self, stage: Optional[int] = None) -> AdaptiveStage:
+        """The study of the encounters so far (``stage``: recorded in the running sidecar)."""
+        side = self.pp.sidecar if stage is None else dict(self.pp.sidecar, stage=int(stage),
+                                                            n_encounters=len(self.tasks))
+        return AdaptiveStage(self.fn, list(self.tasks), self.pp.meta, side, self.pp.out_csv, 1, setup=self.pp.setup)
+
     def __call__(self, batch) -> list:
         new = [AdaptiveTask("adaptive", int(cx), int(cy), 0, float(x), float(y),
                             tuple(float(v) for v in qi), tuple(float(v) for v in qj),
@@ -102,9 +142,7 @@ class EncounterRunner:
                for s, x, y, qi, qj, st, cx, cy in zip(batch.sample, batch.x0, batch.y0, batch.quat_i,
                                                       batch.quat_j, batch.stratum, batch.cell_ix, batch.cell_iy)]
         self.tasks.extend(new)
-        side = dict(self.pp.sidecar, status="running", stage=int(batch.stage), n_encounters=len(self.tasks))
-        res = run_campaign(self.tasks, self.fn, self.pp.out_csv, ADAPTIVE_COLUMNS, self.pp.meta, self.fn.error_row,
-                           self.options, self.pool, on_start=lambda total, skipped: write_sidecar(self.pp.out_csv, side))
+        res = run_campaign(self.stage(batch.stage), self.options, self.pool, partial=True)
         self.results.append(res)
         if not res.complete:
             raise CampaignError(f"{self.pp.job.pair_id}: stage {batch.stage} incomplete "
@@ -116,21 +154,25 @@ class EncounterRunner:
 def run_adaptive(pp: PreparedPair, params: EstimatorParams, options: CampaignOptions = CampaignOptions(),
                  pool: Optional[ExecutorPool] = None):
     """Run (or resume) one prepared adaptive map; returns the ``engines.studies.estimator.EstimatorResult``
-    and writes the CSV (every encounter) and its sidecar (parameters, strata, estimate)."""
+    and writes the CSV (every encounter) and its sidecar (parameters, strata, estimate).  A finished
+    map (its CSV and sidecar) is replayed from its CSV: nothing runs and nothing is written."""
     own = pool is None
     if own:
         pool = ExecutorPool(options.executor, options.jobs)
     try:
         runner = EncounterRunner(pp, options, pool)
         result = run_estimator(runner, params)
+        if runner.results and not all(r.from_csv for r in runner.results):
+            study = runner.stage()
+            ran = sum(r.ran for r in runner.results)
+            last = runner.results[-1]
+            write_finished_sidecar(study, last, campaign_sidecar(study, options, pool),
+                                   n_encounters=result.n_encounters, strata=strata_records(result),
+                                   estimate=result.to_dict(), ran_this_session=ran,
+                                   skipped_from_journal=last.total - ran, n_errors=result.counts.get("error", 0))
     finally:
         if own:
             pool.close()
-    side = dict(pp.sidecar, status="complete", n_encounters=result.n_encounters, strata=strata_records(result),
-                estimate=result.to_dict(),
-                ran_this_session=sum(r.ran for r in runner.results),
-                n_errors=result.counts.get("error", 0))
-    write_sidecar(pp.out_csv, side)
     return result
 
 

@@ -47,19 +47,17 @@ from typing import Optional, Sequence
 from .. import __version__
 from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
-from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, run_campaign, task_rng
+from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, Study, run_campaign, task_rng
 from ..errors import InputError
-from ..config import RunConfig
+from ..config import RunConfig, model_record
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
 from ..encounter import check_starts
 from ..resources import require_memory
-from ..blas import openblas_core
-from ..jit import resolve_backend
-from ..outputs import write_csv_rows, write_sidecar
+from ..outputs import write_csv_rows
 from .map_format import COLUMNS, FORMAT, OUTCOMES, aggregate_digest, node_position
 
 __all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
-           "PreparedPair", "prepare_pair", "read_table", "default_pair_id", "trajectory_name",
+           "PairSetup", "prepare_setup", "GridDesign", "PreparedPair", "prepare_pair", "ENCOUNTER_MODE", "read_table", "default_pair_id", "trajectory_name",
            "write_trajectory", "run_prepared", "run_maps", "MapsResult"]
 
 
@@ -256,32 +254,73 @@ def write_trajectory(path: str, traj) -> None:
 
 
 # ---------------------------------------------------------------------------
-# preparing a pair (parent process; refuses bad inputs before any work)
+# a map = a pair set-up (validated once) x a design (grid, adaptive, ...)
 # ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class PreparedPair:
-    """A validated map: the task function, its tasks, the journal's parameter record (meta), the
-    sidecar, the output CSV and the repetitions per node."""
+class PairSetup:
+    """A validated pair: the aggregates, where j starts (``upstream``), the stop criteria, the
+    configuration, the orientation seed, the output and the trajectory folder.  Every design of
+    the pair (:class:`GridDesign`, ``engines.studies.adaptive_map.AdaptiveDesign``) shares it."""
 
-    job: EncounterJob
-    tasks: list
-    meta: dict
-    sidecar: dict
+    pair_id: str
+    spec_i: str
+    spec_j: str
+    agg_i: Aggregate
+    agg_j: Aggregate
+    r_out_i: float
+    r_out_j: float
+    upstream: float
+    stop: StopCriteria
+    cfg: RunConfig
+    seed: int
     out_csv: str
-    reps: int
+    traj_dir: Optional[str] = None
+
+    def job(self, grid_n: int) -> EncounterJob:
+        """The task function of this pair; ``grid_n``: the value of the rows' grid_n column."""
+        return EncounterJob(pair_id=self.pair_id, spec_i=self.spec_i, spec_j=self.spec_j, agg_i=self.agg_i,
+                            agg_j=self.agg_j, r_out_i=self.r_out_i, r_out_j=self.r_out_j, grid_n=int(grid_n),
+                            upstream=self.upstream, stop=self.stop, cfg=self.cfg, traj_dir=self.traj_dir)
+
+    def check(self, tasks: Sequence[EncounterTask]) -> None:
+        """Refuse (InputError) starts in contact (every task's, with its orientations) and a pair
+        too large for the memory."""
+        a = self.cfg.radius
+        job = self.job(0)
+        check_starts(self.agg_i.centres, self.agg_j.centres, a, self.r_out_i + self.r_out_j,
+                     [job.setup(t) for t in tasks])
+        require_memory(self.agg_i.n + self.agg_j.n, self.cfg.hydro.level, "an encounter",
+                       self.cfg.hydro.lubrication_cutoff)
+
+    def record(self) -> dict:
+        """The parameters of the pair that determine every row (a design adds its own)."""
+        stop = self.stop
+        return {"format": FORMAT, "version": __version__,
+                "pair_id": self.pair_id, "i": self.spec_i, "j": self.spec_j,
+                "agg_i": {"n": self.agg_i.n, "sha256": aggregate_digest(self.agg_i)},
+                "agg_j": {"n": self.agg_j.n, "sha256": aggregate_digest(self.agg_j)},
+                "upstream": float(self.upstream), "seed": int(self.seed),
+                "contact_gap_m": float(stop.contact_gap), "miss_factor": float(stop.miss_factor),
+                "recede_factor": None if stop.recede_factor is None else float(stop.recede_factor),
+                "max_strain": None if stop.max_strain is None else float(stop.max_strain),
+                "max_steps": int(stop.max_steps), "config": self.cfg.to_dict()}
+
+    def sidecar(self) -> dict:
+        """The pair's sidecar keys beside its record (a design adds its own)."""
+        return {"r_out_i_m": float(self.r_out_i), "r_out_j_m": float(self.r_out_j), "radius_m": self.cfg.radius,
+                "model": model_record(self.cfg.to_dict(), ENCOUNTER_MODE),
+                "outcomes": list(OUTCOMES), "trajectories": self.traj_dir, "journal": self.out_csv + ".journal"}
 
 
-def prepare_pair(spec: MapSpec) -> PreparedPair:
-    """Validate a map (InputError before any work) and build its tasks, metadata and task function."""
-    pair_id = spec.name
+#: what one encounter simulates (the sidecars' model.mode)
+ENCOUNTER_MODE = "rigid aggregates, inertialess (force- and torque-free), stop at first contact"
+
+
+def prepare_setup(spec: MapSpec) -> PairSetup:
+    """Validate the pair of ``spec`` (InputError before any work): output, seed, flow, aggregates,
+    start placement, trajectory folder.  The design's own checks and :meth:`PairSetup.check` follow."""
     out_csv = spec.out_csv
-    if not out_csv:
-        raise InputError("--out FILE.csv or --out-dir DIR is required")
-    if spec.grid_n < 1:
-        raise InputError(f"--grid-n must be >= 1, got {spec.grid_n}")
-    if spec.reps is not None and spec.reps < 1:
-        raise InputError(f"--reps must be >= 1, got {spec.reps}")
     if spec.seed < 0:
         raise InputError(f"--seed must be >= 0, got {spec.seed}")
     cfg = spec.config
@@ -299,56 +338,118 @@ def prepare_pair(spec: MapSpec) -> PreparedPair:
         StartPlacement(upstream=spec.upstream)
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    stop = spec.stop
-    extra = tuple(float(v) for v in spec.extra_y0)
-    if not all(0 < v < 1e6 for v in extra):
-        raise InputError(f"--extra-y0 values must be in (0, 1e6) (units of R_out,i + R_out,j), got {list(extra)}")
-    both_monomers = agg_i.n == 1 and agg_j.n == 1
-    reps = spec.reps if spec.reps is not None else (1 if both_monomers else 4)
-    r_i, r_j = outer_radius(agg_i.centres, a), outer_radius(agg_j.centres, a)
     traj_dir = None
     if spec.trajectories is not None:
         traj_dir = os.path.abspath(spec.trajectories or (out_csv + ".traj"))
-    job = EncounterJob(pair_id=pair_id, spec_i=spec.i, spec_j=spec.j, agg_i=agg_i, agg_j=agg_j,
-                       r_out_i=float(r_i), r_out_j=float(r_j), grid_n=int(spec.grid_n),
-                       upstream=float(spec.upstream), stop=stop, cfg=cfg, traj_dir=traj_dir)
-    try:
-        tasks = encounter_grid(spec.grid_n, reps, spec.seed, extra)
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
-    check_starts(agg_i.centres, agg_j.centres, a, r_i + r_j, [job.setup(t) for t in tasks])   # InputErrors
-    require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter", cfg.hydro.lubrication_cutoff)
-    config = cfg.to_dict()
-    # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
-    meta = {"script": "collision_map.py", "format": FORMAT, "version": __version__,
-            "pair_id": pair_id, "i": spec.i, "j": spec.j,
-            "agg_i": {"n": agg_i.n, "sha256": aggregate_digest(agg_i)},
-            "agg_j": {"n": agg_j.n, "sha256": aggregate_digest(agg_j)},
-            "grid_n": int(spec.grid_n), "upstream": float(spec.upstream), "seed": int(spec.seed),
-            "contact_gap_m": float(stop.contact_gap), "miss_factor": float(stop.miss_factor),
-            "recede_factor": None if stop.recede_factor is None else float(stop.recede_factor),
-            "max_strain": None if stop.max_strain is None else float(stop.max_strain),
-            "max_steps": int(stop.max_steps), "config": config}
-    col, hyd, ctl = config["colloids"], config["hydro"], config["control"]
-    sidecar = dict(meta)
-    sidecar.update({
-        "reps": reps, "extra_y0": list(extra), "n_tasks": len(tasks),
-        "r_out_i_m": float(r_i), "r_out_j_m": float(r_j), "radius_m": a,
-        "model": {"sd_level": hyd.get("level"), "lubrication": hyd.get("lubrication"),
-                  "vdw_cutoff_m": col.get("vdw_cutoff"), "retardation": col.get("retardation"),
-                  "mode": "rigid aggregates, inertialess (force- and torque-free), stop at first contact",
-                  "step_scheme": ctl.get("scheme")},
-        "grid": "x0 = (ix + 0.5)/grid_n, y0 = (iy + 0.5)/grid_n in units of r_out_i_m + r_out_j_m; "
-                "z0 = -upstream (r_out_i_m + r_out_j_m); i's centre of mass at the origin",
-        "extra_rows": "ix = -1 marks --extra-y0 runs (x0 = 0, iy = index in extra_y0): exclude from eq 11",
-        "orientations": "quat (x, y, z, w) of i then j: two uniform rotations from "
-                        "numpy SeedSequence(seed, spawn_key=(0, ix, iy, rep)) (extra rows: (1, iy, rep))",
-        "columns": list(COLUMNS),
-        "outcomes": list(OUTCOMES),
-        "trajectories": traj_dir,
-        "journal": out_csv + ".journal",
-    })
-    return PreparedPair(job, tasks, meta, sidecar, out_csv, reps)
+    return PairSetup(pair_id=spec.name, spec_i=spec.i, spec_j=spec.j, agg_i=agg_i, agg_j=agg_j,
+                     r_out_i=float(outer_radius(agg_i.centres, a)), r_out_j=float(outer_radius(agg_j.centres, a)),
+                     upstream=float(spec.upstream), stop=spec.stop, cfg=cfg, seed=int(spec.seed), out_csv=out_csv,
+                     traj_dir=traj_dir)
+
+
+@dataclass(frozen=True)
+class GridDesign:
+    """The section-2.3 grid: ``grid_n`` x ``grid_n`` nodes x ``reps`` orientations, and the
+    ``extra_y0`` deflection runs (see :func:`encounter_grid`)."""
+
+    grid_n: int = 20
+    reps: Optional[int] = None
+    extra_y0: tuple = ()
+
+    def validate(self) -> None:
+        if self.grid_n < 1:
+            raise InputError(f"--grid-n must be >= 1, got {self.grid_n}")
+        if self.reps is not None and self.reps < 1:
+            raise InputError(f"--reps must be >= 1, got {self.reps}")
+        if not all(0 < v < 1e6 for v in self.extra_y0):
+            raise InputError(f"--extra-y0 values must be in (0, 1e6) (units of R_out,i + R_out,j), "
+                             f"got {list(self.extra_y0)}")
+
+    def repetitions(self, setup: PairSetup) -> int:
+        """reps, or its default: 4, 1 for two monomers."""
+        both_monomers = setup.agg_i.n == 1 and setup.agg_j.n == 1
+        return self.reps if self.reps is not None else (1 if both_monomers else 4)
+
+    def study(self, setup: PairSetup) -> "PreparedPair":
+        reps = self.repetitions(setup)
+        try:
+            tasks = encounter_grid(self.grid_n, reps, setup.seed, self.extra_y0)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        setup.check(tasks)
+        # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
+        meta = dict(setup.record(), script="collision_map.py", grid_n=int(self.grid_n))
+        sidecar = dict(setup.sidecar())
+        sidecar.update({
+            "reps": reps, "extra_y0": list(self.extra_y0), "n_tasks": len(tasks),
+            "grid": "x0 = (ix + 0.5)/grid_n, y0 = (iy + 0.5)/grid_n in units of r_out_i_m + r_out_j_m; "
+                    "z0 = -upstream (r_out_i_m + r_out_j_m); i's centre of mass at the origin",
+            "extra_rows": "ix = -1 marks --extra-y0 runs (x0 = 0, iy = index in extra_y0): exclude from eq 11",
+            "orientations": "quat (x, y, z, w) of i then j: two uniform rotations from "
+                            "numpy SeedSequence(seed, spawn_key=(0, ix, iy, rep)) (extra rows: (1, iy, rep))",
+            "columns": list(COLUMNS),
+        })
+        return PreparedPair(setup.job(self.grid_n), tasks, meta, sidecar, setup.out_csv, reps, setup=setup)
+
+
+@dataclass(frozen=True)
+class PreparedPair(Study):
+    """A validated map, the :class:`engines.campaign.Study` of one pair and design: the task
+    function, its tasks, the parameter record (meta: the fingerprint), the sidecar's static keys,
+    the output CSV, the repetitions per node, the pair set-up and the CSV's columns."""
+
+    job: EncounterJob
+    tasks: list
+    meta: dict
+    sidecar: dict
+    out_csv: str
+    reps: int
+    setup: Optional[PairSetup] = None
+    columns: tuple = COLUMNS
+
+    @property
+    def label(self) -> str:
+        return self.job.pair_id
+
+    @property
+    def record(self) -> dict:
+        return self.meta
+
+    @property
+    def backend(self) -> str:
+        return self.job.cfg.hydro.backend
+
+    def error_row(self, task, message: str) -> dict:
+        return self.job.error_row(task, message)
+
+    def task_columns(self, task) -> dict:
+        return {"ix": task.ix, "iy": task.iy, "rep": task.rep, "x0": task.x0, "y0": task.y0,
+                **quaternion_columns(task.quat_i, task.quat_j)}
+
+    def redo(self, task) -> bool:
+        """An encounter whose trajectory file is missing (asked for after it ran) runs again."""
+        traj_dir = self.job.traj_dir
+        return bool(traj_dir) and not os.path.exists(os.path.join(traj_dir, trajectory_name(task)))
+
+    def prepare(self) -> None:
+        if self.job.traj_dir:
+            os.makedirs(self.job.traj_dir, exist_ok=True)
+
+    def summary(self, result) -> dict:
+        counts: dict = {}
+        for r in result.rows:
+            counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+        return {"outcome_counts": counts,
+                "wall_s_total_encounters": float(sum((r.get("wall_s") or 0.0) for r in result.rows))}
+
+
+def prepare_pair(spec: MapSpec) -> PreparedPair:
+    """Validate a grid map (InputError before any work) and build its study: set-up x grid."""
+    if not spec.out_csv:
+        raise InputError("--out FILE.csv or --out-dir DIR is required")
+    design = GridDesign(int(spec.grid_n), spec.reps, tuple(float(v) for v in spec.extra_y0))
+    design.validate()
+    return design.study(prepare_setup(spec))
 
 
 def read_table(path: str) -> list:
@@ -384,35 +485,12 @@ def read_table(path: str) -> list:
 # ---------------------------------------------------------------------------
 
 def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool) -> CampaignResult:
-    """Run (or resume) one prepared map on ``pool``; writes the CSV when complete and the sidecar."""
-    side = dict(pp.sidecar)
-    # the kernels' backend as resolved here (HydroModel.backend "auto" -> numba or numpy) and the BLAS
-    # kernels (engines/blas.py): not model choices, outside the journal's fingerprint and the model hash
-    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None,
-                hydro_backend_resolved=resolve_backend(pp.job.cfg.hydro.backend), blas_core=openblas_core())
-
-    def on_start(total, skipped):      # only once the journal has been accepted
-        write_sidecar(pp.out_csv, side)
-        if pp.job.traj_dir:
-            os.makedirs(pp.job.traj_dir, exist_ok=True)
-
-    traj_dir = pp.job.traj_dir
-
-    def missing_trajectory(task) -> bool:    # asked for trajectories of encounters journalled without
-        return not os.path.exists(os.path.join(traj_dir, trajectory_name(task)))
-
-    res = run_campaign(pp.tasks, pp.job, pp.out_csv, COLUMNS, pp.meta, pp.job.error_row, options, pool,
-                       on_start=on_start, redo=missing_trajectory if traj_dir else None)
-    counts = {}
+    """Run (or resume) one prepared map on ``pool`` (:func:`engines.campaign.run_campaign`: the
+    sidecar, the CSV when complete); prints one line of outcome counts."""
+    res = run_campaign(pp, options, pool)
+    counts: dict = {}
     for r in res.rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
-    side.update(status="complete" if res.complete else "incomplete", outcome_counts=counts, n_rows=len(res.rows),
-                csv_sha256=res.csv_sha256,
-                n_errors=res.errors, ran_this_session=res.ran, skipped_from_journal=res.skipped,
-                errors=[{"key": k, "message": (m or "").splitlines()[0] if m else ""}
-                        for k, m in sorted(res.error_messages.items())],
-                wall_s_total_encounters=float(sum((r.get("wall_s") or 0.0) for r in res.rows)))
-    write_sidecar(pp.out_csv, side)
     summary = " ".join(f"{k}={v}" for k, v in sorted(counts.items()))
     print(f"{pp.job.pair_id}: {len(res.rows)}/{res.total} encounters ({summary}) -> {pp.out_csv}", flush=True)
     return res
