@@ -234,3 +234,8 @@ def test_rotation_script_end_to_end(tmp_path):
     assert (out / "tables" / "round_flexible.csv").exists()
     assert (out / "tables" / "round_rigid.csv").stat().st_mtime_ns == mtime
     assert json.loads((out / (study.RUNS_NAME + ".json")).read_text())["ran_this_session"] == 1
+    os.unlink(out / (study.RUNS_NAME + ".journal"))              # a finished CSV and its sidecar are proof enough
+    mtime = (out / "tables" / "round_flexible.csv").stat().st_mtime_ns
+    assert mod.main(argv) == 0
+    assert (out / "tables" / "round_flexible.csv").stat().st_mtime_ns == mtime
+    assert not (out / (study.RUNS_NAME + ".journal")).exists()

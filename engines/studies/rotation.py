@@ -16,13 +16,15 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
 * :func:`rotation_tasks` / :func:`run_rotation_task`: one task per aggregate and mode; the worker
   writes its time series ``OUT/tables/<label>_<mode>.csv`` (+ sidecar) and returns one summary
   row (:data:`RUN_COLUMNS`);
-* :func:`run_rotation_tasks`: the tasks through the campaign runner (engines.campaign.run_campaign):
-  ``OUT/rotation_runs.csv`` holds one row per task (key, steps, wall time, its table), its journal
-  ``OUT/rotation_runs.csv.journal`` is the resume (a killed run resumes: finished tasks are not
-  rerun; a task whose table is gone, or whose table's sidecar records another run, runs again; a
-  failed task runs again on the next invocation), its sidecar the lifecycle (``running`` ->
-  ``complete``, ``n_rows``, ``csv_sha256``).  The time series stay their own files: a CSV row
-  per time step of four runs of different lengths is not one table;
+* :class:`RotationStudy` / :func:`run_rotation_tasks`: the tasks as a campaign
+  (engines.campaign.Study, run by engines.campaign.run_campaign): ``OUT/rotation_runs.csv`` holds
+  one row per task (key, steps, wall time, its table); the resume is the campaign's (its journal
+  ``OUT/rotation_runs.csv.journal``, or a finished CSV its sidecar proves): finished tasks are not
+  rerun, a task whose table is gone, or whose table's sidecar records another run, runs again, a
+  failed task runs again on the next invocation; the sidecar has the campaign's lifecycle
+  (``running`` -> ``complete``, ``n_rows``, ``csv_sha256``, BLAS and backend stamps).  The time
+  series stay their own files: four runs of different lengths are not one table, and the
+  analysis reads each whole;
 * :func:`run_rotation`: the whole study of ``yade_scripts/rotation.py`` (``make rotation``): the
   aggregates, the tasks, the runs, then the analysis (period, aligned fraction, figures,
   rotation_summary.json/.csv), which is postproc.rotation's: the caller passes it in
@@ -42,9 +44,12 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from ..campaign import Study
+
 __all__ = ["Target", "TARGETS", "RotationScale", "SCALES", "rotation_scale", "read_library", "pick_aggregate",
            "study_aggregates", "start_quaternion", "RotationTask", "rotation_tasks", "done", "run_rotation_task",
-           "table_path", "equivalent_aspect_ratio", "RUN_COLUMNS", "RUNS_NAME", "run_rotation_tasks",
+           "table_path", "equivalent_aspect_ratio", "RUN_COLUMNS", "RUNS_NAME", "RUN_RECORD", "RotationStudy",
+           "run_rotation_tasks",
            "RotationAnalysis", "RotationSpec", "run_rotation"]
 
 
@@ -231,42 +236,58 @@ def run_rotation_task(task: RotationTask) -> dict:
     return _run_row(task, "ok", run.steps, run.wall_s)
 
 
-def _error_row(task: RotationTask, message: str) -> dict:
-    return _run_row(task, "error", error=message)
+#: the runs' parameter record (the journal's fingerprint): the study and its row format only.  Every
+#: parameter of a run is in its task (the journal keeps a digest of each), so another scale or
+#: configuration reruns the tasks it changes instead of refusing the journal (rotation.py has no --restart)
+RUN_RECORD = {"study": "rotation", "run_format": 1}
+
+
+@dataclass(frozen=True)
+class RotationStudy(Study):
+    """The runs as a campaign (engines.campaign.Study): one task per aggregate and mode, the job
+    :func:`run_rotation_task`, one row per run (:data:`RUN_COLUMNS`); a finished run whose table is
+    gone, or whose table's sidecar records another run, runs again (:meth:`redo`)."""
+
+    tasks: tuple
+    out_csv: str
+    sidecar: dict
+    backend: Optional[str] = None
+    label: str = "rotation"
+    columns: tuple = RUN_COLUMNS
+    record: dict = dataclasses.field(default_factory=lambda: dict(RUN_RECORD))
+
+    @property
+    def job(self):
+        return run_rotation_task
+
+    def error_row(self, task: RotationTask, message: str) -> dict:
+        return _run_row(task, "error", error=message)
+
+    def task_columns(self, task: RotationTask) -> dict:
+        return {"key": task.key, "strain": task.strain}
+
+    def redo(self, task: RotationTask) -> bool:
+        return not done(task)
 
 
 def run_rotation_tasks(tasks: list, out_dir: str, jobs: int, meta: dict):
-    """Run the tasks not yet journalled (engines.campaign.run_campaign, ``jobs`` local processes; 1: in
-    this process), longest first; writes OUT/rotation_runs.csv and its sidecar; returns the
-    CampaignResult (rows sorted by key).  See the module docstring for the resume."""
-    from ..blas import openblas_core
+    """Run the tasks not yet finished (engines.campaign.run_campaign, ``jobs`` local processes; 1: in
+    this process), longest first; writes OUT/rotation_runs.csv and its sidecar (``meta`` and the
+    campaign's lifecycle); returns the CampaignResult (rows sorted by key).  A failed run is rerun
+    by the next invocation.  See the module docstring for the resume."""
     from ..campaign import CampaignOptions, run_campaign
-    from ..jit import resolve_backend
-    from ..outputs import write_sidecar
 
-    out_csv = os.path.join(out_dir, RUNS_NAME)
-    order = sorted(tasks, key=lambda t: -t.strain * (30.0 if t.mode == "flexible" else 1.0))   # longest first
+    order = tuple(sorted(tasks, key=lambda t: -t.strain * (30.0 if t.mode == "flexible" else 1.0)))  # longest first
+    study = RotationStudy(order, os.path.join(out_dir, RUNS_NAME), dict(meta, columns=list(RUN_COLUMNS)),
+                          backend=tasks[0].cfg.hydro.backend if tasks else None)
     options = CampaignOptions(executor="local" if jobs > 1 else "serial", jobs=jobs, label="rotation",
                               retry_errors=True)
-    side = dict(meta, columns=list(RUN_COLUMNS), status="running", executor=options.executor, jobs=jobs,
-                hydro_backend_resolved=resolve_backend(tasks[0].cfg.hydro.backend) if tasks else None,
-                blas_core=openblas_core())
 
     def on_row(task, row, err):
         if err is None:
             print(f"[rotation] {task.key}: strain {task.strain:g}, {row['steps']} steps, {row['wall_s']:.1f} s "
                   f"-> {task.out}", file=sys.stderr, flush=True)
-
-    # the journal's fingerprint is the study's name: every parameter of a run is in its task (its
-    # digest), so another scale or configuration reruns the tasks it changes instead of refusing
-    res = run_campaign(order, run_rotation_task, out_csv, RUN_COLUMNS, {"study": "rotation", "format": 1},
-                       _error_row, options, on_row=on_row, on_start=lambda total, skipped: write_sidecar(out_csv, side),
-                       redo=lambda t: not done(t))
-    side.update(status="complete" if res.complete else "incomplete", n_rows=len(res.rows),
-                csv_sha256=res.csv_sha256, n_errors=res.errors, ran_this_session=res.ran,
-                skipped_from_journal=res.skipped)
-    write_sidecar(out_csv, side)
-    return res
+    return run_campaign(study, options, on_row=on_row)
 
 
 def rotation_scale(name: str, orbits: Optional[str] = None) -> RotationScale:
