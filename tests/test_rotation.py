@@ -239,3 +239,8 @@ def test_rotation_script_end_to_end(tmp_path):
     assert mod.main(argv) == 0
     assert (out / "tables" / "round_flexible.csv").stat().st_mtime_ns == mtime
     assert not (out / (study.RUNS_NAME + ".journal")).exists()
+    for f in (study.RUNS_NAME, study.RUNS_NAME + ".json"):      # tables without a campaign record: adopted
+        os.unlink(out / f)
+    assert mod.main(argv) == 0
+    assert (out / "tables" / "round_flexible.csv").stat().st_mtime_ns == mtime
+    assert pd.read_csv(out / study.RUNS_NAME).drop(columns="wall_s").equals(runs.drop(columns="wall_s"))

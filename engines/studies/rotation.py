@@ -20,7 +20,7 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
   (engines.campaign.Study, run by engines.campaign.run_campaign): ``OUT/rotation_runs.csv`` holds
   one row per task (key, steps, wall time, its table); the resume is the campaign's (its journal
   ``OUT/rotation_runs.csv.journal``, or a finished CSV its sidecar proves): finished tasks are not
-  rerun, a task whose table is gone, or whose table's sidecar records another run, runs again, a
+  rerun (nor a task whose table's sidecar records it: the table is adopted), a task whose table is gone, or whose table's sidecar records another run, runs again, a
   failed task runs again on the next invocation; the sidecar has the campaign's lifecycle
   (``running`` -> ``complete``, ``n_rows``, ``csv_sha256``, BLAS and backend stamps).  The time
   series stay their own files: four runs of different lengths are not one table, and the
@@ -226,10 +226,16 @@ def _run_row(task: RotationTask, outcome: str, steps=None, wall_s=None, error: s
 
 
 def run_rotation_task(task: RotationTask) -> dict:
-    """Run one task in this process (YADE), write its table (+ sidecar); returns its row (RUN_COLUMNS)."""
+    """Run one task in this process (YADE), write its table (+ sidecar); returns its row (RUN_COLUMNS).
+    A table whose sidecar records this very task (:func:`done`: e.g. written before the runs had a
+    journal) is that run's proof: adopted, its row from its sidecar, nothing run."""
     from ..aggregates import load_aggregate
     from ..yade.runs import run_shear_single
 
+    if done(task):
+        with open(task.out + ".json", encoding="utf-8") as fh:
+            side = json.load(fh)
+        return _run_row(task, "ok", side["steps"], side["wall_s"])
     agg = load_aggregate(task.file)
     run = run_shear_single(agg, task.cfg, task.strain, mode=task.mode, orientation=task.quat)
     run.save(task.out, {"script": "rotation.py", "task": task.record(), "wall_s": run.wall_s})
