@@ -46,6 +46,16 @@ def library_bytes(folder):
     return out
 
 
+def instant_libraries(tmp_path, n0: int, max_size: int, seeds) -> list:
+    """Instant libraries of N0 monomers up to max_size, one per seed, in tmp_path/a, b, ...: their folders."""
+    args = ["--realisation", "instant", "--n-particles", str(n0), "--max-size", str(max_size), "--figures", "false",
+            "--quiet"]
+    outs = [str(tmp_path / chr(ord("a") + k)) for k in range(len(seeds))]
+    for out, seed in zip(outs, seeds):
+        run_cli("--out", out, "--seed", str(seed), *args)
+    return outs
+
+
 def min_pair_distance(P):
     D = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=-1)
     np.fill_diagonal(D, np.inf)
@@ -166,14 +176,28 @@ def test_cli_instant_library(tmp_path):
         assert os.path.exists(os.path.join(out, "figures", f + ".json"))
     with open(os.path.join(out, "figures", "rg_vs_n.png.json")) as fh:
         assert 1.0 < json.load(fh)["fractal_fit"]["fractal_dimension"] < 3.0
+    from engines.outputs import file_sha256                  # the sidecar's lifecycle, as a campaign's
+    assert side["status"] == "complete" and side["n_rows"] == len(df)
+    assert side["csv_sha256"] == file_sha256(os.path.join(out, "summary.csv"))
+    assert "blas_core" in side and side["hydro_backend_resolved"] is None     # instant: no hydrodynamics
+
+
+def test_cli_compare_only(tmp_path):
+    """--compare-only (make aggregates-check) compares two libraries without generating."""
+    a, b, c = instant_libraries(tmp_path, 30, 5, seeds=(1, 1, 2))
+    before = sorted(os.listdir(a))
+    r = run_cli("--out", a, "--compare", b, "--compare-only")
+    assert r.stdout.strip() == f"{a} vs {b}: identical" and sorted(os.listdir(a)) == before
+    r = subprocess.run([PY, SCRIPT, "--out", a, "--compare", c, "--compare-only"], env=ENV, capture_output=True,
+                       text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 1 and r.stdout.startswith(f"{a} vs {c}: differs: ") and "summary.csv differs" in r.stdout
+    r = subprocess.run([PY, SCRIPT, "--out", a, "--compare-only"], env=ENV, capture_output=True, text=True,
+                       timeout=120, cwd=ROOT)
+    assert r.returncode == 2 and "--compare-only needs --compare DIR" in r.stderr
 
 
 def test_cli_instant_reproducible(tmp_path):
-    args = ["--realisation", "instant", "--n-particles", "60", "--max-size", "10", "--figures", "false", "--quiet"]
-    a, b, c = (str(tmp_path / k) for k in "abc")
-    run_cli("--out", a, "--seed", "5", *args)
-    run_cli("--out", b, "--seed", "5", *args)
-    run_cli("--out", c, "--seed", "6", *args)
+    a, b, c = instant_libraries(tmp_path, 60, 10, seeds=(5, 5, 6))
     la, lb, lc = library_bytes(a), library_bytes(b), library_bytes(c)
     assert la == lb
     assert la["summary.csv"] != lc["summary.csv"]
@@ -193,9 +217,14 @@ def test_cli_reaches_100_instant(tmp_path):
 
 @pytest.fixture(scope="module")
 def dem():
+    """(RunConfig(), dem_realise): ``dem_realise(cfg, **options)`` is an engines.yade.realise.DemRealiser
+    with the keyword fields of DemRealisationOptions (upstream, stop, region, impact, max_shift_fraction)."""
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     from engines.config import RunConfig
-    from engines.yade.realise import dem_realise
+    from engines.yade.realise import DemRealiser
+
+    def dem_realise(cfg, **options):
+        return DemRealiser(cfg, DemRealisationOptions(**options))
     return RunConfig(), dem_realise
 
 
@@ -207,7 +236,7 @@ def test_dem_monomer_monomer_doublet(dem):
     t = time.perf_counter()
     out = realise(m, m, rng)
     wall = time.perf_counter() - t
-    print(f"DEM monomer + monomer: {wall:.2f} s")
+    print(f"DEM monomer + monomer: {wall:.2f} s")      # printed only: speed is make bench's, not a test's
     assert isinstance(out, Aggregate) and out.n == 2
     rec = realise.records[-1]
     assert rec["dem_outcome"] == "aggregated"
@@ -230,7 +259,7 @@ def test_dem_monomer_doublet_keeps_contact_geometry(dem):
     t = time.perf_counter()
     out = realise(m, d, rng)
     wall = time.perf_counter() - t
-    print(f"DEM monomer + doublet: {wall:.2f} s")
+    print(f"DEM monomer + doublet: {wall:.2f} s")      # printed only: speed is make bench's, not a test's
     assert out is not None and out.n == 3
     P = np.asarray(out.centres)
     assert np.isclose(np.linalg.norm(P[1] - P[2]), 2 * a, rtol=1e-9)   # the doublet stays rigid
