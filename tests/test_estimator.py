@@ -3,7 +3,7 @@ with known alpha: coverage of its interval, cost against the grid, bracket, reti
 
 Synthetic maps (no physics): outcomes are a function of the start point (x0, y0) (units of
 R_out,i + R_out,j) and, for the orientation-dependent map, of j's orientation.  Exact alpha =
-3 int y omega dA over [0, 1]^2.  The grid reference is ``postproc.synthetic`` + ``postproc.efficiency``
+3 int y omega dA over [0, 1]^2.  The grid reference is ``tests/synthetic.py`` + ``postproc.efficiency``
 (the same hit probability at the nodes).
 """
 from __future__ import annotations

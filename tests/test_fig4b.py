@@ -1,7 +1,7 @@
 """Fig 4b done right (postproc/figures.py): the deflection of missed runs released at x0 = 0 (the
 collision map's --extra-y0 rows, ix = -1), a stated fit window, the local slope, and a campaign
 without such runs reported as such instead of a fit of the grid's off-axis runs.  Synthetic
-campaigns (postproc/synthetic.py): deflection = prefactor * y0^exponent exactly."""
+campaigns (tests/synthetic.py): deflection = prefactor * y0^exponent exactly."""
 from __future__ import annotations
 
 import json

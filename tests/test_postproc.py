@@ -1,7 +1,7 @@
 """Post-processing of collision-map campaigns: eq 11, intervals, figures, CLI, notebook.
 
 Synthetic campaign files of the exact shape ``yade_scripts/collision_map.py`` writes
-(``postproc.synthetic``); no yade needed.
+(``tests/synthetic.py``); no yade needed.
 """
 from __future__ import annotations
 
