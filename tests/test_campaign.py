@@ -538,3 +538,123 @@ def test_pool_close_does_not_hang_on_cancelled_futures():
             ex._executor_manager_thread_wakeup.wakeup()
         closer.join(0.2)
     assert not hung, "ExecutorPool.close hung on a cancelled future (gh-94440)"
+
+
+# --------------------------------------------------------------------------- a finished campaign is its CSV and sidecar
+from dataclasses import dataclass as _dataclass, field as _field   # noqa: E402
+
+from engines.campaign import Study, run_campaign, trusted_csv   # noqa: E402
+
+
+@_dataclass(frozen=True)
+class FakeStudy(Study):
+    """A study of fake tasks (no physics): rows recognised in the CSV by their key."""
+
+    out_csv: str
+    tasks: tuple
+    job: FakeJob
+    record: dict
+    label: str = "fake"
+    columns: tuple = FAKE_COLUMNS
+    sidecar: dict = _field(default_factory=lambda: {"about": "a fake study"})
+
+    def error_row(self, task, message):
+        return fake_error_row(task, message)
+
+    def task_columns(self, task):
+        return {"key": task.key}
+
+
+def _study(out, n=3, reps=1, record=META, **kw):
+    return FakeStudy(str(out), tuple(fake_tasks(n, reps)), FakeJob(seed=1, **kw), dict(record))
+
+
+def _serial(**kw):
+    return CampaignOptions(executor="serial", **kw)
+
+
+def _ran(count_file):
+    return open(count_file).read().split() if os.path.exists(count_file) else []
+
+
+def test_complete_sidecar_without_journal_is_a_no_op(tmp_path, capsys):
+    """A complete sidecar whose n_rows, csv_sha256 and record match the CSV is proof enough: with no
+    journal nothing runs, no journal is made, CSV and sidecar are left byte for byte."""
+    out, count = tmp_path / "f.csv", str(tmp_path / "count")
+    r = run_campaign(_study(out), _serial(quiet=True))
+    side = json.load(open(str(out) + ".json"))
+    assert r.complete and side["status"] == "complete" and side["n_rows"] == 9 and side["about"] == "a fake study"
+    assert side["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest() and side["seed"] == 1
+    os.unlink(journal_path(out))
+    csv_bytes, side_bytes = out.read_bytes(), (tmp_path / "f.csv.json").read_bytes()
+    capsys.readouterr()
+    again = run_campaign(_study(out, count_file=count), _serial())
+    assert again.from_csv and again.complete and again.ran == 0 and again.skipped == again.total == 9
+    assert _ran(count) == [] and not os.path.exists(journal_path(out))
+    assert out.read_bytes() == csv_bytes and (tmp_path / "f.csv.json").read_bytes() == side_bytes
+    assert [row["key"] for row in again.rows] == sorted(t.key for t in fake_tasks(3, 1))
+    assert "all already done" in capsys.readouterr().err
+    assert trusted_csv(str(out), META)[0] is not None
+
+
+def test_complete_sidecar_seeds_a_journal_for_new_tasks(tmp_path):
+    """More tasks of the same parameters: the CSV's rows are taken as finished (into a new journal),
+    only the new tasks run, and the CSV is the one a single run of all tasks writes."""
+    out, count = tmp_path / "f.csv", str(tmp_path / "count")
+    run_campaign(_study(out), _serial(quiet=True))
+    os.unlink(journal_path(out))
+    r = run_campaign(_study(out, reps=2, count_file=count), _serial(quiet=True))
+    assert r.complete and r.ran == 9 and r.skipped == 9
+    assert sorted(_ran(count)) == sorted(t.key for t in fake_tasks(3, 2) if t.rep == 1)
+    ref = tmp_path / "ref.csv"
+    run_campaign(_study(ref, reps=2), _serial(quiet=True))
+    assert read_csv(out) == read_csv(ref) and not os.path.exists(str(out) + ".old")
+    assert json.load(open(str(out) + ".json"))["n_rows"] == 18
+
+
+def test_sidecar_with_another_sha_is_not_trusted(tmp_path, capsys):
+    """A CSV changed after its sidecar was written (another sha256) is not proof: it is kept as
+    .old (with its sidecar), a line says why, and every task runs again."""
+    out, count = tmp_path / "f.csv", str(tmp_path / "count")
+    run_campaign(_study(out), _serial(quiet=True))
+    os.unlink(journal_path(out))
+    changed = out.read_text().replace("aggregated", "missed", 1)
+    out.write_text(changed)
+    assert trusted_csv(str(out), META)[0] is None and "sha256" in trusted_csv(str(out), META)[1]
+    capsys.readouterr()
+    r = run_campaign(_study(out, count_file=count), _serial(quiet=True))
+    err = capsys.readouterr().err
+    assert r.ran == 9 and len(_ran(count)) == 9 and not r.from_csv
+    assert (tmp_path / "f.csv.old").read_text() == changed and os.path.exists(tmp_path / "f.csv.old.json")
+    assert "is not taken as finished" in err and "sha256" in err and "moved it to" in err
+    side = json.load(open(str(out) + ".json"))
+    assert side["csv_sha256"] == hashlib.sha256(out.read_bytes()).hexdigest()
+
+
+def test_sidecar_of_other_parameters_is_refused_unless_restart(tmp_path):
+    """A complete sidecar recording other parameters (another fingerprint) is another campaign's
+    finished result: refused as a foreign journal is, nothing touched; restart moves it to .old."""
+    out, count = tmp_path / "f.csv", str(tmp_path / "count")
+    run_campaign(_study(out), _serial(quiet=True))
+    os.unlink(journal_path(out))
+    before = out.read_bytes(), (tmp_path / "f.csv.json").read_bytes()
+    other = {"what": "fake", "seed": 2}
+    with pytest.raises(CampaignError, match=r"other parameters.*seed: 1 -> 2.*--restart"):
+        run_campaign(_study(out, record=other, count_file=count), _serial(quiet=True))
+    assert (out.read_bytes(), (tmp_path / "f.csv.json").read_bytes()) == before and _ran(count) == []
+    assert not os.path.exists(journal_path(out))
+    r = run_campaign(_study(out, record=other, count_file=count), _serial(quiet=True, restart=True))
+    assert r.ran == 9 and (tmp_path / "f.csv.old").read_bytes() == before[0]
+    assert json.load(open(str(out) + ".json"))["seed"] == 2
+
+
+def test_incomplete_sidecar_is_not_trusted(tmp_path):
+    """A sidecar that says running (a run killed before its end) proves nothing: moved aside, rerun."""
+    out, count = tmp_path / "f.csv", str(tmp_path / "count")
+    run_campaign(_study(out), _serial(quiet=True))
+    os.unlink(journal_path(out))
+    side = json.load(open(str(out) + ".json"))
+    write_sidecar(str(out), dict(side, status="running"))
+    assert "status 'running'" in trusted_csv(str(out), META)[1]
+    r = run_campaign(_study(out, count_file=count), _serial(quiet=True))
+    assert r.ran == 9 and os.path.exists(tmp_path / "f.csv.old")

@@ -8,6 +8,8 @@ R_out,i + R_out,j) and, for the orientation-dependent map, of j's orientation.  
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -231,6 +233,17 @@ def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
     r2 = am.run_adaptive(pp, params, opts)
     assert r2.alpha == r.alpha
     assert __import__("json").load(open(out + ".json"))["ran_this_session"] == 0
+    # a finished map is its CSV and sidecar: without the journal the design replays from the CSV,
+    # nothing runs, nothing is written
+    side = __import__("json").load(open(out + ".json"))
+    assert side["n_rows"] == 120 and side["csv_sha256"] == __import__("hashlib").sha256(open(out, "rb").read()).hexdigest()
+    os.unlink(out + ".journal")
+    before = open(out, "rb").read(), open(out + ".json", "rb").read()
+    pp3 = dataclasses.replace(pp, job=dataclasses.replace(pp.job, traj_dir=None))
+    r3 = am.run_adaptive(pp3, params, opts)
+    assert (r3.alpha, r3.ci_low, r3.ci_high, r3.n_encounters) == (r.alpha, r.ci_low, r.ci_high, r.n_encounters)
+    assert (open(out, "rb").read(), open(out + ".json", "rb").read()) == before
+    assert not os.path.exists(out + ".journal")
 
 
 # --------------------------------------------------------------------------- the floor of any such design
@@ -287,3 +300,37 @@ def test_sampling_floor_of_the_fuzzy_maps_against_a_third_of_the_grid():
         hw = (g.ci_high - g.ci_low) / 2
         frac[eps] = (1.959964 * _node_spread(p_hit, 20) / hw) ** 2 / 1600
     assert 0.1 < frac[0.3] < 1 / 3 < frac[0.6]
+
+
+def test_grid_map_without_journal_resumes_from_its_csv(tmp_path):
+    """A grid map's finished CSV and sidecar are recognised without the journal (its rows matched by
+    node, repetition, start and orientations): a rerun runs nothing and writes nothing; with one more
+    extra-y0 run, only that runs and the CSV keeps every earlier row."""
+    import dataclasses
+    import json
+
+    from engines.campaign import CampaignOptions, ExecutorPool
+    from engines.studies import collision_map as cm
+
+    out = str(tmp_path / "g.csv")
+
+    def prepared(**kw):
+        pp = cm.prepare_pair(cm.MapSpec(i="monomer", j="doublet", grid_n=3, reps=2, out=out, **kw))
+        return dataclasses.replace(pp, job=DiskJob(**{f.name: getattr(pp.job, f.name) for f in dataclasses.fields(pp.job)}))
+
+    opts = CampaignOptions(executor="serial", quiet=True)
+    with ExecutorPool("serial") as pool:
+        r = cm.run_prepared(prepared(), opts, pool)
+        assert r.complete and r.ran == 18
+        side = json.load(open(out + ".json"))
+        assert side["status"] == "complete" and side["n_rows"] == 18 and side["reps"] == 2 and side["grid_n"] == 3
+        assert "blas_core" in side and "hydro_backend_resolved" in side and side["outcome_counts"]
+        os.unlink(out + ".journal")
+        before = open(out, "rb").read(), open(out + ".json", "rb").read()
+        again = cm.run_prepared(prepared(), opts, pool)
+        assert again.from_csv and again.ran == 0 and not os.path.exists(out + ".journal")
+        assert (open(out, "rb").read(), open(out + ".json", "rb").read()) == before
+        more = cm.run_prepared(prepared(extra_y0=(1.5,)), opts, pool)
+        assert more.complete and more.ran == 2 and more.skipped == 18
+        rows = open(out).read().splitlines()
+        assert len(rows) == 21 and set(before[0].decode().splitlines()) <= set(rows)

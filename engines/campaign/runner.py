@@ -1,4 +1,5 @@
-"""Running a campaign: every task not yet in the journal, on any executor, then the CSV.
+"""Running a campaign's tasks: every task not yet finished, on any executor, then the CSV
+(:func:`run_tasks`; a study's campaign with its sidecar: :mod:`engines.campaign.run`).
 
 Pure module (no ``yade``): the YADE work is the task *function* the caller supplies
 (``engines.studies.collision_map.EncounterJob`` for the encounter grid).
@@ -35,13 +36,12 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import file_sha256, sidecar_path, write_csv_rows, write_sidecar
+from ..outputs import file_sha256, sidecar_path, write_csv_rows
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
-from .study import Study, trusted_csv
+from .study import trusted_csv
 
-__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_campaign", "run_tasks", "campaign_sidecar",
-           "write_finished_sidecar", "format_duration"]
+__all__ = ["CampaignOptions", "CampaignResult", "Progress", "run_tasks", "format_duration"]
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ class CampaignResult:
     """What a campaign did: total tasks, skipped (journalled before), ran now, errors (all), complete.
 
     from_csv: nothing ran and nothing was written: a finished CSV (its sidecar the proof) held every
-    task; ``rows`` are then its cells as written (strings)."""
+    task; ``rows`` are then read from it (:class:`engines.campaign.TrustedCSV`)."""
 
     out_csv: str
     journal: str
@@ -373,72 +373,3 @@ def _execute(pending: list, fn, pool: ExecutorPool, record) -> None:
             pool.reset()
             ex, n = pool.get(len(queue) + len(suspects))
             limit = _inflight_limit(pool, n)
-
-
-# --------------------------------------------------------------------------- a study's campaign and its sidecar
-def campaign_sidecar(study: Study, options: CampaignOptions, pool: ExecutorPool) -> dict:
-    """The sidecar of ``study`` while it runs: its static keys, its record, ``status`` "running", the
-    executor and local jobs, and (a study with a ``backend``) the kernels' backend as resolved here
-    (``HydroModel.backend`` "auto" -> numba or numpy) and the BLAS kernels (engines/blas.py): not model
-    choices, outside the fingerprint."""
-    side = dict(study.sidecar)
-    side.update(study.record)
-    side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None)
-    if study.backend is not None:
-        from ..blas import openblas_core
-        from ..jit import resolve_backend
-        side.update(hydro_backend_resolved=resolve_backend(study.backend), blas_core=openblas_core())
-    return side
-
-
-def write_finished_sidecar(study: Study, result: CampaignResult, side: dict, **extra) -> dict:
-    """Write the sidecar of a run that ended: ``side`` (:func:`campaign_sidecar`) with ``status``
-    "complete" (CSV written) or "incomplete", ``n_rows`` and ``csv_sha256`` (the CSV it describes: a
-    reader, and a later resume without journal, check them), the error count and messages, what ran
-    now and what was found finished, the study's ``summary(result)``, then ``extra``; returns it."""
-    side = dict(side)
-    side.update(status="complete" if result.complete else "incomplete", n_rows=len(result.rows),
-                csv_sha256=result.csv_sha256, n_errors=result.errors, ran_this_session=result.ran,
-                skipped_from_journal=result.skipped,
-                errors=[{"key": k, "message": (m or "").splitlines()[0] if m else ""}
-                        for k, m in sorted(result.error_messages.items())])
-    side.update(study.summary(result))
-    side.update(extra)
-    write_sidecar(study.out_csv, side)
-    return side
-
-
-def run_campaign(study: Study, options: CampaignOptions = CampaignOptions(), pool: Optional[ExecutorPool] = None,
-                 partial: bool = False,
-                 on_row: Optional[Callable[[Any, dict, Optional[str]], None]] = None) -> CampaignResult:
-    """Run (or resume) ``study``: its sidecar "running" once the campaign is accepted, every task not
-    yet finished (:func:`run_tasks`: journal, or a finished CSV its sidecar proves), the CSV, then
-    the finished sidecar (:func:`write_finished_sidecar`).  A CSV that already held every task is
-    left as it is, sidecar included (``CampaignResult.from_csv``).
-
-    pool: an :class:`ExecutorPool` to share between campaigns (else one is made from options).
-    partial: one stage of a growing design (see :func:`run_tasks`): the sidecar is left "running"
-        for the caller to finish (:func:`campaign_sidecar`, :func:`write_finished_sidecar`).
-    on_row(task, row, error): called in this process after each task is journalled.
-    """
-    own = pool is None
-    if own:
-        pool = ExecutorPool(options.executor, options.jobs)
-    ok = False
-    try:
-        side = campaign_sidecar(study, options, pool)
-
-        def on_start(total, skipped):
-            write_sidecar(study.out_csv, side)
-            study.prepare()
-
-        res = run_tasks(study.tasks, study.job, study.out_csv, study.columns, study.record, study.error_row,
-                        options, pool, on_row=on_row, on_start=on_start, redo=study.redo,
-                        task_columns=study.task_columns, partial=partial)
-        if not res.from_csv and not partial:
-            write_finished_sidecar(study, res, side)
-        ok = True
-        return res
-    finally:
-        if own:
-            pool.close(cancel=not ok)

@@ -94,8 +94,8 @@ def read_sidecar(out_csv: str) -> Optional[dict]:
 
 @dataclass(frozen=True)
 class TrustedCSV:
-    """The rows (dicts of the cells as written) of a finished campaign's CSV, its sha256 and the
-    error messages its sidecar records (key -> message)."""
+    """The rows of a finished campaign's CSV (cells as values: None, int, float or str, each of which
+    writes back as the same cell), its sha256 and the error messages its sidecar records (key -> message)."""
 
     path: str
     rows: list
@@ -116,11 +116,25 @@ class TrustedCSV:
                 cols = tuple(want)
                 by_cells = {}
                 for r in self.rows:
-                    by_cells.setdefault(tuple(r.get(c) for c in cols), []).append(r)
-            cand = by_cells.get(tuple(csv_cell(want[c]) for c in cols))
+                    by_cells.setdefault(tuple(csv_cell(r.get(c)) for c in cols), []).append(r)
+            cand = by_cells.get(tuple(csv_cell(want[c]) for c in cols))     # cells as the writer formats them
             if cand:
                 out[k] = cand.pop(0)
         return out
+
+
+def _value(cell: str):
+    """A CSV cell as the value that was written: None (empty), int, float, else the string; only
+    where writing it back gives the same cell (so a CSV rewritten from such rows is byte-identical)."""
+    if cell == "":
+        return None
+    for kind in (int, float):
+        try:
+            v = kind(cell)
+        except ValueError:
+            continue
+        return v if csv_cell(v) == cell else cell
+    return cell
 
 
 def trusted_csv(out_csv: str, record: dict) -> tuple:
@@ -151,7 +165,7 @@ def trusted_csv(out_csv: str, record: dict) -> tuple:
         return None, (f"its sha256 {sha[:12]}... is not the sidecar's csv_sha256 "
                       f"{str(side['csv_sha256'])[:12]}... (changed since it was written)"), False
     with open(out_csv, newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
+        rows = [{k: _value(v) for k, v in r.items()} for r in csv.DictReader(fh)]
     if len(rows) != int(side["n_rows"]):
         return None, f"it has {len(rows)} rows, its sidecar records n_rows = {side['n_rows']}", False
     errors = {e.get("key"): e.get("message") for e in side.get("errors") or [] if isinstance(e, dict)}

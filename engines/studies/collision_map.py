@@ -35,7 +35,6 @@ Exit status of :func:`run_maps` (:attr:`MapsResult.exit_status`): 0 all encounte
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import re
@@ -47,7 +46,8 @@ from typing import Optional, Sequence
 from .. import __version__
 from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
-from ..campaign import CampaignOptions, CampaignResult, ExecutorPool, Study, run_campaign, task_rng
+from ..campaign import (CampaignOptions, CampaignResult, CampaignsResult, ExecutorPool, Study, run_campaign,
+                        run_campaigns, task_rng)
 from ..errors import InputError
 from ..config import RunConfig, model_record
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
@@ -496,55 +496,18 @@ def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool)
     return res
 
 
-@dataclass(frozen=True)
-class MapsResult:
-    """What :func:`run_maps` did: one CampaignResult per map, in order."""
-
-    results: tuple
-
-    @property
-    def n_errors(self) -> int:
-        return sum(r.errors for r in self.results)
-
-    @property
-    def n_incomplete(self) -> int:
-        return sum(not r.complete for r in self.results)
-
-    @property
-    def exit_status(self) -> int:
-        """0 all ran, 3 some encounter ended in 'error', 1 a campaign is incomplete."""
-        return 3 if self.n_errors else (1 if self.n_incomplete else 0)
+#: what :func:`run_maps` did (one CampaignResult per map; exit status 0, 3 or 1)
+MapsResult = CampaignsResult
 
 
 def run_maps(specs: Sequence[MapSpec], options=CampaignOptions(),
              origins: Optional[Sequence[str]] = None, pool_options: Optional[CampaignOptions] = None) -> MapsResult:
-    """Validate every map first (InputError before any work), then run them on one worker pool.
+    """Validate every map first (InputError before any work), then run them on one worker pool
+    (:func:`engines.campaign.run_campaigns`).
 
     options: how they run (executor, jobs, progress, retry_errors, restart): one CampaignOptions for
     all maps, or one per map; each map's progress lines are labelled with its pair id.
     pool_options: the executor and jobs of the one worker pool (default: the first map's options).
     origins: where each spec came from (e.g. "pairs.txt:3"), to name it in error messages.
     """
-    per_map = [options] * len(specs) if isinstance(options, CampaignOptions) else list(options)
-    if len(per_map) != len(specs):
-        raise ValueError(f"{len(per_map)} options for {len(specs)} maps")
-    named = origins is not None
-    origins = list(origins) if named else [f"map {k + 1}" for k in range(len(specs))]
-    prepared, seen = [], {}
-    for spec, origin in zip(specs, origins):
-        try:
-            pp = prepare_pair(spec)
-        except InputError as exc:
-            raise InputError(f"{origin}: {exc}" if named or len(specs) > 1 else str(exc)) from None
-        if pp.out_csv in seen:
-            raise InputError(f"{origin}: pair {pp.job.pair_id!r} writes the same output as {seen[pp.out_csv]}")
-        seen[pp.out_csv] = origin
-        prepared.append(pp)
-    results = []
-    if not prepared:
-        return MapsResult(())
-    pool_options = pool_options or per_map[0]
-    with ExecutorPool(pool_options.executor, pool_options.jobs) as pool:
-        for pp, opts in zip(prepared, per_map):
-            results.append(run_prepared(pp, dataclasses.replace(opts, label=pp.job.pair_id), pool))
-    return MapsResult(tuple(results))
+    return run_campaigns(prepare_pair, specs, options, origins, pool_options, run=run_prepared)
