@@ -29,7 +29,7 @@ from .errors import InputError
 
 __all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
            "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv",
-           "input_errors", "run_script", "add_vtk_options", "vtk_from_args"]
+           "input_errors", "run_script", "script_main", "add_vtk_options", "vtk_from_args"]
 
 
 @contextlib.contextmanager
@@ -59,6 +59,18 @@ def run_script(prog: str, body: Callable[[Optional[list]], int], argv=None) -> i
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def script_main(module_name: str, prog: str, body: Callable[[Optional[list]], int]) -> Callable[..., int]:
+    """The entry point of a script in ``yade_scripts/``: returns ``main(argv=None)`` (``body`` under
+    :func:`run_script`), and runs it and exits with its status when ``module_name`` is
+    ``"__main__"``.  A script's last line: ``main = script_main(__name__, "prog.py", _main)``."""
+    def main(argv=None) -> int:
+        return run_script(prog, body, argv)
+    main.__doc__ = f"Run {prog} with ``argv`` (None: the command line); returns its exit status."
+    if module_name == "__main__":
+        sys.exit(main())
+    return main
 
 
 def str2bool(v: str) -> bool:

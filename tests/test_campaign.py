@@ -162,7 +162,7 @@ class _InterruptAt:
 
 
 def test_restart_moves_the_old_csv_aside_with_the_journal(tmp_path):
-    """Issue 11 item 4: a restarted campaign (other parameters) interrupted before it finishes leaves
+    """A restarted campaign (other parameters) interrupted before it finishes leaves
     no old CSV beside its new journal; the old CSV and its sidecar are kept as .old."""
     out = tmp_path / "r.csv"
     tasks = fake_tasks(2, 1)
@@ -182,7 +182,7 @@ def test_restart_moves_the_old_csv_aside_with_the_journal(tmp_path):
 
 
 def test_redo_reruns_journalled_tasks_missing_an_output(tmp_path):
-    """Issue 11 item 14 (generic part): outputs asked for after the tasks ran (trajectories) make
+    """Outputs asked for after the tasks ran (trajectories) make
     those tasks run again, with the same rows; tasks with the output are not rerun."""
     out, count = tmp_path / "o.csv", tmp_path / "count.txt"
     tasks = fake_tasks(2, 1)
@@ -358,7 +358,7 @@ def test_cli_refuses_bad_inputs_before_any_work(tmp_path, what, argv, message):
 
 
 def test_make_map_with_a_bad_option_leaves_no_folder(tmp_path):
-    """Issue 11 item 14: the script validates and creates its output folder, not make."""
+    """The script validates and creates its output folder, not make."""
     r = subprocess.run(["make", "-s", "--no-print-directory", "map", "I=monomer", "J=monomer", f"OUT={tmp_path}",
                         "ARGS=--progress-interval -1"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "progress_interval_s must be >= 0" in r.stderr
@@ -467,7 +467,7 @@ def test_cli_tiny_real_campaign(tmp_path):
 
 @pytest.mark.yade
 def test_cli_trajectories_asked_for_after_the_campaign(tmp_path):
-    """Issue 11 item 14: --trajectories on a finished map runs the encounters again (same rows) and
+    """--trajectories on a finished map runs the encounters again (same rows) and
     writes their trajectories, rather than nothing under a sidecar that names the folder."""
     if not _yade_works():
         pytest.skip("engines.yade.runs cannot be imported here (yade missing)")

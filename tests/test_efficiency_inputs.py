@@ -1,4 +1,4 @@
-"""What ``postproc.efficiency`` reads and refuses (issue 11, items 4, 6, 7, 8, 10, 13).
+"""What ``postproc.efficiency`` reads and refuses.
 
 BAD_INPUTS: (description, argv of ``python3 -m postproc.efficiency``, expected message substring),
 run in a folder holding the files :func:`make_files` writes (collected for the docs' bad-input table).

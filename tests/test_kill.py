@@ -1,4 +1,4 @@
-"""Killed campaigns (issue 11, item 1 and the README's resume promise): no orphan workers, no
+"""Killed campaigns (the README's resume promise): no orphan workers, no
 stale lock, and a rerun gives the CSV of an uninterrupted run.
 
 Fake campaigns (tests/fakes.py, no physics) for the executors; the real collision_map.py on a

@@ -28,7 +28,7 @@ import dataclasses  # noqa: E402
 from engines.campaign import CampaignError, CampaignOptions, terminate_as_interrupt  # noqa: E402
 from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
-                         config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args,
+                         config_from_args, dataclass_from_args, input_errors, script_main, stop_from_args,
                          yade_argv)
 from engines.studies import collision_map as cm  # noqa: E402
 from engines.studies.adaptive_map import run_adaptive_map  # noqa: E402
@@ -84,9 +84,4 @@ def _main(argv) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    return run_script("adaptive_map.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "adaptive_map.py", _main)

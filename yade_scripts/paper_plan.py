@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
-from engines.cli import add_dataclass_options, dataclass_from_args, input_errors, run_script  # noqa: E402
+from engines.cli import add_dataclass_options, dataclass_from_args, input_errors, script_main  # noqa: E402
 from engines.outputs import check_writable  # noqa: E402
 from engines.studies import paper_plan as pp  # noqa: E402
 
@@ -69,9 +69,4 @@ def _main(argv) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    return run_script("paper_plan.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "paper_plan.py", _main)

@@ -1,4 +1,4 @@
-"""The plan of the paper's aggregate campaigns (issue 12 sections 4-5), chosen from a library.
+"""The plan of the paper's aggregate campaigns (the paper's sections 4-5), chosen from a library.
 
 Pure and deterministic (no ``yade``, no randomness): the same library summary and
 :class:`PlanParams` give the same plan, row for row.
@@ -358,9 +358,9 @@ def build_plan(lib: pd.DataFrame, p: PlanParams,
 
 
 def check_pairs(plan: pd.DataFrame) -> pd.DataFrame:
-    """The section-6 check of the adaptive estimator against the grid (issue 12): one particle-cluster
+    """The section-6 check of the adaptive estimator against the grid: one particle-cluster
     pair of an aggregate (the first: the smallest i) and one cluster-cluster pair (the cheapest by
-    est_cpu_s, the first on ties), each at a third of its grid's encounters (the issue's budget);
+    est_cpu_s, the first on ties), each at a third of its grid's encounters (the check's budget);
     plan rows with ``estimator`` = "adaptive", ``encounters`` = encounters_grid // 3 (their other
     columns, est_cpu_s, rule, grid_n, stay the grid's: only i, j, pair_id and encounters are used)."""
     grid = plan[plan["estimator"] == "grid"]
@@ -418,7 +418,7 @@ def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, no
     atomic_write_text(paths["setup"], "" if first is None else f"{shlex.quote(first['i'])} {shlex.quote(first['j'])}\n")
     summary = os.path.join(library, "summary.csv")
     sup_summary = os.path.join(supplement, "summary.csv") if supplement else None
-    side = {"what": "plan of the particle-cluster (sec 4) and cluster-cluster (sec 5) campaigns (issue 12), "
+    side = {"what": "plan of the particle-cluster (sec 4) and cluster-cluster (sec 5) campaigns, "
                     "engines/studies/paper_plan.py", "version": __version__, "params": p.to_dict(),
             "library": library, "library_summary_sha256": file_sha256(summary) if os.path.exists(summary) else None,
             "supplement": supplement,
