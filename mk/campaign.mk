@@ -1,5 +1,6 @@
 # Collision maps (paper sec 2.3): one pair, or every pair of a table.  Resumable: a killed
-# run started again with the same options reruns nothing already finished (OUT/.../*.csv.journal).
+# run started again with the same options reruns nothing already finished (OUT/.../*.csv.journal;
+# a finished map needs no journal: its CSV and its complete .json sidecar are the record).
 # The script creates its output folders once its inputs are valid (a bad option leaves nothing).
 #
 #   make map I=monomer J=rod:3 [GRID_N=20] [REPS=4] [SEED=0] [ARGS="--extra-y0 1.5,2"]

@@ -239,8 +239,7 @@ def test_adaptive_map_runs_through_the_campaign_and_resumes(tmp_path):
     assert side["n_rows"] == 120 and side["csv_sha256"] == __import__("hashlib").sha256(open(out, "rb").read()).hexdigest()
     os.unlink(out + ".journal")
     before = open(out, "rb").read(), open(out + ".json", "rb").read()
-    pp3 = dataclasses.replace(pp, job=dataclasses.replace(pp.job, traj_dir=None))
-    r3 = am.run_adaptive(pp3, params, opts)
+    r3 = am.run_adaptive(pp, params, opts)
     assert (r3.alpha, r3.ci_low, r3.ci_high, r3.n_encounters) == (r.alpha, r.ci_low, r.ci_high, r.n_encounters)
     assert (open(out, "rb").read(), open(out + ".json", "rb").read()) == before
     assert not os.path.exists(out + ".journal")

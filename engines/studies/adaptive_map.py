@@ -22,6 +22,7 @@ Method: ``docs/paper_results.md``.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Optional
 
@@ -57,16 +58,8 @@ class AdaptiveJob:
     job: EncounterJob
 
     @property
-    def pair_id(self) -> str:
-        return self.job.pair_id
-
-    @property
-    def cfg(self):
-        return self.job.cfg
-
-    @property
-    def traj_dir(self) -> Optional[str]:
-        return self.job.traj_dir
+    def setup(self) -> PairSetup:
+        return self.job.setup
 
     def _design(self, task: AdaptiveTask, row: dict) -> dict:
         row.update(stage=task.stage, sample=task.sample, stratum=task.stratum)
@@ -142,7 +135,8 @@ class EncounterRunner:
                for s, x, y, qi, qj, st, cx, cy in zip(batch.sample, batch.x0, batch.y0, batch.quat_i,
                                                       batch.quat_j, batch.stratum, batch.cell_ix, batch.cell_iy)]
         self.tasks.extend(new)
-        res = run_campaign(self.stage(batch.stage), self.options, self.pool, partial=True)
+        res = run_campaign(self.stage(batch.stage), dataclasses.replace(self.options, label=self.pp.job.pair_id),
+                           self.pool, partial=True)
         self.results.append(res)
         if not res.complete:
             raise CampaignError(f"{self.pp.job.pair_id}: stage {batch.stage} incomplete "

@@ -20,7 +20,9 @@ Output: one CSV row per encounter (:data:`COLUMNS`; ``end``: the criterion that 
 with the extra rows last; ``FILE.csv.json`` records every parameter and the
 status; ``FILE.csv.journal`` is the resume record (a killed run started again
 with the same options reruns nothing already finished; different physics with
-the same output is refused unless restart).  Trajectories (optional):
+the same output is refused unless restart).  A finished map is its CSV and sidecar:
+without a journal, a sidecar that says complete with the CSV's ``n_rows`` and ``csv_sha256``
+and this map's parameters makes a rerun a no-op (``engines.campaign.study``).  Trajectories (optional):
 ``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``; asked for
 on a campaign that already ran (some or all encounters journalled without one), the encounters
 whose trajectory file is missing run again (deterministic: the same rows apart from ``wall_s``).
@@ -191,73 +193,6 @@ def default_pair_id(spec_i: str, spec_j: str) -> str:
 # ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class EncounterJob:
-    """Everything a worker needs for any encounter of one pair (picklable, sent with each task)."""
-
-    pair_id: str
-    spec_i: str
-    spec_j: str
-    agg_i: Aggregate
-    agg_j: Aggregate
-    r_out_i: float
-    r_out_j: float
-    grid_n: int
-    upstream: float
-    stop: StopCriteria
-    cfg: RunConfig
-    traj_dir: Optional[str] = None
-
-    def base_row(self, task: EncounterTask) -> dict:
-        return {"pair_id": self.pair_id, "i": self.spec_i, "j": self.spec_j, "grid_n": self.grid_n,
-                "ix": task.ix, "iy": task.iy, "x0": task.x0, "y0": task.y0, "upstream": self.upstream,
-                "rep": task.rep, **quaternion_columns(task.quat_i, task.quat_j),
-                "r_out_i_m": self.r_out_i, "r_out_j_m": self.r_out_j}
-
-    def error_row(self, task: EncounterTask, message: str) -> dict:
-        row = self.base_row(task)
-        row.update(outcome="error", steps=None, strain=None, t_end_s=None, wall_s=None,
-                   min_gap_m=None, max_y_dev=None, end=None)
-        return row
-
-    def setup(self, task: EncounterTask) -> EncounterSetup:
-        return EncounterSetup(StartPlacement(x0=task.x0, y0=task.y0, upstream=self.upstream,
-                                             quat_i=tuple(task.quat_i), quat_j=tuple(task.quat_j)), self.stop)
-
-    def __call__(self, task: EncounterTask) -> dict:
-        """One encounter in this (worker) process: before its first import of yade it calls
-        ``engines.yade.prepare_import()`` (OMP_NUM_THREADS=1 unless set, ``__main__.__builtins__``)."""
-        if "yade" not in sys.modules:
-            from ..yade import prepare_import
-            prepare_import()
-        from ..yade.runs import run_encounter   # imports yade once per worker process
-
-        want_traj = self.traj_dir is not None
-        run = run_encounter(self.agg_i, self.agg_j, self.setup(task), self.cfg, trajectory=want_traj)
-        o = run.outcome
-        row = self.base_row(task)
-        row.update(outcome=o.outcome, steps=int(o.steps), strain=float(o.strain_end), t_end_s=float(o.t_end_s),
-                   wall_s=float(o.wall_s), min_gap_m=float(o.min_gap_m), max_y_dev=float(o.max_y_dev),
-                   r_out_i_m=float(run.r_out_i), r_out_j_m=float(run.r_out_j), end=o.end)
-        if want_traj:
-            write_trajectory(os.path.join(self.traj_dir, trajectory_name(task)), run.trajectory)
-        return row
-
-
-def trajectory_name(task: EncounterTask) -> str:
-    return f"ix{task.ix}_iy{task.iy}_rep{task.rep}.csv"
-
-
-def write_trajectory(path: str, traj) -> None:
-    """Atomic CSV of j's centre relative to i's (columns TRAJECTORY_COLUMNS, floats exact)."""
-    cols = TRAJECTORY_COLUMNS
-    write_csv_rows(path, cols, ({c: float(v) for c, v in zip(cols, vals)} for vals in zip(*(traj[c] for c in cols))))
-
-
-# ---------------------------------------------------------------------------
-# a map = a pair set-up (validated once) x a design (grid, adaptive, ...)
-# ---------------------------------------------------------------------------
-
-@dataclass(frozen=True)
 class PairSetup:
     """A validated pair: the aggregates, where j starts (``upstream``), the stop criteria, the
     configuration, the orientation seed, the output and the trajectory folder.  Every design of
@@ -279,9 +214,7 @@ class PairSetup:
 
     def job(self, grid_n: int) -> EncounterJob:
         """The task function of this pair; ``grid_n``: the value of the rows' grid_n column."""
-        return EncounterJob(pair_id=self.pair_id, spec_i=self.spec_i, spec_j=self.spec_j, agg_i=self.agg_i,
-                            agg_j=self.agg_j, r_out_i=self.r_out_i, r_out_j=self.r_out_j, grid_n=int(grid_n),
-                            upstream=self.upstream, stop=self.stop, cfg=self.cfg, traj_dir=self.traj_dir)
+        return EncounterJob(self, int(grid_n))
 
     def check(self, tasks: Sequence[EncounterTask]) -> None:
         """Refuse (InputError) starts in contact (every task's, with its orientations) and a pair
@@ -289,7 +222,7 @@ class PairSetup:
         a = self.cfg.radius
         job = self.job(0)
         check_starts(self.agg_i.centres, self.agg_j.centres, a, self.r_out_i + self.r_out_j,
-                     [job.setup(t) for t in tasks])
+                     [job.start(t) for t in tasks])
         require_memory(self.agg_i.n + self.agg_j.n, self.cfg.hydro.level, "an encounter",
                        self.cfg.hydro.lubrication_cutoff)
 
@@ -312,6 +245,70 @@ class PairSetup:
                 "model": model_record(self.cfg.to_dict(), ENCOUNTER_MODE),
                 "outcomes": list(OUTCOMES), "trajectories": self.traj_dir, "journal": self.out_csv + ".journal"}
 
+
+@dataclass(frozen=True)
+class EncounterJob:
+    """Everything a worker needs for any encounter of one pair (picklable, sent with each task): the
+    pair set-up and the value of the rows' grid_n column."""
+
+    setup: PairSetup
+    grid_n: int
+
+    @property
+    def pair_id(self) -> str:
+        return self.setup.pair_id
+
+    def base_row(self, task: EncounterTask) -> dict:
+        su = self.setup
+        return {"pair_id": su.pair_id, "i": su.spec_i, "j": su.spec_j, "grid_n": self.grid_n,
+                "ix": task.ix, "iy": task.iy, "x0": task.x0, "y0": task.y0, "upstream": su.upstream,
+                "rep": task.rep, **quaternion_columns(task.quat_i, task.quat_j),
+                "r_out_i_m": su.r_out_i, "r_out_j_m": su.r_out_j}
+
+    def error_row(self, task: EncounterTask, message: str) -> dict:
+        row = self.base_row(task)
+        row.update(outcome="error", steps=None, strain=None, t_end_s=None, wall_s=None,
+                   min_gap_m=None, max_y_dev=None, end=None)
+        return row
+
+    def start(self, task: EncounterTask) -> EncounterSetup:
+        return EncounterSetup(StartPlacement(x0=task.x0, y0=task.y0, upstream=self.setup.upstream,
+                                             quat_i=tuple(task.quat_i), quat_j=tuple(task.quat_j)), self.setup.stop)
+
+    def __call__(self, task: EncounterTask) -> dict:
+        """One encounter in this (worker) process: before its first import of yade it calls
+        ``engines.yade.prepare_import()`` (OMP_NUM_THREADS=1 unless set, ``__main__.__builtins__``)."""
+        if "yade" not in sys.modules:
+            from ..yade import prepare_import
+            prepare_import()
+        from ..yade.runs import run_encounter   # imports yade once per worker process
+
+        su = self.setup
+        want_traj = su.traj_dir is not None
+        run = run_encounter(su.agg_i, su.agg_j, self.start(task), su.cfg, trajectory=want_traj)
+        o = run.outcome
+        row = self.base_row(task)
+        row.update(outcome=o.outcome, steps=int(o.steps), strain=float(o.strain_end), t_end_s=float(o.t_end_s),
+                   wall_s=float(o.wall_s), min_gap_m=float(o.min_gap_m), max_y_dev=float(o.max_y_dev),
+                   r_out_i_m=float(run.r_out_i), r_out_j_m=float(run.r_out_j), end=o.end)
+        if want_traj:
+            write_trajectory(os.path.join(su.traj_dir, trajectory_name(task)), run.trajectory)
+        return row
+
+
+def trajectory_name(task: EncounterTask) -> str:
+    return f"ix{task.ix}_iy{task.iy}_rep{task.rep}.csv"
+
+
+def write_trajectory(path: str, traj) -> None:
+    """Atomic CSV of j's centre relative to i's (columns TRAJECTORY_COLUMNS, floats exact)."""
+    cols = TRAJECTORY_COLUMNS
+    write_csv_rows(path, cols, ({c: float(v) for c, v in zip(cols, vals)} for vals in zip(*(traj[c] for c in cols))))
+
+
+# ---------------------------------------------------------------------------
+# a map = a pair set-up (validated once) x a design (grid, adaptive, ...)
+# ---------------------------------------------------------------------------
 
 #: what one encounter simulates (the sidecars' model.mode)
 ENCOUNTER_MODE = "rigid aggregates, inertialess (force- and torque-free), stop at first contact"
@@ -409,7 +406,7 @@ class PreparedPair(Study):
 
     @property
     def label(self) -> str:
-        return self.job.pair_id
+        return self.job.setup.pair_id
 
     @property
     def record(self) -> dict:
@@ -417,7 +414,7 @@ class PreparedPair(Study):
 
     @property
     def backend(self) -> str:
-        return self.job.cfg.hydro.backend
+        return self.job.setup.cfg.hydro.backend
 
     def error_row(self, task, message: str) -> dict:
         return self.job.error_row(task, message)
@@ -428,12 +425,12 @@ class PreparedPair(Study):
 
     def redo(self, task) -> bool:
         """An encounter whose trajectory file is missing (asked for after it ran) runs again."""
-        traj_dir = self.job.traj_dir
+        traj_dir = self.job.setup.traj_dir
         return bool(traj_dir) and not os.path.exists(os.path.join(traj_dir, trajectory_name(task)))
 
     def prepare(self) -> None:
-        if self.job.traj_dir:
-            os.makedirs(self.job.traj_dir, exist_ok=True)
+        if self.job.setup.traj_dir:
+            os.makedirs(self.job.setup.traj_dir, exist_ok=True)
 
     def summary(self, result) -> dict:
         counts: dict = {}
