@@ -1,5 +1,8 @@
 """Collision map of one aggregate pair (the paper's section 2.3 grid): tasks, rows, metadata, runs.
 
+One file (~500 lines): the pair set-up every design shares, the grid design, the worker's task
+function and the running of maps and tables (the adaptive design: ``adaptive_map``).
+
 Pure at import (no ``yade``; the worker imports it on its first encounter).  The CSV format
 (:data:`COLUMNS`, :data:`OUTCOMES`, the node positions, the aggregate digest) is
 ``engines.studies.map_format``, which post-processing reads.

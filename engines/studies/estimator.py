@@ -1,5 +1,8 @@
 """Adaptive stratified estimator of the collision efficiency alpha (eq 11), with an honest interval.
 
+One file (~500 lines): the strata, the allocation and the estimate share one set of arrays and
+formulas; the readers of its outputs are ``postproc.estimator``.
+
 The same alpha as the grid of section 2.3 (``postproc.efficiency``), spending encounters where
 the outcome is uncertain.  Method and equations: ``docs/paper_results.md`` (section "The
 adaptive estimator").  Pure numpy, no ``yade``: encounters are run by a callback, so the
