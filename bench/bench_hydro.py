@@ -22,7 +22,7 @@ Floor: the median time of scipy.linalg.lu_factor of a random well-conditioned de
 matrix of size 11N (whatever the level).
 
 Errors (against the reference: FTS with lubrication on, same configuration and path, computed
-by the reference path of ``mobility_solve`` (``solve.FT_SYSTEM_METHOD = "full"``: R_FU, R_FE,
+by the reference path of ``mobility_solve`` (``mobility_solve(..., ft_method="full")``: R_FU, R_FE,
 R_SE, R_SU sliced from the full ``grand_resistance``), so the FTS + lubrication rows measure
 the fast path (``resistance.ft_system``, no full inverse of M_inf) against it, ~1e-15):
   err_vel    = max_i |U_i - U_i^ref| / max_i |U_i^ref|          (vector 2-norm per sphere)
@@ -196,12 +196,7 @@ def loads(n, rng):
 
 def reference_solve(*args, **kw):
     """mobility_solve(*args, **kw) through the reference path: slices of the full grand resistance."""
-    saved = solve.FT_SYSTEM_METHOD
-    solve.FT_SYSTEM_METHOD = "full"
-    try:
-        return mobility_solve(*args, **kw)
-    finally:
-        solve.FT_SYSTEM_METHOD = saved
+    return mobility_solve(*args, **kw, ft_method="full")
 
 
 def rel_err(v, ref, scale=None):

@@ -33,21 +33,21 @@ def _cluster(n, seed, spacing=2.3):
 def test_fts_mobility_equals_numpy(n):
     x = _cluster(n, n)
     ref = farfield.grand_mobility(x, "FTS", backend="numpy")
-    got = compiled.fts_mobility(x, backend="numba")
+    got = farfield.fts_mobility(x, backend="numba")
     assert np.abs(got - ref).max() <= 1e-14 * np.abs(ref).max()
     # the [S | FT] order is the permutation P = [S; FT] of the same matrix
-    P = compiled.fts_mobility(x, stresslet_first=True, backend="numba")
+    P = farfield.fts_mobility(x, stresslet_first=True, backend="numba")
     perm = np.r_[6 * n + np.arange(5 * n), np.arange(6 * n)]
     assert np.abs(P - ref[np.ix_(perm, perm)]).max() <= 1e-14 * np.abs(ref).max()
-    assert np.array_equal(P, compiled.fts_mobility(x, stresslet_first=True, backend="numpy")) or \
-        np.abs(P - compiled.fts_mobility(x, stresslet_first=True, backend="numpy")).max() <= 1e-14 * np.abs(ref).max()
+    assert np.array_equal(P, farfield.fts_mobility(x, stresslet_first=True, backend="numpy")) or \
+        np.abs(P - farfield.fts_mobility(x, stresslet_first=True, backend="numpy")).max() <= 1e-14 * np.abs(ref).max()
 
 
 @needs_numba
 @pytest.mark.parametrize("n", [2, 6, 12])
 def test_default_backend_is_the_compiled_one_at_every_level(n):
     x = _cluster(n, 3)
-    assert np.array_equal(farfield.grand_mobility(x), compiled.fts_mobility(x, backend="numba"))
+    assert np.array_equal(farfield.grand_mobility(x), farfield.fts_mobility(x, backend="numba"))
     for level in ("F", "FT", "FTS"):
         ref = farfield.grand_mobility(x, level, backend="numpy")
         assert np.abs(farfield.grand_mobility(x, level) - ref).max() <= 1e-14 * np.abs(ref).max()
@@ -58,12 +58,12 @@ def test_compiled_refuses_what_numpy_refuses():
     x = _cluster(4, 1)
     x[3] = x[1]
     with pytest.raises(ValueError, match="coincide"):
-        compiled.fts_mobility(x, backend="numba")
+        farfield.fts_mobility(x, backend="numba")
     x[3, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
-        compiled.fts_mobility(x, backend="numba")
+        farfield.fts_mobility(x, backend="numba")
     with pytest.raises(ValueError, match="shape"):
-        compiled.fts_mobility(np.zeros((3, 2)), backend="numba")
+        farfield.fts_mobility(np.zeros((3, 2)), backend="numba")
 
 
 def test_backend_switch(monkeypatch):

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engines.hydrodynamics import farfield
+from engines.hydrodynamics import farfield, levels
 from engines.hydrodynamics.basis import BASIS, to_5, from_5
 from engines.hydrodynamics.farfield import grand_mobility, pair_mobility
 
@@ -29,6 +29,15 @@ def random_config(n, rng, min_dist=2.0, box=None):
         if all(np.linalg.norm(p - q) >= min_dist for q in pts):
             pts.append(p)
     return np.array(pts)
+
+
+def self_mobility(level: str = "FTS") -> np.ndarray:
+    """Single-sphere mobility (a = mu = 1): diag(I3/(6 pi), I3/(8 pi), 3/(20 pi) I5), the expected
+    self blocks of the grand mobility."""
+    n = levels.level(level).unknowns
+    diag = np.concatenate([np.full(3, 1.0 / (6 * np.pi)), np.full(3, 1.0 / (8 * np.pi)),
+                           np.full(5, 3.0 / (20 * np.pi))])[:n]
+    return np.diag(diag)
 
 
 def touching_aggregate(n, rng):
@@ -85,7 +94,7 @@ def test_single_sphere(level):
     M = grand_mobility(np.array([[0.3, -1.0, 2.0]]), level)
     diag = np.r_[np.full(3, 1 / (6 * PI)), np.full(3, 1 / (8 * PI)), np.full(5, 3 / (20 * PI))]
     np.testing.assert_allclose(M, np.diag(diag[:LEVEL_K[level]]), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(farfield.self_mobility(level), M, atol=1e-15)
+    np.testing.assert_allclose(self_mobility(level), M, atol=1e-15)
 
 
 def test_single_sphere_strain_sign():
@@ -102,7 +111,7 @@ def test_self_blocks_unchanged_by_neighbours(level):
     rng = np.random.default_rng(1)
     x = random_config(6, rng)
     M = grand_mobility(x, level)
-    S = farfield.self_mobility(level)
+    S = self_mobility(level)
     for i in range(6):
         idx = sphere_index(i, 6, level)
         np.testing.assert_allclose(M[np.ix_(idx, idx)], S, atol=1e-15)
@@ -403,4 +412,4 @@ def test_chunked_assembly_identical(level, monkeypatch):
     assert np.abs(ref - ref.T).max() <= 1e-15 * np.abs(ref).max()
     for i in (0, 45, 89):
         idx = sphere_index(i, 90, level)
-        np.testing.assert_allclose(ref[np.ix_(idx, idx)], farfield.self_mobility(level), atol=1e-15)
+        np.testing.assert_allclose(ref[np.ix_(idx, idx)], self_mobility(level), atol=1e-15)

@@ -269,9 +269,10 @@ def test_ft_system_equals_grand_resistance_blocks(n, lub, rigid):
     v = rng.normal(size=n6)
     w = rng.normal(size=11 * n)
     assert _rel(sysf.apply(w), R @ w) < 1e-12
-    assert _rel(sysf.apply_fe(e), R[:n6, n6:] @ e) < 1e-12 or n == 1  # n = 1: R_FE = 0
+    # n = 1: R_FE = R_SU = 0 (one sphere in a strain feels no force); _rel then bounds |a| itself
+    assert _rel(sysf.apply_fe(e), R[:n6, n6:] @ e) < 1e-12
     assert _rel(sysf.apply_se(e), R[n6:, n6:] @ e) < 1e-12
-    assert _rel(sysf.apply_su(v), R[n6:, :n6] @ v) < 1e-12 or n == 1
+    assert _rel(sysf.apply_su(v), R[n6:, :n6] @ v) < 1e-12
     assert _rel(sysf.stresslet(e, v), R[n6:, n6:] @ e - R[n6:, :n6] @ v) < 1e-12
 
 
@@ -289,12 +290,8 @@ def test_ft_system_levels_without_stresslet_use_grand_resistance():
 
 
 def _solve_both(monkeypatch, *args, **kw):
-    from engines.hydrodynamics import solve
-
     fast = mobility_solve(*args, **kw)
-    with monkeypatch.context() as mp:
-        mp.setattr(solve, "FT_SYSTEM_METHOD", "full")
-        full = mobility_solve(*args, **kw)
+    full = mobility_solve(*args, **kw, ft_method="full")
     return fast, full
 
 

@@ -1,7 +1,11 @@
 """Inertialess dynamics: one step controller and the systems it advances (pure, no ``yade``).
 
-* ``control``: :class:`StepControl` (fixed Euler or adaptive Heun), :func:`advance` (one accepted
-  step of any system, state in and out), :func:`integrate` (the pure driver), :class:`StepError`.
+* ``control``: :class:`StepControl` (the scheme: embedded Runge-Kutta rk5 (the default for rigid
+  bodies) or rk3, adaptive Heun (the default for flexible aggregates), fixed Euler),
+  :func:`advance` (one accepted step of any system, state in and out), :func:`integrate` (the
+  pure driver).
+* ``step``: :class:`Step` (one accepted step), :class:`StepError`, the controller constants.
+* ``rk``: the embedded Runge-Kutta pairs on the rotation group, with dense output.
 * ``rigid``: :class:`RigidStepper`, rigid aggregates (state: sphere centres); :func:`move_rigid`.
 * ``flexible``: :class:`FlexibleStepper`, free spheres held by JKR bonds and Becker-Briesen
   springs, the normal bond stiffness implicit (state: :class:`FlexibleState`).

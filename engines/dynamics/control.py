@@ -48,29 +48,15 @@ Units: SI (s for steps, the sphere radius a for the tolerance).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Generic, Optional, Protocol, TypeVar
+from typing import Any, Callable, Optional, Protocol, TypeVar
 
 import numpy as np
 
-from ..errors import StepError
+from .rk import TABLEAUX, rk_advance, truncated
+from .step import DEFAULT_TOL, GUARD_SHRINK, MAX_GROWTH, MAX_SHRINK, SAFETY, SCHEMES, Step, StepError
 
 __all__ = ["StepControl", "StepError", "Step", "Integration", "System", "advance", "integrate", "SCHEMES",
            "DEFAULT_TOL", "SAFETY", "MAX_GROWTH", "MAX_SHRINK", "GUARD_SHRINK"]
-
-SCHEMES = ("auto", "rk3", "rk5", "heun", "euler")
-
-#: the tolerance (units of a) each adaptive scheme takes when StepControl.tol is None (the default),
-#: chosen by bench/bench_encounter.py: rk at 1e-4 a left the min gap of close misses up to 1.2 % off
-#: the converged reference (issue 10's limit: 1 %), at 3e-5 a at most 0.45 %, for +20-27 %
-#: evaluations; heun keeps its 1e-4 a (the flexible runs' setting)
-DEFAULT_TOL = {"rk3": 3e-5, "rk5": 3e-5, "heun": 1e-4, "euler": 1e-4}
-
-#: step-size control constants of the Heun controller (see the module docstring)
-SAFETY = 0.9
-MAX_GROWTH = 2.0
-MAX_SHRINK = 0.2
-GUARD_SHRINK = 0.5
-
 
 @dataclass(frozen=True)
 class StepControl:
@@ -171,32 +157,6 @@ class System(Protocol[S, V]):
     def admissible(self, state: S, start: V, trial: S) -> bool: ...
 
 
-@dataclass(frozen=True)
-class Step(Generic[V]):
-    """One accepted step: apply U, Om (per moving unit) for dt.
-
-    err: the error estimate (units of a; 0 for euler); dt_next: the proposal for the next step;
-    rejected: trial steps rejected before this one; evaluations: velocity evaluations it took;
-    start: the system's velocities at the step's start state (forces, gaps, contact update ...);
-    dense: rk schemes, the step's dense output (``rk.Dense``; None otherwise);
-    end, end_state: rk schemes, the velocities at the new state and the new state itself (the
-    first stage of the next step: FSAL); None otherwise; ratio: rk schemes, err / tol_eff.
-    """
-
-    dt: float
-    U: np.ndarray
-    Om: np.ndarray
-    err: float
-    dt_next: float
-    rejected: int
-    evaluations: int
-    start: Any
-    dense: Any = None
-    end: Any = None
-    end_state: Any = None
-    ratio: Optional[float] = None
-
-
 def advance(system: System, state, proposal: float, previous: Optional[Step] = None) -> Step:
     """Take one accepted step of ``system`` from ``state``; ``proposal`` is the step to try first (s).
 
@@ -206,7 +166,6 @@ def advance(system: System, state, proposal: float, previous: Optional[Step] = N
     c = system.control
     scheme = c.resolved(system.implicit)
     if scheme in ("rk3", "rk5"):
-        from .rk import TABLEAUX, rk_advance
         return rk_advance(system, state, proposal, TABLEAUX[scheme], previous=previous)
     if scheme == "euler":
         v = system.velocities(state, c.dt)
@@ -272,7 +231,6 @@ def integrate(system: System, state, t_end: float, callback: Optional[Callable] 
     while t < t_end * (1 - 1e-12) and steps < max_steps:
         step = advance(system, state, proposal, step)
         if step.dense is not None and t + step.dt > t_end:   # rk: end exactly at t_end (dense output)
-            from .rk import truncated
             step = truncated(step, t_end - t)
         state = system.move(state, step.start, step.U, step.Om, step.dt)
         proposal = step.dt_next

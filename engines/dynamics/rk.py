@@ -28,10 +28,11 @@ change an encounter's outcome):
 (one unit: |delta X| + |delta theta| l), l_k the unit's lever arm (``system.lever``).  The
 tolerance loosens with the smallest gap g between units at the step's start,
 tol_eff = tol min(max_loosen, max(1, g / gap_scale)) (StepControl): an error of 1e-4 a
-matters at a gap of 0.01 a, less at 10 a.  Steps: h_new = h min(5, max(0.2, 0.9 err^(-1/(q+1))))
-(q the lower order).  Every stage state passes the system's gap guard (``admissible``); a
+matters at a gap of 0.01 a, less at 10 a.  Every stage state passes the system's gap guard
+(``admissible``; a stage that fails it retries the step GUARD_SHRINK = 0.5 times shorter); a
 system may also cap the first trial step (``step_cap(state, start)``: the rigid system's gap
-closing rate), so that the guard rarely has to reject.
+closing rate), so that the guard rarely has to reject.  The step sizes are the PI controller's
+(below).
 
 Dense output, used to locate events (contact, the miss plane) and the smallest gap inside a
 step (:class:`Dense`): rk5, the free fourth-order continuous extension of Dormand-Prince
@@ -41,11 +42,14 @@ left the min gap of close misses up to 1 % off at tol 1e-4 a: the interpolant, n
 set the error.)
 
 Step-size control: a PI controller (Gustafsson 1991; Hairer & Wanner, Solving ODEs II, sec
-IV.2), h_new = h 0.9 r_n^(-0.7/k) r_(n-1)^(0.4/k), k = q + 1, r the error ratio err/tol_eff
-of this and of the previous accepted step, bounded to [0.2, 5] h (a step rejected: h 0.9
-r^(-1/k), at least 0.2 h).  The approach to contact, where the error grows step after step,
-then costs few rejected steps.  The first step may grow up to 100 times (its error ratio
-says how far the initial guess was from the tolerance).
+IV.2).  With k = q + 1 (q the lower order) and r = max(err/tol_eff, 1e-10) the error ratio, an
+accepted step proposes h_new = h fac, fac = 0.9 r_n^(-0.7/k) r_(n-1)^(0.4/k) (r_(n-1) the
+previous accepted step's ratio) bounded to [0.2, 5], at most 1 right after a rejection, and
+h_new at most dt_max.  The approach to contact, where the error grows step after step, then
+costs few rejected steps.  The first step (no previous ratio) takes fac = min(100, 0.9
+r^(-1/k)) instead: it may grow up to 100 times (its error ratio says how far the initial guess
+was from the tolerance).  A step with err > tol_eff is rejected and retried with h max(0.2,
+0.9 r^(-1/k)).  The constants are in :mod:`engines.dynamics.step`.
 """
 from __future__ import annotations
 
@@ -54,13 +58,11 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["Tableau", "TABLEAUX", "Dense", "dexpinv", "rk_advance", "RK_MAX_GROWTH", "RK_MAX_SHRINK"]
+from .step import (GUARD_SHRINK, PI_I, PI_P, RK_FIRST_GROWTH, RK_MAX_GROWTH, RK_MAX_SHRINK, RK_SAFETY, Step,
+                   StepError)
 
-RK_SAFETY = 0.9
-RK_MAX_GROWTH = 5.0
-RK_MAX_SHRINK = 0.2
-RK_FIRST_GROWTH = 100.0
-PI_I, PI_P = 0.7, 0.4
+__all__ = ["Tableau", "BS3", "DP5", "TABLEAUX", "Dense", "dexpinv", "loosening", "rk_advance", "truncated",
+           "positions_at"]
 
 
 @dataclass(frozen=True)
@@ -205,11 +207,9 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
 
     ``previous``: the step taken before (None for the first): its last stage is reused as this
     step's first when it ended at ``state`` (FSAL), and its error ratio enters the PI control.
-    Returns a ``control.Step`` whose ``dense`` is a :class:`Dense`, ``end`` the velocities at the
+    Returns a :class:`~engines.dynamics.step.Step` whose ``dense`` is a :class:`Dense`, ``end`` the velocities at the
     new state, ``ratio`` the error ratio err / tol_eff.
     """
-    from .control import Step, StepError, GUARD_SHRINK
-
     c = system.control
     evaluations = 0
     v1 = previous.end if _reusable(previous, state, system.radius) else None
@@ -276,8 +276,6 @@ def rk_advance(system, state, proposal: float, tableau: Tableau, previous=None):
 
 def truncated(step, tau: float):
     """The step cut at tau (0 < tau <= step.dt) along its dense output (an event inside the step)."""
-    from .control import Step
-
     U, Om = step.dense.velocities(tau)
     return Step(tau, U, Om, step.err, step.dt_next, step.rejected, step.evaluations, step.start,
                 dense=None, end=None, end_state=None, ratio=step.ratio)

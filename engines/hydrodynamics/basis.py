@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BASIS", "to_5", "from_5", "contract_last2", "contract_first2"]
+__all__ = ["BASIS", "to_5", "from_5"]
 
 _s2 = 1.0 / np.sqrt(2.0)
 _s6 = 1.0 / np.sqrt(6.0)
@@ -52,12 +52,3 @@ def from_5(vec: np.ndarray) -> np.ndarray:
     """Inverse of :func:`to_5`: (..., 5) -> symmetric traceless (..., 3, 3)."""
     return np.einsum("...m,mij->...ij", np.asarray(vec, dtype=float), BASIS)
 
-
-def contract_last2(t3: np.ndarray) -> np.ndarray:
-    """(..., 3, 3, 3) third-order tensor T_ijk -> (..., 3, 5): T_ijk B^(m)_jk."""
-    return np.einsum("...ijk,mjk->...im", t3, BASIS)
-
-
-def contract_first2(t3: np.ndarray) -> np.ndarray:
-    """(..., 3, 3, 3) third-order tensor T_ijk -> (..., 5, 3): B^(m)_ij T_ijk."""
-    return np.einsum("...ijk,mij->...mk", t3, BASIS)

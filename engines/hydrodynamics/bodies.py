@@ -42,7 +42,7 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 
 from ..jit import lazy_njit, resolve_backend
-from . import compiled
+from . import farfield
 from .basis import BASIS
 from .lubrication import (XI_HI, XI_LO, _templates, correction_scalars_direct, correction_table, pair_correction_blocks,
                           rotation_5, rotation_taking_z_to)
@@ -600,7 +600,7 @@ class RigidBodyHydro(RigidFrames):
         pairs = np.stack([self.iu[inter], self.ju[inter]], axis=1)
         # --- far field: Cholesky of the permuted grand mobility
         n5, n6 = 5 * n, 6 * n
-        Ap = compiled.fts_mobility(x, stresslet_first=True, backend=model.backend)   # P M_inf P^T, P = [S; FT]
+        Ap = farfield.fts_mobility(x, stresslet_first=True, backend=model.backend)   # P M_inf P^T, P = [S; FT]
         c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
         if info != 0:
             raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

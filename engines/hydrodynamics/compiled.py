@@ -12,15 +12,17 @@ Pure kernel (no ``yade``), dimensionless (a = mu = 1, ARCHITECTURE.md).  One fun
   [S (5N) | FT (6N)] that the Cholesky of ``resistance.ft_system`` and ``bodies`` factor (no
   permuting copy).
 
-Whether it is used: ``engines.jit`` (numba compiles it on first use and caches it beside this
-file).  Without numba, or with ``backend="numpy"``, the numpy builder is used: same numbers.  Validity as ``farfield.grand_mobility``: non-overlapping
-spheres (|x_i - x_j| >= 2), coincident centres raise ValueError.
+Kernel only: it validates nothing but coincident centres and imports nothing of the far-field
+module; the callers (``farfield.grand_mobility``, ``farfield.fts_mobility``) validate the centres
+and choose the backend (``engines.jit``: numba compiles the kernel on first use and caches it
+beside this file; without numba, or with ``backend="numpy"``, they use the numpy builder: same
+numbers).  Validity as ``farfield.grand_mobility``: non-overlapping spheres (|x_i - x_j| >= 2).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..jit import AVAILABLE, lazy_njit, resolve_backend
+from ..jit import AVAILABLE, lazy_njit
 from .basis import BASIS
 
 __all__ = ["AVAILABLE", "fts_mobility", "mobility"]
@@ -50,6 +52,7 @@ def _fill(x, B, M, ft0, s0, kt, has_s):
     D = np.empty(5)
     EF = np.empty((5, 3))
     EL = np.empty((5, 3))
+    X = np.empty((3, 3))
     for i in range(n):
         ri = ft0 + kt * i
         si = s0 + 5 * i
@@ -90,20 +93,17 @@ def _fill(x, B, M, ft0, s0, kt, has_s):
                         M[ri + 3 + p, cj + 3 + c] = ol
             if kt != 6:
                 continue
-            # OF = UL = e x (.) / (8 pi rho^2)
+            # OF = UL = [w e]x, w = 1 / (8 pi rho^2): the same antisymmetric block at rows 3-5 x
+            # columns 0-2 (OF) and rows 0-2 x columns 3-5 (UL)
             w = c8 * inv2
-            M[ri + 3, cj + 1] = -w * e[2]
-            M[ri + 3, cj + 2] = w * e[1]
-            M[ri + 4, cj + 0] = w * e[2]
-            M[ri + 4, cj + 2] = -w * e[0]
-            M[ri + 5, cj + 0] = -w * e[1]
-            M[ri + 5, cj + 1] = w * e[0]
-            M[ri + 0, cj + 4] = -w * e[2]
-            M[ri + 0, cj + 5] = w * e[1]
-            M[ri + 1, cj + 3] = w * e[2]
-            M[ri + 1, cj + 5] = -w * e[0]
-            M[ri + 2, cj + 3] = -w * e[1]
-            M[ri + 2, cj + 4] = w * e[0]
+            X[0, 1], X[0, 2] = -w * e[2], w * e[1]
+            X[1, 0], X[1, 2] = w * e[2], -w * e[0]
+            X[2, 0], X[2, 1] = -w * e[1], w * e[0]
+            for p in range(3):
+                for c in range(3):
+                    if p != c:
+                        M[ri + 3 + p, cj + c] = X[p, c]
+                        M[ri + p, cj + 3 + c] = X[p, c]
             if not has_s:
                 continue
             # V^(q) = B^(q) e, D_q = e B^(q) e
@@ -142,27 +142,14 @@ def _fill(x, B, M, ft0, s0, kt, has_s):
 _fill_compiled = lazy_njit(_fill)
 
 
-def fts_mobility(x: np.ndarray, stresslet_first: bool = False, backend: str = "auto") -> np.ndarray:
+def fts_mobility(x: np.ndarray, stresslet_first: bool = False) -> np.ndarray:
     """(11N, 11N) FTS far-field grand mobility of centres x (N, 3) (units of a), module docstring.
 
     stresslet_first: False -> [FT | S] (``farfield.grand_mobility`` layout), True -> [S | FT].
-    backend: "auto" (numba where available), "numba" or "numpy" (``farfield``'s builder).
-    Refuses (ValueError) a wrong shape, NaN/inf and coincident centres.
+    x must be valid centres (``farfield.as_positions``: shape, finite); coincident centres raise
+    ValueError.  numba only (``farfield.fts_mobility`` chooses the backend).
     """
-    x = _positions(x)
-    if resolve_backend(backend) == "numpy":
-        from . import farfield
-        M = farfield.grand_mobility(x, "FTS", backend="numpy")
-        if not stresslet_first:
-            return M
-        n = x.shape[0]
-        n5, n6 = 5 * n, 6 * n
-        P = np.empty_like(M)
-        P[:n5, :n5] = M[n6:, n6:]
-        P[:n5, n5:] = M[n6:, :n6]
-        P[n5:, :n5] = M[:n6, n6:]
-        P[n5:, n5:] = M[:n6, :n6]
-        return P
+    x = np.ascontiguousarray(x, dtype=float)
     n = x.shape[0]
     M = np.zeros((11 * n, 11 * n))
     if stresslet_first:
@@ -174,17 +161,11 @@ def fts_mobility(x: np.ndarray, stresslet_first: bool = False, backend: str = "a
 
 def mobility(x: np.ndarray, level: str) -> np.ndarray:
     """The compiled M_inf at level "F" (3N), "FT" (6N) or "FTS" (11N), ``farfield`` layout (numba only;
-    the levels are sub-blocks of one kernel, so they nest exactly)."""
-    x = _positions(x)
+    the levels are sub-blocks of one kernel, so they nest exactly).  x as :func:`fts_mobility`."""
+    x = np.ascontiguousarray(x, dtype=float)
     n = x.shape[0]
     kt = {"F": 3, "FT": 6, "FTS": 6}[level]
     has_s = level == "FTS"
     M = np.zeros(((11 if has_s else kt) * n,) * 2)
     _fill_compiled(x, _B, M, 0, 6 * n, kt, has_s)
     return M
-
-
-def _positions(x) -> np.ndarray:
-    """farfield's validation (shape, finite), as a C-contiguous array for the kernel."""
-    from .farfield import _as_positions     # farfield imports this module: import at call time
-    return np.ascontiguousarray(_as_positions(x))

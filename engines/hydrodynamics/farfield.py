@@ -90,19 +90,11 @@ from .. import jit
 from . import compiled, levels
 from .basis import BASIS
 
-__all__ = ["grand_mobility", "pair_mobility", "self_mobility"]
+__all__ = ["grand_mobility", "pair_mobility", "fts_mobility", "as_positions"]
 
 _PI = np.pi
 _I3 = np.eye(3)
 _B = np.asarray(BASIS)  # (5, 3, 3)
-
-
-def self_mobility(level: str = "FTS") -> np.ndarray:
-    """Single-sphere mobility (a = mu = 1): diag(I3/(6 pi), I3/(8 pi), 3/(20 pi) I5)."""
-    n = levels.level(level).unknowns
-    diag = np.concatenate([np.full(3, 1.0 / (6 * _PI)), np.full(3, 1.0 / (8 * _PI)),
-                           np.full(5, 3.0 / (20 * _PI))])[:n]
-    return np.diag(diag)
 
 
 def _split(a: np.ndarray, shape) -> np.ndarray:
@@ -319,7 +311,8 @@ def _write_dyad(view, ra, ca, e, c_dd, c_iso):
                 view[:, :, ra + cc, :, ca + a] = v
 
 
-def _as_positions(x) -> np.ndarray:
+def as_positions(x) -> np.ndarray:
+    """Centres x as a float (N, 3) array, N >= 1; ValueError for another shape or NaN/inf."""
     x = np.asarray(x, dtype=float)
     if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 1:
         raise ValueError(f"x must have shape (N, 3) with N >= 1, got {x.shape}")
@@ -349,12 +342,37 @@ def grand_mobility(x: np.ndarray, level: str = "FTS", backend: str = "auto") -> 
     Raises ValueError for a wrong shape, NaN/inf, coincident centres or an unknown level.
     """
     lv = levels.level(level)
-    x = _as_positions(x)
+    x = as_positions(x)
     if x.shape[0] >= 2 and jit.resolve_backend(backend) == "numba":
         return compiled.mobility(x, lv.name)
     if x.shape[0] <= PAIRWISE_MAX_N:
         return _assemble_pairwise(x, lv)
     return _assemble(x[None], lv)[0]
+
+
+def fts_mobility(x: np.ndarray, stresslet_first: bool = False, backend: str = "auto") -> np.ndarray:
+    """(11N, 11N) FTS grand mobility M_inf of centres x (N, 3), in either of two row/column orders.
+
+    stresslet_first: False -> [FT | S] (the :func:`grand_mobility` layout), True -> [S | FT] (the
+    order the Cholesky of ``resistance.ft_system`` and ``bodies`` factor, no permuting copy).
+    backend: "auto" (the compiled kernel ``compiled.fts_mobility`` where numba is importable),
+    "numba" or "numpy" (this module's builder, permuted): same numbers to round-off.
+    Refuses (ValueError) a wrong shape, NaN/inf and coincident centres.
+    """
+    x = as_positions(x)
+    if jit.resolve_backend(backend) == "numba":
+        return compiled.fts_mobility(x, stresslet_first)
+    M = grand_mobility(x, "FTS", backend="numpy")
+    if not stresslet_first:
+        return M
+    n = x.shape[0]
+    n5, n6 = 5 * n, 6 * n
+    P = np.empty_like(M)
+    P[:n5, :n5] = M[n6:, n6:]
+    P[:n5, n5:] = M[n6:, :n6]
+    P[n5:, :n5] = M[:n6, n6:]
+    P[n5:, n5:] = M[:n6, :n6]
+    return P
 
 
 def pair_mobility(s, level: str = "FTS") -> np.ndarray:

@@ -47,7 +47,7 @@ from scipy.spatial import cKDTree
 
 from .. import jit
 from ..errors import OverlapError
-from . import compiled, farfield, levels
+from . import farfield, levels
 from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
 from .levels import LEVELS, global_indices
 from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table,
@@ -409,7 +409,7 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
     n5 = 5 * n
     # P M P^T with P = [S; FT].  Ap is C-ordered and Ap.T (Fortran-ordered, same values) goes
     # to LAPACK in place; the lower triangle of Ap.T is the upper of Ap (Ap[n5:, :n5] is not read)
-    Ap = compiled.fts_mobility(x, stresslet_first=True, backend=model.backend)
+    Ap = farfield.fts_mobility(x, stresslet_first=True, backend=model.backend)
     c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")

@@ -28,7 +28,7 @@ M_inf is factorised once (dpotrf of the permuted [S; FT] mobility), [M_inf^-1]_F
 comes from dpotri on the trailing 6N x 6N block of that factor (the inverse of the
 far-field Schur complement M_FF - M_FS M_SS^-1 M_SF), and M_inf^-1 acts on vectors
 by triangular solves, the pair corrections by their 22 x 22 blocks.  The full
-11N x 11N inverse is never formed (``FT_SYSTEM_METHOD = "full"`` restores the
+11N x 11N inverse is never formed (``mobility_solve(..., ft_method="full")`` takes the
 reference path that slices ``grand_resistance``).
 
 Units: SI at this interface; inside, a = mu = 1 and the time unit is 1 s
@@ -50,12 +50,6 @@ from .ftsystem import FTSystem
 from .resistance import HydroModel, ft_system
 
 __all__ = ["MobilityResult", "mobility_solve", "HydroModel", "BodyMap", "rigid_body_map"]
-
-#: how :func:`mobility_solve` obtains R_FU, R_FE, R_SE, R_SU (``resistance.ft_system``):
-#: "auto" = the fast path (no full inverse of M_inf at level FTS), "full" = slices of
-#: ``grand_resistance`` (the reference path; the tests compare the two).
-FT_SYSTEM_METHOD = "auto"
-
 
 @dataclass(frozen=True)
 class MobilityResult:
@@ -162,6 +156,7 @@ def mobility_solve(
     body_forces=None,
     body_torques=None,
     pair_drag=None,
+    ft_method: str = "auto",
 ) -> MobilityResult:
     """Velocities of N equal rigid spheres (or of rigid bodies made of them) in Stokes flow.
 
@@ -180,7 +175,10 @@ def mobility_solve(
         resistance to the relative translation of each pair, force -C (U_j - U_i)
         on j and the opposite on i.  This is how a linearised implicit step of
         stiff bonds enters: C = dt k n n^T gives (R + dt K)(V - V_inf) =
-        F + R_FE e_inf - dt K V_inf (backward Euler on the bond force).
+        F + R_FE e_inf - dt K V_inf (backward Euler on the bond force);
+      ft_method: how R_FU, R_FE, R_SE, R_SU are obtained (``resistance.ft_system``): "auto" the
+        fast path (no full inverse of M_inf at level FTS), "full" slices of ``grand_resistance``
+        (the reference path; the tests compare the two).
     Equations: the paper's eqs 2-3 (see module docstring).  At level F the
     spheres' rotation is not resolved: free spheres must be torque-free and
     are reported rotating with Omega_inf.
@@ -211,7 +209,7 @@ def mobility_solve(
     E = flow.strain_rate
     Om_inf = flow.angular_velocity
     e5 = to_5(E)
-    gr: FTSystem = ft_system(x, model, bodies=bodies, method=FT_SYSTEM_METHOD)
+    gr: FTSystem = ft_system(x, model, bodies=bodies, method=ft_method)
     Rff = gr.rff
     if lv.has_stresslet:
         ev = np.tile(e5, n)
