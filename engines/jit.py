@@ -13,7 +13,7 @@ global switch: a caller that wants the numpy path passes ``backend="numpy"``.
 from __future__ import annotations
 
 import importlib.util
-from typing import Callable
+from typing import Callable, Tuple
 
 __all__ = ["AVAILABLE", "BACKENDS", "resolve_backend", "lazy_njit"]
 
@@ -35,13 +35,26 @@ def resolve_backend(backend: str) -> str:
     return backend
 
 
-def lazy_njit(fn: Callable) -> Callable:
-    """``fn`` compiled by ``numba.njit(cache=True, nogil=True)`` on its first call (module docstring)."""
+def lazy_njit(fn: Callable, helpers: Tuple[Callable, ...] = ()) -> Callable:
+    """``fn`` compiled by ``numba.njit(cache=True, nogil=True)`` on its first call (module docstring).
+
+    helpers: plain functions (numba's subset of Python) that ``fn`` calls; they are made callable from
+    compiled code (``numba.extending.register_jitable``) before ``fn`` is compiled, and stay plain
+    Python functions when called from Python.  Keep a helper in the module of the kernels that call
+    it: numba keys a kernel's cache on its own file only, so a helper edited in another file would
+    leave a stale cached kernel.
+    """
     compiled = []
 
     def call(*args):
         if not compiled:
             import numba
+            if helpers:
+                from numba.extending import register_jitable
+                for h in helpers:
+                    if h not in _JITABLE:
+                        register_jitable(h)
+                        _JITABLE.add(h)
             compiled.append(numba.njit(cache=True, nogil=True)(fn))
         return compiled[0](*args)
 
@@ -49,3 +62,6 @@ def lazy_njit(fn: Callable) -> Callable:
     call.__doc__ = fn.__doc__
     call.py_func = fn
     return call
+
+
+_JITABLE: set = set()     # helpers already registered with numba (lazy_njit)

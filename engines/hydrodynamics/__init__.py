@@ -8,7 +8,10 @@ matrix indices), ``basis`` (5-vectors), ``farfield`` (RPY grand mobility M_inf),
 ``near_contact`` (basis of the near-contact model), ``two_sphere`` (exact two-sphere
 resistance), ``lubrication`` (pair corrections R2B_exact - R2B_inf), ``resistance``
 (grand resistance R, ``ft_system``), ``ftsystem`` (the products of R that the solve
-needs), ``solve`` (:func:`mobility_solve`).
+needs), ``solve`` (:func:`mobility_solve`), ``compiled`` (the numba far-field kernel);
+rigid bodies: ``bodymap`` (the body map, the kinematics J, the bodies' frames), ``bodies``
+(repeated rigid-body SD solves), ``body_far`` (the body-level far field), ``solvers`` (the one
+interface of the three and the factory that picks one from a HydroModel).
 """
 from .resistance import HydroModel, OverlapError, grand_resistance
 from .solve import MobilityResult, mobility_solve

@@ -8,7 +8,7 @@ repeated solves of the same rigid bodies:
     K (W - W_inf) = Sigma^T (F_ext + [R w]_F),   K = Sigma^T R_FU Sigma,
     w = [V'_inf; e_inf],  R = M_inf^-1 + C_intra + C_inter,
 
-with Sigma the sphere-to-body kinematics (J_i = [[I, -[r_i]x], [0, I]]),
+with Sigma the sphere-to-body kinematics (J_i = [[I, -[r_i]x], [0, I]], ``bodymap.kinematics``),
 V'_inf = (E_inf r_i, 0) the part of the undisturbed motion that is not rigid, and
 C the pair (lubrication) corrections R2B_exact - R2B_inf (``lubrication``).
 
@@ -19,8 +19,8 @@ C the pair (lubrication) corrections R2B_exact - R2B_inf (``lubrication``).
   once in the body's frame (its reference configuration) and rotated,
   K_b -> T K_b T^T, G_b -> T G_b D(Q)^T, T = diag(Q, Q), D the induced rotation of
   5-vectors (``lubrication.rotation_5``).  The rotation Q of each body is recovered
-  from the sphere centres (Kabsch: the proper rotation taking the reference
-  configuration onto the current one; exact for rigid motions).
+  from the sphere centres (``bodymap.RigidFrames``, Kabsch: the proper rotation taking the
+  reference configuration onto the current one; exact for rigid motions).
 * **Inter-body pair corrections** are evaluated per solve for the pairs of
   different bodies closer than the cutoff (few).
 * **Far field**: one Cholesky factorisation P M_inf P^T = L L^T of the permuted
@@ -44,18 +44,14 @@ from scipy.linalg import lapack
 from ..jit import lazy_njit, resolve_backend
 from . import farfield
 from .basis import BASIS
-from .lubrication import (XI_HI, XI_LO, _templates, correction_scalars_direct, correction_table, pair_correction_blocks,
-                          rotation_5, rotation_taking_z_to)
-from .resistance import HydroModel, OverlapError, _two_sphere_layout, correction_weight, two_sphere_scalars
-from .solve import _cross_matrix
+from .bodymap import RigidFrames, ShapeChanged, kabsch_rotations, kinematics
+from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table, pair_correction_blocks,
+                          rotation_5, rotation_taking_z_to, templates)
+from .resistance import HydroModel, OverlapError, correction_weight, two_sphere_layout, two_sphere_scalars
 
 _BASIS = np.ascontiguousarray(BASIS, dtype=float)
 
 __all__ = ["RigidFrames", "RigidBodyHydro", "BodySolution", "ShapeChanged", "kabsch_rotations", "supports"]
-
-
-class ShapeChanged(ValueError):
-    """The centres given to :meth:`RigidBodyHydro.solve` are not a rigid motion of its reference."""
 
 
 def supports(model: HydroModel) -> bool:
@@ -63,124 +59,28 @@ def supports(model: HydroModel) -> bool:
     return model.level == "FTS" and bool(model.lubrication)
 
 
-def _kinematics(r: np.ndarray) -> np.ndarray:
-    """(..., 6, 6) J = [[I, -[r]x], [0, I]]: body motion (U, Omega) -> sphere motion at offset r."""
-    J = np.zeros(r.shape[:-1] + (6, 6))
-    J[..., :3, :3] = np.eye(3)
-    J[..., 3:, 3:] = np.eye(3)
-    J[..., :3, 3:] = -_cross_matrix(r)
-    return J
-
-
-def kabsch_rotations(ref: np.ndarray, cur: np.ndarray, inv: np.ndarray, n_bodies: int) -> np.ndarray:
-    """(B, 3, 3) proper rotations Q_b minimising sum |Q_b ref_i - cur_i|^2 over the spheres of body b.
-
-    ref, cur: (N, 3) offsets from each sphere's body centre.  Exact (to round-off) when cur is a
-    rigid rotation of ref.  The rotation about the axis of a collinear body (and any rotation of a
-    one-sphere body) is not fixed by the centres; everything cached for such a body is
-    axisymmetric, and a canonical choice is returned so that the result is a smooth function of
-    the centres (round-off in, round-off out): the smallest rotation taking the reference axis
-    onto the current one (the identity for one sphere).
-    """
-    onehot = (inv[None, :] == np.arange(n_bodies)[:, None]).astype(float)     # (B, N)
-    H = (onehot @ (ref[:, :, None] * cur[:, None, :]).reshape(-1, 9)).reshape(n_bodies, 3, 3)
-    U, S, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(np.swapaxes(Vt, 1, 2) @ np.swapaxes(U, 1, 2)))
-    d[d == 0] = 1.0
-    D = np.zeros((n_bodies, 3, 3))
-    D[:, 0, 0] = D[:, 1, 1] = 1.0
-    D[:, 2, 2] = d
-    Q = np.swapaxes(Vt, 1, 2) @ D @ np.swapaxes(U, 1, 2)
-    degenerate = S[:, 1] <= 1e-9 * S[:, 0]
-    if np.any(degenerate):
-        for b in np.flatnonzero(degenerate):        # few bodies; not a loop over pairs
-            Q[b] = np.eye(3) if S[b, 0] == 0 else _smallest_rotation(U[b, :, 0], Vt[b, 0])
-    return Q
-
-
-def _pose_kernel(x, ref, inv, counts, Xb, r, Q):
-    """Compiled RigidFrames._pose: body centres Xb, offsets r, Kabsch rotations Q (as
-    :func:`kabsch_rotations`, the same canonical choice for collinear and one-sphere bodies), and the
-    largest deviation of a sphere from its body's rigid motion of the reference (returned)."""
-    B = Xb.shape[0]
-    n = x.shape[0]
-    for b in range(B):
+def rotation_z_to(dx, dy, dz, Q):
+    """Write into Q (3, 3) the proper rotation with Q e_z = d for the unit vector d = (dx, dy, dz): Rodrigues'
+    form Q = I + [k]x + [k]x^2 / (1 + d_z), k = e_z x d (antiparallel: pi about e_x), as
+    ``lubrication.rotation_taking_z_to``; the compiled kernels' one copy (``engines.jit`` helper)."""
+    if dz < -1.0 + 1e-12:
         for a in range(3):
-            Xb[b, a] = 0.0
-    for i in range(n):
-        for a in range(3):
-            Xb[inv[i], a] += x[i, a]
-    for b in range(B):
-        for a in range(3):
-            Xb[b, a] /= counts[b]
-    H = np.zeros((B, 3, 3))
-    for i in range(n):
-        b = inv[i]
-        for a in range(3):
-            r[i, a] = x[i, a] - Xb[b, a]
-        for a in range(3):
-            for c in range(3):
-                H[b, a, c] += ref[i, a] * r[i, c]
-    for b in range(B):
-        U, S, Vt = np.linalg.svd(H[b])
-        if S[1] <= 1e-9 * S[0]:
-            if S[0] == 0:
-                for a in range(3):
-                    for c in range(3):
-                        Q[b, a, c] = 1.0 if a == c else 0.0
-            else:                                   # smallest rotation taking u onto v
-                u0, u1, u2 = U[0, 0], U[1, 0], U[2, 0]
-                v0, v1, v2 = Vt[0, 0], Vt[0, 1], Vt[0, 2]
-                cc = u0 * v0 + u1 * v1 + u2 * v2
-                if cc < -1 + 1e-12:
-                    if abs(u0) < 0.9:               # n = u x e_x
-                        m0, m1, m2 = 0.0, u2, -u1
-                    else:                           # n = u x e_y
-                        m0, m1, m2 = -u2, 0.0, u0
-                    nm = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-                    m = (m0 / nm, m1 / nm, m2 / nm)
-                    for a in range(3):
-                        for c in range(3):
-                            Q[b, a, c] = 2.0 * m[a] * m[c] - (1.0 if a == c else 0.0)
-                else:
-                    k0, k1, k2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
-                    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-                    KK = K @ K
-                    for a in range(3):
-                        for c in range(3):
-                            Q[b, a, c] = (1.0 if a == c else 0.0) + K[a, c] + KK[a, c] / (1.0 + cc)
-        else:
-            V = Vt.T
-            Ut = U.T
-            R = V @ Ut
-            det = np.linalg.det(R)
-            d = 1.0 if det >= 0 else -1.0
-            for a in range(3):
-                for c in range(3):
-                    Q[b, a, c] = V[a, 0] * Ut[0, c] + V[a, 1] * Ut[1, c] + d * V[a, 2] * Ut[2, c]
-    dev = 0.0
-    for i in range(n):
-        b = inv[i]
-        for a in range(3):
-            v = Q[b, a, 0] * ref[i, 0] + Q[b, a, 1] * ref[i, 1] + Q[b, a, 2] * ref[i, 2] - r[i, a]
-            if abs(v) > dev:
-                dev = abs(v)
-    return dev
-
-
-_pose_compiled = lazy_njit(_pose_kernel)
-
-
-def _smallest_rotation(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The rotation by the smallest angle taking the unit vector u onto the unit vector v."""
-    k = np.cross(u, v)
-    c = float(u @ v)
-    if c < -1 + 1e-12:                              # antiparallel: half turn about a fixed normal
-        n = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
-        n /= np.linalg.norm(n)
-        return 2.0 * np.outer(n, n) - np.eye(3)
-    K = _cross_matrix(k)
-    return np.eye(3) + K + K @ K / (1.0 + c)
+            for b in range(3):
+                Q[a, b] = 0.0
+        Q[0, 0], Q[1, 1], Q[2, 2] = 1.0, -1.0, -1.0
+    else:
+        k0, k1 = -dy, dx
+        den = 1.0 + dz
+        kk = k0 * k0 + k1 * k1
+        Q[0, 0] = 1.0 + (k0 * k0 - kk) / den
+        Q[1, 1] = 1.0 + (k1 * k1 - kk) / den
+        Q[2, 2] = 1.0 - kk / den
+        Q[0, 1] = k0 * k1 / den
+        Q[1, 0] = k0 * k1 / den
+        Q[0, 2] = k1
+        Q[2, 0] = -k1
+        Q[1, 2] = -k0
+        Q[2, 1] = k0
 
 
 def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.ndarray, bj: np.ndarray,
@@ -194,8 +94,8 @@ def _project_pairs(blocks: np.ndarray, pairs: np.ndarray, r: np.ndarray, bi: np.
     """
     P = pairs.shape[0]
     J = np.zeros((P, 12, 12))
-    J[:, :6, :6] = _kinematics(r[pairs[:, 0]])
-    J[:, 6:, 6:] = _kinematics(r[pairs[:, 1]])
+    J[:, :6, :6] = kinematics(r[pairs[:, 0]])
+    J[:, 6:, 6:] = kinematics(r[pairs[:, 1]])
     C = blocks[:, :12, :12]
     Kp = np.swapaxes(J, 1, 2) @ C @ J                      # (P, 12, 12)
     w = np.zeros((P, 22))
@@ -240,26 +140,7 @@ def _project_kernel(sc, t_row, t_col, t_k, t_val, d, r, pairs, bi, bj, E, e5, ba
                 Bz[a, b] = 0.0
         for q in range(t_val.shape[0]):                 # the templates' non-zero entries
             Bz[t_row[q], t_col[q]] += t_val[q] * sc[p, t_k[q]]
-        # Q e_z = d (Rodrigues; antiparallel: pi about e_x), as lubrication.rotation_taking_z_to
-        dx, dy, dz = d[p, 0], d[p, 1], d[p, 2]
-        if dz < -1.0 + 1e-12:
-            for a in range(3):
-                for b in range(3):
-                    Q[a, b] = 0.0
-            Q[0, 0], Q[1, 1], Q[2, 2] = 1.0, -1.0, -1.0
-        else:
-            k0, k1 = -dy, dx
-            den = 1.0 + dz
-            kk = k0 * k0 + k1 * k1
-            Q[0, 0] = 1.0 + (k0 * k0 - kk) / den
-            Q[1, 1] = 1.0 + (k1 * k1 - kk) / den
-            Q[2, 2] = 1.0 - kk / den
-            Q[0, 1] = k0 * k1 / den
-            Q[1, 0] = k0 * k1 / den
-            Q[0, 2] = k1
-            Q[2, 0] = -k1
-            Q[1, 2] = -k0
-            Q[2, 1] = k0
+        rotation_z_to(d[p, 0], d[p, 1], d[p, 2], Q)        # Q e_z = d
         for m in range(5):
             for a in range(3):
                 for b in range(3):
@@ -337,7 +218,7 @@ def _project_kernel(sc, t_row, t_col, t_k, t_val, d, r, pairs, bi, bj, E, e5, ba
                         K[ba, a, bb, b] += v
 
 
-_project_compiled = lazy_njit(_project_kernel)
+_project_compiled = lazy_njit(_project_kernel, helpers=(rotation_z_to,))
 
 
 def _two_sphere_kernel(sc, t_row, t_col, t_k, t_val, d, E, forces, basis, out):
@@ -349,25 +230,7 @@ def _two_sphere_kernel(sc, t_row, t_col, t_k, t_val, d, E, forces, basis, out):
     for q in range(t_val.shape[0]):
         R[t_row[q], t_col[q]] += t_val[q] * sc[t_k[q]]
     Q = np.empty((3, 3))
-    dx, dy, dz = d[0], d[1], d[2]
-    if dz < -1.0 + 1e-12:
-        for a in range(3):
-            for b in range(3):
-                Q[a, b] = 0.0
-        Q[0, 0], Q[1, 1], Q[2, 2] = 1.0, -1.0, -1.0
-    else:
-        k0, k1 = -dy, dx
-        den = 1.0 + dz
-        kk = k0 * k0 + k1 * k1
-        Q[0, 0] = 1.0 + (k0 * k0 - kk) / den
-        Q[1, 1] = 1.0 + (k1 * k1 - kk) / den
-        Q[2, 2] = 1.0 - kk / den
-        Q[0, 1] = k0 * k1 / den
-        Q[1, 0] = k0 * k1 / den
-        Q[0, 2] = k1
-        Q[2, 0] = -k1
-        Q[1, 2] = -k0
-        Q[2, 1] = k0
+    rotation_z_to(d[0], d[1], d[2], Q)                      # Q e_z = d
     Ep = Q.T @ E @ Q
     e5 = np.zeros(5)
     for m in range(5):
@@ -405,7 +268,7 @@ def _two_sphere_kernel(sc, t_row, t_col, t_k, t_val, d, E, forces, basis, out):
     return np.sqrt(res / nb) if nb > 0 else 0.0
 
 
-_two_sphere_compiled = lazy_njit(_two_sphere_kernel)
+_two_sphere_compiled = lazy_njit(_two_sphere_kernel, helpers=(rotation_z_to,))
 
 
 _TT: list = []
@@ -414,7 +277,7 @@ _TT: list = []
 def _template_entries():
     """The non-zero entries (row, col, scalar k, value) of the templates' 12 velocity rows."""
     if not _TT:
-        T = _templates().reshape(22, 22, 22)[:, :12, :]
+        T = templates().reshape(22, 22, 22)[:, :12, :]
         k, a, b = np.nonzero(T)
         _TT.append((a.astype(np.int64), b.astype(np.int64), k.astype(np.int64), np.ascontiguousarray(T[k, a, b])))
     return _TT[0]
@@ -465,59 +328,6 @@ class BodySolution:
     centres: np.ndarray
     residual: float
     n_inter_pairs: int
-
-
-class RigidFrames:
-    """Fixed rigid bodies of equal spheres and their frames: body numbering, centres (mean of the
-    sphere centres), reference offsets, and the rotation of each body from centres (Kabsch).
-
-    x_ref (N,3): a reference configuration (units of a; it defines each body's frame);
-    bodies (N,): body id of each sphere (any integers; bodies numbered by sorted id);
-    backend: the pose (centres, Kabsch rotations) compiled or numpy (``engines.jit``).
-    """
-
-    #: largest deviation (units of a) of a sphere from its body's rigid motion of the reference
-    SHAPE_TOL = 1e-8
-
-    def __init__(self, x_ref: np.ndarray, bodies: np.ndarray, backend: str = "auto"):
-        self.backend = resolve_backend(backend)
-        x = np.asarray(x_ref, dtype=float)
-        _, inv = np.unique(np.asarray(bodies), return_inverse=True)
-        self.inv = inv
-        self.n = x.shape[0]
-        self.n_bodies = B = int(inv.max()) + 1
-        self.counts = np.bincount(inv, minlength=B).astype(float)
-        self._onehot = (inv[None, :] == np.arange(B)[:, None]).astype(float)      # (B, N) body sums
-        self._inv64 = inv.astype(np.int64)
-        self.ref = np.ascontiguousarray(x - self._centres(x)[inv])
-
-    def _centres(self, x: np.ndarray) -> np.ndarray:
-        return (self._onehot @ x) / self.counts[:, None]
-
-    def _pose(self, x: np.ndarray):
-        """(centres, offsets, rotations, largest deviation from a rigid motion of the reference)."""
-        if self.backend == "numba":
-            B = self.n_bodies
-            Xb, r, Q = np.empty((B, 3)), np.empty((self.n, 3)), np.empty((B, 3, 3))
-            dev = _pose_compiled(np.ascontiguousarray(x, dtype=float), self.ref, self._inv64, self.counts, Xb, r, Q)
-            return Xb, r, Q, float(dev)
-        Xb = self._centres(x)
-        r = x - Xb[self.inv]
-        Q = kabsch_rotations(self.ref, r, self.inv, self.n_bodies)
-        dev = float(np.abs(np.einsum("nij,nj->ni", Q[self.inv], self.ref) - r).max())
-        return Xb, r, Q, dev
-
-    def _rigid_pose(self, x: np.ndarray):
-        """:meth:`_pose`, raising :class:`ShapeChanged` when x is not a rigid motion of the reference."""
-        Xb, r, Q, dev = self._pose(x)
-        if dev > self.SHAPE_TOL:
-            raise ShapeChanged(f"a body moved {dev:.3g} a away from a rigid motion of its reference shape")
-        return Xb, r, Q
-
-    def matches(self, x: np.ndarray) -> bool:
-        """Whether centres x (N,3) are a rigid motion of the reference (every sphere within SHAPE_TOL a)."""
-        x = np.asarray(x, dtype=float)
-        return x.shape == (self.n, 3) and self._pose(x)[3] <= self.SHAPE_TOL
 
 
 def _solve_lower(L: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -604,7 +414,7 @@ class RigidBodyHydro(RigidFrames):
         c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
         if info != 0:
             raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")
-        J = _kinematics(r)                                     # (N, 6, 6)
+        J = kinematics(r)                                     # (N, 6, 6)
         Sigma = np.zeros((n6, 6 * B))
         cols = 6 * inv[:, None] + np.arange(6)
         Sigma[self._ft[:, :, None], cols[:, None, :]] = J
@@ -622,7 +432,7 @@ class RigidBodyHydro(RigidFrames):
         load = z[n5:].reshape(n, 6).copy()
         load[:, :3] += forces
         b = np.einsum("nka,nk->na", J, load)
-        rhs = self._onehot @ b
+        rhs = self.map.sums(b)
         # --- intra-body corrections, rotated from the body frames
         T = np.zeros((B, 6, 6))
         T[:, :3, :3] = Q
@@ -670,8 +480,8 @@ class RigidBodyHydro(RigidFrames):
             return BodySolution(out[:, :3], out[:, 3:], xs, float(res), int(lubricated))
         Q = rotation_taking_z_to((rvec / r)[None, :])[0]          # pair frame -> world
         sc, lubricated = two_sphere_scalars(r, self.model)
-        blocks = (sc @ _templates()).reshape(22, 22)
-        src, dst = _two_sphere_layout("FTS")
+        blocks = (sc @ templates()).reshape(22, 22)
+        src, dst = two_sphere_layout("FTS")
         R = np.empty((22, 22))
         R[dst] = blocks[src]
         e5 = np.einsum("mij,ij->m", BASIS, Q.T @ E @ Q)

@@ -1,7 +1,6 @@
 """Body-level far field: rigid aggregates far apart, each as one "particle" with its exact own resistance.
 
-Pure kernel (no ``yade``), dimensionless (a = mu = 1, ARCHITECTURE.md).  Issue 10 item 4;
-the far-field (multipole) truncation of the Stokesian Dynamics of
+Pure kernel (no ``yade``), dimensionless (a = mu = 1, ARCHITECTURE.md).  The far-field (multipole) truncation of the Stokesian Dynamics of
 :class:`engines.hydrodynamics.bodies.RigidBodyHydro` when the bodies are far apart.
 
 **Each body alone** (computed once, in its body frame).  With R the body's own grand
@@ -47,7 +46,8 @@ import numpy as np
 
 from . import farfield
 from .basis import BASIS
-from .bodies import BodySolution, RigidFrames, _kinematics
+from .bodies import BodySolution
+from .bodymap import RigidFrames, kinematics
 from .lubrication import rotation_5
 from .resistance import HydroModel, grand_resistance
 
@@ -58,7 +58,7 @@ def _rigid_map(r: np.ndarray) -> np.ndarray:
     """(11n, 11) A: body [-dW; e_inf] -> the spheres' w = [-(V - V_inf); e_inf] for offsets r (n, 3)."""
     n = r.shape[0]
     A = np.zeros((11 * n, 11))
-    A[:6 * n, :6] = _kinematics(r).reshape(6 * n, 6)
+    A[:6 * n, :6] = kinematics(r).reshape(6 * n, 6)
     U_rows = (6 * np.arange(n)[:, None] + np.arange(3)).ravel()
     A[U_rows, 6:] = np.einsum("mij,kj->kim", BASIS, r).reshape(3 * n, 5)    # rows C_k^T: E(e) r_k
     A[6 * n:, 6:] = np.tile(np.eye(5), (n, 1))
@@ -124,7 +124,7 @@ class BodyFarField(RigidFrames):
         M[idx[:, :, None], idx[:, None, :]] = T @ self.M_far @ Tt
         RC = T @ self.R_corr @ Tt                                            # (B, 11, 11) world frame
         f = np.asarray(forces, dtype=float)
-        ft = np.hstack([self._onehot @ f, self._onehot @ np.cross(r, f)])
+        ft = np.hstack([self.map.sums(f), self.map.sums(np.cross(r, f))])
         e5 = np.einsum("mij,ij->m", BASIS, E)
         # unknowns [dW (6B); Pi (11B, layout FT then S)]; equations z = M Pi (11B) and the force balance (6B)
         n6, n11 = 6 * B, 11 * B

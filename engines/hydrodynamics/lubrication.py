@@ -35,7 +35,7 @@ from .basis import BASIS
 
 __all__ = ["pair_correction_blocks", "pair_blocks_from_scalars", "rotation_taking_z_to", "rotation_5",
            "rotate_pair_blocks", "CorrectionTable", "correction_table", "correction_scalars_direct",
-           "farfield_scalars_direct", "XI_LO", "XI_HI"]
+           "farfield_scalars_direct", "templates", "XI_LO", "XI_HI"]
 
 
 def rotation_taking_z_to(d: np.ndarray) -> np.ndarray:
@@ -103,11 +103,11 @@ def pair_correction_blocks(s: np.ndarray, d: np.ndarray, level: str, *, direct: 
 
 def pair_blocks_from_scalars(sc: np.ndarray, d: np.ndarray) -> np.ndarray:
     """(P, 22, 22) two-sphere blocks along the unit vectors d (P, 3) of J&O scalars sc (P, 22)."""
-    blocks_z = (sc @ _templates()).reshape(-1, 22, 22)
+    blocks_z = (sc @ templates()).reshape(-1, 22, 22)
     return rotate_pair_blocks(blocks_z, d)
 
 
-def _templates() -> np.ndarray:
+def templates() -> np.ndarray:
     """(22, 484): the aligned (d = e_z) two-sphere blocks of each unit J&O scalar."""
     global _TEMPLATES
     if _TEMPLATES is None:

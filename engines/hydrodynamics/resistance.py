@@ -54,6 +54,7 @@ from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_ta
                           farfield_scalars_direct, pair_blocks_from_scalars, pair_correction_blocks)
 
 __all__ = [
+    "two_sphere_layout",
     "HydroModel",
     "OverlapError",
     "GrandResistance",
@@ -258,7 +259,7 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
     floor = model.rigid_min_gap if same else model.min_gap
     n_reg = int(lubricated and r - 2.0 < floor)
     blocks = pair_blocks_from_scalars(sc, (rvec / r)[None, :])[0]
-    src, dst = _two_sphere_layout(lvl)
+    src, dst = two_sphere_layout(lvl)
     R = np.empty((src[0].size, src[0].size))
     R[dst] = blocks[src]
     return GrandResistance(R, lvl, pairs, gaps, n_reg)
@@ -292,7 +293,7 @@ def two_sphere_scalars(r: float, model: HydroModel, same_body: bool = False):
 _LAYOUT2: dict = {}
 
 
-def _two_sphere_layout(lvl: str):
+def two_sphere_layout(lvl: str):
     """(source, destination) index grids placing a 22-layout pair block at the global N = 2 indices."""
     t = _LAYOUT2.get(lvl)
     if t is None:

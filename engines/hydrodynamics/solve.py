@@ -46,10 +46,11 @@ import scipy.linalg as sla
 from ..flows import LinearFlow, Quiescent
 from . import levels
 from .basis import from_5, to_5
+from .bodymap import BodyMap, cross_matrix
 from .ftsystem import FTSystem
 from .resistance import HydroModel, ft_system
 
-__all__ = ["MobilityResult", "mobility_solve", "HydroModel", "BodyMap", "rigid_body_map"]
+__all__ = ["MobilityResult", "mobility_solve", "HydroModel"]
 
 @dataclass(frozen=True)
 class MobilityResult:
@@ -86,44 +87,6 @@ def _as_vectors(name: str, v, n: int) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or inf")
     return a
-
-
-@dataclass(frozen=True)
-class BodyMap:
-    """Sphere-to-body kinematics (:func:`rigid_body_map`); B bodies, N spheres.
-
-    inv (N,): the body number (0..B-1) of each sphere; bodies are numbered by sorted
-    unique id.  order (N,): the spheres sorted by body (stable).  starts (B,): the
-    index in ``order`` where each body's spheres start.  centres (B,3): body centres,
-    the mean of their sphere centres (equal spheres).  r (N,3): x - centre of own body.
-    """
-
-    inv: np.ndarray
-    order: np.ndarray
-    starts: np.ndarray
-    centres: np.ndarray
-    r: np.ndarray
-
-
-def rigid_body_map(x: np.ndarray, bodies: np.ndarray) -> BodyMap:
-    """Sphere-to-body kinematics of centres x (N,3) grouped by ``bodies`` (N,), any integer ids."""
-    ids, inv = np.unique(bodies, return_inverse=True)
-    order = np.argsort(inv, kind="stable")
-    counts = np.bincount(inv)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    centres = np.zeros((ids.size, 3))
-    np.add.at(centres, inv, x)
-    centres /= counts[:, None]
-    return BodyMap(inv=inv, order=order, starts=starts, centres=centres, r=x - centres[inv])
-
-
-def _cross_matrix(r: np.ndarray) -> np.ndarray:
-    """[r]x with [r]x w = r x w, shape (N,3,3)."""
-    X = np.zeros(r.shape[:-1] + (3, 3))
-    X[..., 0, 1], X[..., 0, 2] = -r[..., 2], r[..., 1]
-    X[..., 1, 0], X[..., 1, 2] = r[..., 2], -r[..., 0]
-    X[..., 2, 0], X[..., 2, 1] = -r[..., 1], r[..., 0]
-    return X
 
 
 def _spd_solve(K: np.ndarray, b: np.ndarray):
@@ -244,13 +207,14 @@ def mobility_solve(
         bodies = np.asarray(bodies)
         if bodies.shape != (n,):
             raise ValueError(f"bodies must have shape ({n},), got {bodies.shape}")
-        bm = rigid_body_map(x, bodies)
-        inv, order, starts, Xb, r = bm.inv, bm.order, bm.starts, bm.centres, bm.r
-        B = Xb.shape[0]
+        bm = BodyMap.of(bodies)
+        inv, order, starts, B = bm.inv, bm.order, bm.starts, bm.n_bodies
+        Xb = bm.centres(x)
+        r = bm.offsets(x, Xb)
         # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion.
         J = np.zeros((n, k, 6))
         J[:, :3, :3] = np.eye(3)
-        J[:, :3, 3:] = -_cross_matrix(r)
+        J[:, :3, 3:] = -cross_matrix(r)
         if lv.has_rotation:
             J[:, 3:, 3:] = np.eye(3)
         # Sigma^T R Sigma without forming Sigma: reduce spheres of each body (contiguous after sorting).
@@ -265,7 +229,7 @@ def mobility_solve(
             # level F resolves no sphere rotation: give each sphere its own Stokes rotational
             # resistance 8 pi (a = mu = 1), so a one-sphere body is defined (it turns at
             # Omega_inf + T/(8 pi mu a^3)) and larger bodies feel their spheres' rotational drag.
-            nb = np.bincount(inv, minlength=B).astype(float)
+            nb = bm.counts
             for c in range(3):
                 K[6 * np.arange(B) + 3 + c, 6 * np.arange(B) + 3 + c] += 8 * np.pi * nb
         # right-hand side: sphere loads + strain part of u_inf + R_FE e_inf
