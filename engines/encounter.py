@@ -48,7 +48,7 @@ from scipy.spatial.transform import Rotation
 from .errors import InputError, StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
-           "EncounterMonitor", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
+           "EncounterMonitor", "StopEvent", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
            "check_starts", "any_shape_upstream"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
@@ -288,8 +288,33 @@ class EncounterOutcome:
                 ("outcome", "steps", "t_end_s", "strain_end", "min_gap_m", "max_y_dev", "wall_s")}
 
 
+@dataclass(frozen=True)
+class StopEvent:
+    """One stop criterion of :class:`EncounterMonitor`: the outcome and end reason it gives, and its
+    event function ``value(rel, gap, t)``, <= 0 where it holds (the step scan brackets its root).
+
+    strict: after a step, the event holds only where value < 0 (j strictly beyond the miss plane);
+    reached: after a step, the event's own test of the time instead of value <= 0 (the strain
+    limit: gamma t >= the limit, where the scan's function is t_lim - t).
+    """
+
+    outcome: str
+    end: str
+    value: Callable
+    strict: bool = False
+    reached: Optional[Callable] = None
+
+    def holds(self, rel, gap: float, t: float) -> bool:
+        """Whether the event holds at the state after a step."""
+        if self.reached is not None:
+            return bool(self.reached(t))
+        v = self.value(rel, gap, t)
+        return bool(v < 0) if self.strict else bool(v <= 0)
+
+
 class EncounterMonitor:
-    """Applies the stop criteria; call :meth:`update` after every step."""
+    """Applies the stop criteria (:attr:`events`, then the step limit); call :meth:`update` after
+    every step, :meth:`scan` to find an event inside a step."""
 
     def __init__(self, setup: EncounterSetup, r_sum: float, radius: float, shear_rate: float):
         self.setup = setup
@@ -304,22 +329,33 @@ class EncounterMonitor:
         self.end = ""
         rf = setup.stop.recede_factor
         self.z_recede = -np.inf if rf is None else -(setup.start.upstream + rf) * self.r_sum
+        self.events = self._events()
+
+    def _events(self) -> tuple:
+        """The stop events in order of precedence, each a function of the pose (j's centre relative to
+        i's, rel (m); the smallest gap (m); the time t (s)) that is <= 0 where the event holds."""
+        stop = self.setup.stop
+        t_lim = self.strain_limit / self.shear_rate if self.shear_rate > 0 else np.inf
+        return (
+            StopEvent("aggregated", "contact", lambda rel, gap, t: gap - stop.contact_gap),
+            StopEvent("missed", "passed", lambda rel, gap, t: stop.miss_factor * self.r_sum - rel[2], strict=True),
+            StopEvent("missed", "receded", lambda rel, gap, t: rel[2] - self.z_recede),
+            StopEvent("undetermined", "strain limit", lambda rel, gap, t: t_lim - t,
+                      reached=lambda t: self.shear_rate * t >= self.strain_limit),
+        )
 
     def update(self, t: float, ci: np.ndarray, cj: np.ndarray, gap: float, steps: int = 0) -> Optional[str]:
-        """ci, cj: centres of mass (m); gap: smallest surface gap between i and j (m); steps taken."""
-        stop = self.setup.stop
+        """ci, cj: centres of mass (m); gap: smallest surface gap between i and j (m); steps taken.
+
+        The first of :attr:`events` that holds ends the encounter; after them, the step limit."""
         rel = np.asarray(cj) - np.asarray(ci)
         self.min_gap = min(self.min_gap, gap)
         self.max_y = max(self.max_y, rel[1])
-        if gap <= stop.contact_gap:
-            self.outcome, self.end = "aggregated", "contact"
-        elif rel[2] > stop.miss_factor * self.r_sum:
-            self.outcome, self.end = "missed", "passed"
-        elif rel[2] <= self.z_recede:
-            self.outcome, self.end = "missed", "receded"
-        elif self.shear_rate * t >= self.strain_limit:
-            self.outcome, self.end = "undetermined", "strain limit"
-        elif steps >= stop.max_steps:
+        for ev in self.events:
+            if ev.holds(rel, gap, t):
+                self.outcome, self.end = ev.outcome, ev.end
+                return self.outcome
+        if steps >= self.setup.stop.max_steps:
             self.outcome, self.end = "undetermined", "step limit"
         return self.outcome
 
@@ -336,12 +372,11 @@ class EncounterMonitor:
         """
         stop = self.setup.stop
         samples = stop.scan_samples if samples is None else samples
-        t_lim = self.strain_limit / self.shear_rate if self.shear_rate > 0 else np.inf
 
         def g(tau):   # the most negative of the event functions, and the pose
             rel, gap = pose(tau)
-            return min(gap - stop.contact_gap, stop.miss_factor * self.r_sum - rel[2], rel[2] - self.z_recede,
-                       t_lim - (t0 + tau)), rel, gap
+            t = t0 + tau
+            return min(ev.value(rel, gap, t) for ev in self.events), rel, gap
 
         taus = dt * np.arange(1, samples + 1) / samples
         rel0, gap0 = pose(0.0)
