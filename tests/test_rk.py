@@ -256,7 +256,7 @@ def test_rigid_stepper_uses_the_cached_solver_and_agrees():
     st = RigidStepper(a, mu, SimpleShear(10.0), body, None, HydroModel(), StepControl())
     v = st.velocities(x * a)
     ref = mobility_solve(x * a, a, mu, flow=SimpleShear(10.0), bodies=body)
-    assert "hydro" in st._cache
+    assert "rigid" in st._cache
     np.testing.assert_allclose(v.U, ref.body_velocities, atol=1e-8 * np.abs(ref.body_velocities).max())
     np.testing.assert_allclose(v.Om, ref.body_angular_velocities, atol=1e-8 * np.abs(ref.body_angular_velocities).max())
 

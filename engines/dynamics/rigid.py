@@ -15,16 +15,17 @@ Colloidal forces act along the line of centres between spheres of
 *different* bodies (a :class:`PairLaw`, e.g. :class:`engines.colloids.UnbondedLaw`;
 inside a rigid body they cancel by Newton's third law).
 
-Solves: at level FTS with lubrication and N > 2 spheres the stepper keeps an
-``engines.hydrodynamics.bodies.RigidBodyHydro`` of its bodies (intra-body pair
-corrections computed once in each body's frame and rotated; same equations as
-``mobility_solve``, equal to it up to round-off); it is rebuilt whenever the shape of
-a body changes (checked at every solve), and used for two one-sphere bodies too (the
-closed-form two-sphere resistance).  Otherwise ``mobility_solve``.  With
-``HydroModel.body_far_gap`` set, while the smallest gap between spheres of different bodies
-exceeds it the bodies move by the body-level far field instead
-(``engines.hydrodynamics.body_far.BodyFarField``: each body's exact own resistance, coupled
-through its force, torque and stresslet), cached and rebuilt the same way.
+Solves: one body solver of ``engines.hydrodynamics.solvers`` (``solve(x, E, forces)`` ->
+the body velocities relative to the flow), picked from the HydroModel by ``solver_kind`` and
+kept for these bodies: at level FTS with lubrication ``RigidBodyHydro`` (intra-body pair
+corrections computed once in each body's frame and rotated; equal to ``mobility_solve`` up to
+round-off; for two one-sphere bodies the closed-form two-sphere resistance); otherwise
+``GeneralBodySD`` (the rigid-body path of ``mobility_solve``).  With ``HydroModel.body_far_gap``
+set, while the smallest gap between spheres of different bodies exceeds it the bodies move by
+the body-level far field instead (``BodyFarField``: each body's exact own resistance, coupled
+through its force, torque and stresslet).  A frame-caching solver is rebuilt whenever the shape
+of a body changes (checked at every solve).  The body numbering is one
+``engines.hydrodynamics.bodymap.BodyMap`` (:attr:`RigidStepper.bodies`), shared with the solvers.
 
 Units: SI throughout (m, s, N).
 """
@@ -39,10 +40,11 @@ from scipy.spatial import cKDTree
 from .. import jit
 from ..colloids.laws import pair_forces
 from ..flows import LinearFlow
-from ..hydrodynamics import HydroModel, mobility_solve
-from ..hydrodynamics import bodies as body_hydro
-from ..hydrodynamics.body_far import BodyFarField
-from .control import StepControl, StepError
+from ..hydrodynamics import HydroModel
+from ..hydrodynamics.bodymap import BodyMap, ShapeChanged
+from ..hydrodynamics.solvers import SOLVERS, solver_kind
+from .control import StepControl
+from .step import StepError
 
 __all__ = ["RigidStepper", "RigidVelocities", "PairLaw", "move_rigid", "rotvec_matrix"]
 
@@ -170,7 +172,8 @@ class RigidStepper:
     radius a (m), viscosity mu (Pa s), flow (LinearFlow), body: body id of each sphere (N,),
     pair_law: the central colloidal force between spheres of different bodies
     (:class:`PairLaw`, e.g. engines.colloids.UnbondedLaw; None: no colloidal forces),
-    hydro: HydroModel, control: StepControl.
+    hydro: HydroModel, control: StepControl.  ``bodies``: the BodyMap of ``body`` (bodies numbered
+    0..B-1 by sorted id, as the velocities are ordered).
     """
 
     radius: float
@@ -186,34 +189,22 @@ class RigidStepper:
 
     def __post_init__(self) -> None:
         body = np.asarray(self.body)
-        _, inv = np.unique(body, return_inverse=True)
+        bm = BodyMap.of(body)
         object.__setattr__(self, "body", body)
-        object.__setattr__(self, "_inv", inv.astype(np.int64))
+        object.__setattr__(self, "bodies", bm)
         object.__setattr__(self, "_backend", jit.resolve_backend(self.hydro.backend))
-        object.__setattr__(self, "n_bodies", int(inv.max()) + 1)
+        object.__setattr__(self, "n_bodies", bm.n_bodies)
         object.__setattr__(self, "dt_max", self.control.max_step(self.flow.rate))
         object.__setattr__(self, "_cache", {})
-        object.__setattr__(self, "_same", inv[:, None] == inv[None, :] if inv.size <= 64 else None)
+        object.__setattr__(self, "_same", bm.inv[:, None] == bm.inv[None, :] if bm.n <= 64 else None)
 
-    def _body_hydro(self, x: np.ndarray):
-        """The RigidBodyHydro of these bodies for dimensionless centres x, or None (mobility_solve)."""
-        if not body_hydro.supports(self.hydro) or (x.shape[0] <= 2 and self.n_bodies != x.shape[0]) \
-                or x.shape[0] < 2:
-            return None
-        h = self._cache.get("hydro")
+    def _solver(self, x: np.ndarray, gap: float, rebuild: bool = False):
+        """The body solver (``engines.hydrodynamics.solvers``) for dimensionless centres x whose smallest
+        inter-body gap is ``gap`` (units of a): one per kind, kept for these bodies (``rebuild``: a new one)."""
+        kind = solver_kind(self.hydro, x.shape[0], self.n_bodies, gap)
+        h = None if rebuild else self._cache.get(kind)
         if h is None:
-            h = self._cache["hydro"] = body_hydro.RigidBodyHydro(x, self._inv, self.hydro)
-        return h
-
-    def _body_far(self, x: np.ndarray, gap: float):
-        """The BodyFarField of these bodies when the smallest inter-body gap (units of a) exceeds
-        ``hydro.body_far_gap`` (level FTS), else None."""
-        g = self.hydro.body_far_gap
-        if g is None or not (gap > g) or self.n_bodies < 2 or self.hydro.level != "FTS":
-            return None
-        h = self._cache.get("far")
-        if h is None:
-            h = self._cache["far"] = BodyFarField(x, self._inv, self.hydro)
+            h = self._cache[kind] = SOLVERS[kind](x, self.bodies, self.hydro)
         return h
 
     # -- one configuration -------------------------------------------------
@@ -222,7 +213,7 @@ class RigidStepper:
         a = self.radius
         pairs = cKDTree(x / a).query_pairs(2.0 + reach / a, output_type="ndarray")
         if pairs.size:
-            pairs = pairs[self._inv[pairs[:, 0]] != self._inv[pairs[:, 1]]]
+            pairs = pairs[self.bodies.inv[pairs[:, 0]] != self.bodies.inv[pairs[:, 1]]]
         if not pairs.size:
             return pairs.reshape(0, 2), np.zeros(0), np.zeros((0, 3))
         rv = x[pairs[:, 1]] - x[pairs[:, 0]]
@@ -239,7 +230,7 @@ class RigidStepper:
             return np.inf, None
         n = x.shape[0]
         if self._backend == "numba":
-            d2, i, j = _closest_compiled(np.ascontiguousarray(x, dtype=float), self._inv)
+            d2, i, j = _closest_compiled(np.ascontiguousarray(x, dtype=float), self.bodies.inv)
             return float(np.sqrt(d2)) - 2 * self.radius, (int(i), int(j))
         if n <= 64:  # brute force beats building trees for small systems
             d2 = np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=-1)
@@ -248,8 +239,8 @@ class RigidStepper:
             return float(np.sqrt(d2.flat[k])) - 2 * self.radius, divmod(k, n)
         best, pair = np.inf, None
         for b in range(self.n_bodies):
-            mine = np.flatnonzero(self._inv == b)
-            other = np.flatnonzero(self._inv != b)
+            mine = np.flatnonzero(self.bodies.inv == b)
+            other = np.flatnonzero(self.bodies.inv != b)
             d, idx = cKDTree(x[other]).query(x[mine], k=1)
             k = int(np.argmin(d))
             if d[k] < best:
@@ -262,7 +253,7 @@ class RigidStepper:
         if start.min_pair is None:
             return np.inf
         i, j = start.min_pair
-        bi, bj = self._inv[i], self._inv[j]
+        bi, bj = self.bodies.inv[i], self.bodies.inv[j]
         d = x[j] - x[i]
         d /= np.linalg.norm(d)
         ui = start.U[bi] + np.cross(start.Om[bi], x[i] - start.centres[bi])
@@ -285,21 +276,15 @@ class RigidStepper:
             if pairs.size:
                 F = pair_forces(F, pairs, law.force(h), d)
         a, mu = self.radius, self.viscosity
-        far = self._body_far(x / a, gap / a)
-        hyd = far if far is not None else self._body_hydro(x / a)
-        if hyd is not None:
-            try:
-                sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
-            except body_hydro.ShapeChanged:   # other bodies than the cached ones: rebuild the cache
-                kind = BodyFarField if far is not None else body_hydro.RigidBodyHydro
-                hyd = self._cache["far" if far is not None else "hydro"] = kind(x / a, self._inv, self.hydro)
-                sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
-            U = (sol.U + self.flow.velocity(sol.centres)) * a
-            Om = sol.Om + self.flow.angular_velocity
-            centres, residual = sol.centres * a, sol.residual
-        else:
-            res = mobility_solve(x, a, mu, flow=self.flow, forces=F, bodies=self._inv, model=self.hydro)
-            U, Om, centres, residual = res.body_velocities, res.body_angular_velocities, res.body_centres, res.residual
+        hyd = self._solver(x / a, gap / a)
+        try:
+            sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
+        except ShapeChanged:   # other bodies than the cached ones: rebuild the solver
+            hyd = self._solver(x / a, gap / a, rebuild=True)
+            sol = hyd.solve(x / a, self.flow.strain_rate, F / (mu * a * a))
+        U = (sol.U + self.flow.velocity(sol.centres)) * a
+        Om = sol.Om + self.flow.angular_velocity
+        centres, residual = sol.centres * a, sol.residual
         if not (np.all(np.isfinite(U)) and np.all(np.isfinite(Om))):
             raise StepError("hydrodynamic solve returned non-finite velocities")
         return RigidVelocities(U, Om, centres, gap, residual, F, pair)
@@ -307,13 +292,13 @@ class RigidStepper:
     # -- the controller's interface ------------------------------------------
     def move(self, x: np.ndarray, start: RigidVelocities, U: np.ndarray, Om: np.ndarray, dt: float) -> np.ndarray:
         """Centres after moving each body rigidly by (U, Om) for dt about its centre at the step's start."""
-        return move_rigid(x, self._inv, start.centres, U, Om, dt, self._backend)
+        return move_rigid(x, self.bodies.inv, start.centres, U, Om, dt, self._backend)
 
     def lever(self, x: np.ndarray, start: RigidVelocities) -> np.ndarray:
         """(B,) lever arm of each body: its largest sphere-centre distance from the body centre, plus a."""
         ext = np.zeros(self.n_bodies)
-        rel = x - start.centres[self._inv]
-        np.maximum.at(ext, self._inv, np.linalg.norm(rel, axis=1))
+        rel = x - start.centres[self.bodies.inv]
+        np.maximum.at(ext, self.bodies.inv, np.linalg.norm(rel, axis=1))
         return ext + self.radius
 
     def admissible(self, x: np.ndarray, start: RigidVelocities, trial: np.ndarray) -> bool:

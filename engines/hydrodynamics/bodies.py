@@ -35,8 +35,6 @@ formed (the rigid dynamics does not need them).  Validity as ``mobility_solve``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
@@ -44,7 +42,7 @@ from scipy.linalg import lapack
 from ..jit import lazy_njit, resolve_backend
 from . import farfield
 from .basis import BASIS
-from .bodymap import RigidFrames, ShapeChanged, kabsch_rotations, kinematics
+from .bodymap import BodySolution, RigidFrames, ShapeChanged, kabsch_rotations, kinematics
 from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table, pair_correction_blocks,
                           rotation_5, rotation_taking_z_to, templates)
 from .resistance import HydroModel, OverlapError, correction_weight, two_sphere_layout, two_sphere_scalars
@@ -313,21 +311,6 @@ def _pair_blocks(x: np.ndarray, pairs: np.ndarray, floor: float, model: HydroMod
     blocks = pair_correction_blocks(np.maximum(s, 2.0 + floor), rv / s[:, None], "FTS")
     blocks *= correction_weight(s - 2.0, model)[:, None, None]
     return blocks
-
-
-@dataclass(frozen=True)
-class BodySolution:
-    """Body velocities from :meth:`RigidBodyHydro.solve` (dimensionless).
-
-    U (B,3) at the body centres (B,3), Om (B,3); residual: ||K y - b|| / ||b|| of the 6B x 6B solve;
-    n_inter_pairs: lubricated pairs between bodies.
-    """
-
-    U: np.ndarray
-    Om: np.ndarray
-    centres: np.ndarray
-    residual: float
-    n_inter_pairs: int
 
 
 def _solve_lower(L: np.ndarray, B: np.ndarray) -> np.ndarray:

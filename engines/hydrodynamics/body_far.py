@@ -46,8 +46,7 @@ import numpy as np
 
 from . import farfield
 from .basis import BASIS
-from .bodies import BodySolution
-from .bodymap import RigidFrames, kinematics
+from .bodymap import BodySolution, RigidFrames, kinematics
 from .lubrication import rotation_5
 from .resistance import HydroModel, grand_resistance
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..jit import lazy_njit, resolve_backend
 
-__all__ = ["BodyMap", "cross_matrix", "kinematics", "RigidFrames", "ShapeChanged", "kabsch_rotations",
+__all__ = ["BodyMap", "BodySolution", "cross_matrix", "kinematics", "RigidFrames", "ShapeChanged", "kabsch_rotations",
            "smallest_rotation"]
 
 
@@ -95,6 +95,21 @@ class BodyMap:
     def sums(self, v: np.ndarray) -> np.ndarray:
         """(B, ...) the sum of per-sphere values v (N, ...) over each body's spheres (a 0/1 product)."""
         return self.onehot @ v
+
+
+@dataclass(frozen=True)
+class BodySolution:
+    """Body velocities from a body solver's ``solve`` (``solvers.BodySolver``; dimensionless).
+
+    U (B,3) at the body centres (B,3), Om (B,3); residual: ||K y - b|| / ||b|| of the 6B x 6B solve;
+    n_inter_pairs: lubricated pairs between bodies.
+    """
+
+    U: np.ndarray
+    Om: np.ndarray
+    centres: np.ndarray
+    residual: float
+    n_inter_pairs: int
 
 
 class ShapeChanged(ValueError):

@@ -46,11 +46,11 @@ import scipy.linalg as sla
 from ..flows import LinearFlow, Quiescent
 from . import levels
 from .basis import from_5, to_5
-from .bodymap import BodyMap, cross_matrix
+from .bodymap import BodyMap, BodySolution, cross_matrix
 from .ftsystem import FTSystem
 from .resistance import HydroModel, ft_system
 
-__all__ = ["MobilityResult", "mobility_solve", "HydroModel"]
+__all__ = ["MobilityResult", "mobility_solve", "HydroModel", "GeneralBodySD"]
 
 @dataclass(frozen=True)
 class MobilityResult:
@@ -180,16 +180,13 @@ def mobility_solve(
     else:
         rfe_e = None
 
-    def sphere_load(Fs, Ts):
-        return (np.hstack([Fs, Ts]) if lv.has_rotation else Fs).ravel()
-
     if bodies is None:
         if not lv.has_rotation and np.any(T != 0):
             raise ValueError("level 'F' does not resolve rotation: free spheres must be torque-free "
                              "(use level 'FT' or 'FTS', or group spheres into bodies)")
         if body_forces is not None or body_torques is not None:
             raise ValueError("body_forces/body_torques need bodies")
-        b = sphere_load(Ft, Tt)
+        b = _sphere_load(lv, Ft, Tt)
         if rfe_e is not None:
             b = b + rfe_e
         if pair_drag is not None:
@@ -208,48 +205,11 @@ def mobility_solve(
         if bodies.shape != (n,):
             raise ValueError(f"bodies must have shape ({n},), got {bodies.shape}")
         bm = BodyMap.of(bodies)
-        inv, order, starts, B = bm.inv, bm.order, bm.starts, bm.n_bodies
-        Xb = bm.centres(x)
-        r = bm.offsets(x, Xb)
-        # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion.
-        J = np.zeros((n, k, 6))
-        J[:, :3, :3] = np.eye(3)
-        J[:, :3, 3:] = -cross_matrix(r)
-        if lv.has_rotation:
-            J[:, 3:, 3:] = np.eye(3)
-        # Sigma^T R Sigma without forming Sigma: reduce spheres of each body (contiguous after sorting).
-        Rs = Rff.reshape(n, k, n, k)[order][:, :, order]
-        Js = J[order]
-        RJ = np.einsum("iajb,jbc->iajc", Rs, Js)  # (n,k,n,6)
-        RS = np.add.reduceat(RJ, starts, axis=2)  # (n,k,B,6)
-        JRS = np.einsum("iad,iaBc->idBc", Js, RS)  # (n,6,B,6)
-        K = np.add.reduceat(JRS, starts, axis=0).reshape(6 * B, 6 * B)
-        K = 0.5 * (K + K.T)
-        if not lv.has_rotation:
-            # level F resolves no sphere rotation: give each sphere its own Stokes rotational
-            # resistance 8 pi (a = mu = 1), so a one-sphere body is defined (it turns at
-            # Omega_inf + T/(8 pi mu a^3)) and larger bodies feel their spheres' rotational drag.
-            nb = bm.counts
-            for c in range(3):
-                K[6 * np.arange(B) + 3 + c, 6 * np.arange(B) + 3 + c] += 8 * np.pi * nb
-        # right-hand side: sphere loads + strain part of u_inf + R_FE e_inf
-        Vp = np.zeros((n, k))
-        Vp[:, :3] = r @ E.T
-        load = sphere_load(Ft, Tt) + Rff @ Vp.ravel()
-        if rfe_e is not None:
-            load = load + rfe_e
-        bvec = np.einsum("iad,ia->id", J, load.reshape(n, k))
-        bb = np.zeros((B, 6))
-        np.add.at(bb, inv, bvec)
+        inv, B = bm.inv, bm.n_bodies
         bf = _as_vectors("body_forces", body_forces, B) / (mu * a * a)
         bt = _as_vectors("body_torques", body_torques, B) / (mu * a ** 3)
-        bb[:, :3] += bf
-        bb[:, 3:] += bt
-        if not lv.has_rotation and np.any(T != 0):
-            # sphere torques at level F act on the body directly (no sphere rotation unknowns)
-            np.add.at(bb[:, 3:], inv, Tt)
-        y, how, res = _spd_solve(K, bb.ravel())
-        W = y.reshape(B, 6)
+        W, Xb, r, J, Vp, how, res = _rigid_solve(x, E, Ft, Tt, bm, Rff, rfe_e, lv, bf, bt,
+                                                 not lv.has_rotation and bool(np.any(T != 0)))
         Ub = W[:, :3] + flow.velocity(Xb)
         Omb = W[:, 3:] + Om_inf
         U = Ub[inv] + np.cross(Omb[inv], r)
@@ -276,6 +236,92 @@ def mobility_solve(
         residual=res,
         factorisation=how,
     )
+
+
+class GeneralBodySD:
+    """The rigid-body solve of :func:`mobility_solve` as a body solver (``solvers.BodySolver``):
+    any level, lubrication on or off (dimensionless, a = mu = 1).
+
+    x_ref: unused (the signature of the other body solvers); bodies (N,): body id of each sphere, or
+    a ``bodymap.BodyMap``; model: the HydroModel; ft_method: as :func:`mobility_solve`'s.
+    """
+
+    def __init__(self, x_ref, bodies, model: HydroModel, ft_method: str = "auto"):
+        self.map = BodyMap.of(bodies)
+        self.model = model
+        self.ft_method = ft_method
+
+    def solve(self, x: np.ndarray, E: np.ndarray, forces: np.ndarray) -> BodySolution:
+        """Body velocities relative to the undisturbed flow, W - W_inf, at centres x (N, 3) in the
+        strain rate E (3, 3), with an external force (N, 3) on each sphere (torque-free spheres):
+        the numbers of ``mobility_solve(x, 1, 1, forces=forces, bodies=...)``."""
+        x = np.asarray(x, dtype=float)
+        n = x.shape[0]
+        lv = levels.level(self.model.level)
+        Ft = _as_vectors("forces", forces, n)
+        gr: FTSystem = ft_system(x, self.model, bodies=self.map.inv, method=self.ft_method)
+        rfe_e = gr.apply_fe(np.tile(to_5(E), n)) if lv.has_stresslet else None
+        B = self.map.n_bodies
+        W, Xb, _, _, _, _, res = _rigid_solve(x, E, Ft, np.zeros((n, 3)), self.map, gr.rff, rfe_e, lv,
+                                              np.zeros((B, 3)), np.zeros((B, 3)), False)
+        p = gr.pairs
+        inter = int(np.count_nonzero(self.map.inv[p[:, 0]] != self.map.inv[p[:, 1]])) if p.size else 0
+        return BodySolution(W[:, :3], W[:, 3:], Xb, res, inter)
+
+
+def _sphere_load(lv, Fs: np.ndarray, Ts: np.ndarray) -> np.ndarray:
+    """The spheres' loads in the FT unknowns' order: (F, T) per sphere, or F at level F."""
+    return (np.hstack([Fs, Ts]) if lv.has_rotation else Fs).ravel()
+
+
+def _rigid_solve(x, E, Ft, Tt, bm: BodyMap, Rff, rfe_e, lv, bf, bt, body_torques_from_spheres: bool):
+    """The 6B x 6B rigid-body system of the module docstring (dimensionless): body velocities
+    W - W_inf (B, 6) of bodies ``bm`` at centres x (N, 3) in the strain rate E, with sphere loads Ft,
+    Tt (N, 3), body loads bf, bt (B, 3), R_FU = Rff and R_FE e_inf = rfe_e (None below FTS);
+    body_torques_from_spheres: level F, the sphere torques act on the bodies directly.
+    Returns (W, centres, offsets r, J (N, k, 6), V'_inf (N, k), factorisation, residual)."""
+    n, k = x.shape[0], lv.ft_unknowns
+    inv, order, starts, B = bm.inv, bm.order, bm.starts, bm.n_bodies
+    Xb = bm.centres(x)
+    r = bm.offsets(x, Xb)
+    # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion.
+    J = np.zeros((n, k, 6))
+    J[:, :3, :3] = np.eye(3)
+    J[:, :3, 3:] = -cross_matrix(r)
+    if lv.has_rotation:
+        J[:, 3:, 3:] = np.eye(3)
+    # Sigma^T R Sigma without forming Sigma: reduce spheres of each body (contiguous after sorting).
+    Rs = Rff.reshape(n, k, n, k)[order][:, :, order]
+    Js = J[order]
+    RJ = np.einsum("iajb,jbc->iajc", Rs, Js)  # (n,k,n,6)
+    RS = np.add.reduceat(RJ, starts, axis=2)  # (n,k,B,6)
+    JRS = np.einsum("iad,iaBc->idBc", Js, RS)  # (n,6,B,6)
+    K = np.add.reduceat(JRS, starts, axis=0).reshape(6 * B, 6 * B)
+    K = 0.5 * (K + K.T)
+    if not lv.has_rotation:
+        # level F resolves no sphere rotation: give each sphere its own Stokes rotational
+        # resistance 8 pi (a = mu = 1), so a one-sphere body is defined (it turns at
+        # Omega_inf + T/(8 pi mu a^3)) and larger bodies feel their spheres' rotational drag.
+        nb = bm.counts
+        for c in range(3):
+            K[6 * np.arange(B) + 3 + c, 6 * np.arange(B) + 3 + c] += 8 * np.pi * nb
+    # right-hand side: sphere loads + strain part of u_inf + R_FE e_inf
+    Vp = np.zeros((n, k))
+    Vp[:, :3] = r @ E.T
+    load = _sphere_load(lv, Ft, Tt) + Rff @ Vp.ravel()
+    if rfe_e is not None:
+        load = load + rfe_e
+    bvec = np.einsum("iad,ia->id", J, load.reshape(n, k))
+    bb = np.zeros((B, 6))
+    np.add.at(bb, inv, bvec)
+    bb[:, :3] += bf
+    bb[:, 3:] += bt
+    if body_torques_from_spheres:
+        # sphere torques at level F act on the body directly (no sphere rotation unknowns)
+        np.add.at(bb[:, 3:], inv, Tt)
+    y, how, res = _spd_solve(K, bb.ravel())
+    W = y.reshape(B, 6)
+    return W, Xb, r, J, Vp, how, res
 
 
 def _add_pair_drag(Rff: np.ndarray, pair_drag, n: int, k: int, scale: float, u_inf: np.ndarray) -> np.ndarray:
