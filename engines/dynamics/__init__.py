@@ -9,18 +9,18 @@
 * ``rigid``: :class:`RigidStepper`, rigid aggregates (state: sphere centres); :func:`move_rigid`.
 * ``flexible``: :class:`FlexibleStepper`, free spheres held by JKR bonds and Becker-Briesen
   springs, the normal bond stiffness implicit (state: :class:`FlexibleState`).
+* ``modes``: :data:`MODES`, the one registry of how an aggregate can be simulated ("rigid",
+  "flexible"), and :func:`encounter_system`, the system of an encounter.
 
 The YADE adapter (``engines.yade.engine``) calls :func:`advance` once per YADE step.
 """
 from .control import SCHEMES, Integration, Step, StepControl, StepError, System, advance, integrate
 from .flexible import (FlexibleState, FlexibleStepper, FlexibleVelocities, aggregate_angular_velocity,
                        to_bond_equilibrium)
+from .modes import FLEXIBLE_COLUMNS, MODES, Mode, encounter_system
 from .rigid import PairLaw, RigidStepper, RigidVelocities, move_rigid, rotvec_matrix
 
-#: how an aggregate can be simulated: as one rigid body, or as bonded free spheres
-MODES = {"rigid": RigidStepper, "flexible": FlexibleStepper}
-
-__all__ = ["MODES", "PairLaw", "SCHEMES", "StepControl", "StepError", "Step", "System", "Integration", "advance", "integrate",
+__all__ = ["MODES", "Mode", "FLEXIBLE_COLUMNS", "encounter_system", "PairLaw", "SCHEMES", "StepControl", "StepError", "Step", "System", "Integration", "advance", "integrate",
            "RigidStepper", "RigidVelocities", "move_rigid", "rotvec_matrix",
            "FlexibleStepper", "FlexibleState", "FlexibleVelocities", "aggregate_angular_velocity",
            "to_bond_equilibrium"]

@@ -18,11 +18,10 @@ from scipy.spatial.transform import Rotation
 
 from ..aggregates import Aggregate, place_aggregate
 from ..aggregates.morphology import Morphology, morphology, outer_radius
-from ..colloids import UnbondedLaw
 from ..config import RunConfig
-from ..dynamics import MODES as SYSTEMS
-from ..dynamics import FlexibleStepper, RigidStepper, aggregate_angular_velocity, to_bond_equilibrium
+from ..dynamics import FLEXIBLE_COLUMNS, MODES, encounter_system
 from ..dynamics.rk import positions_at
+from ..hydrodynamics.bodymap import BodyMap
 from ..encounter import TRAJECTORY_COLUMNS, EncounterMonitor, EncounterOutcome, EncounterSetup
 from ..outputs import write_frame, write_sidecar
 from ..resources import require_memory
@@ -73,13 +72,16 @@ def _check_radius(cfg: RunConfig, *aggs: Aggregate) -> float:
 
 def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg: RunConfig,
                   trajectory: bool = False, return_positions: bool = False,
-                  vtk: Optional[VtkOptions] = None) -> EncounterRun:
+                  vtk: Optional[VtkOptions] = None, system: Callable = encounter_system) -> EncounterRun:
     """One encounter of rigid aggregates i (centre at the origin) and j (paper section 2.3).
 
     setup: start placement and stop criteria (engines.encounter); cfg: physics and numerics.
     The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
     trajectory: also return j's path relative to i; return_positions: also return the final world
-    sphere centres (m) as ``EncounterRun.positions``; vtk: VTK frames for ParaView (engines.yade.vtk).
+    sphere centres (m) as ``EncounterRun.positions``; vtk: VTK frames for ParaView (engines.yade.vtk);
+    system: (cfg, the body of each sphere (N,)) -> the system of the step controller to run (default:
+    ``engines.dynamics.encounter_system``, the two rigid bodies); its state must be the sphere centres
+    and it must give ``min_inter_gap(x)``, the smallest surface gap between spheres of different bodies.
     Refused before any work: bodies that start in contact or overlapping (engines.encounter.StartError),
     a solve that needs more memory than available (engines.resources.MemoryLimitError).
     Rebuilds the YADE scene (``O.reset()``) and installs its engine (engines.yade.engine.install_engine).
@@ -93,10 +95,9 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
     xi, xj = setup.place(agg_i.centres, agg_j.centres, r_sum, a)
     require_memory(agg_i.n + agg_j.n, cfg.hydro.level, "an encounter", cfg.hydro.lubrication_cutoff)
     scene = build_rigid_scene([xi, xj], a)
-    stepper = RigidStepper(a, cfg.viscosity, cfg.flow, scene.body_of_sphere,
-                           UnbondedLaw(cfg.colloids), cfg.hydro, cfg.control)
+    stepper = system(cfg, scene.body_of_sphere)
     mon = EncounterMonitor(setup, r_sum, a, cfg.shear_rate)
-    body = stepper._inv
+    body = BodyMap.of(scene.body_of_sphere).inv        # i is body 0, j body 1
     sel_i, sel_j = np.flatnonzero(body == 0), np.flatnonzero(body == 1)
     n_i, n_j = float(sel_i.size), float(sel_j.size)
 
@@ -145,47 +146,9 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
 
 #: columns of ShearRun.table: time, the aggregate's angular velocity (rad/s), its n1 axis
 SHEAR_COLUMNS = ("t_s", "omega_x", "omega_y", "omega_z", "n1_x", "n1_y", "n1_z")
-#: extra columns in flexible mode: shortest and longest bond (centre distance, m), bonds
-FLEXIBLE_COLUMNS = ("bond_min_m", "bond_max_m", "n_bonds")
-
-
-@dataclass(frozen=True)
-class _Mode:
-    """How an aggregate is simulated: its YADE scene, its system, what is recorded per step."""
-
-    prepare: Callable      # (x0 centred, cfg) -> initial centres
-    scene: Callable        # (centres, radius) -> Scene
-    system: Callable       # (cfg, scene) -> RigidStepper | FlexibleStepper
-    record: Callable       # (x at the step's start, step start velocities, a) -> (omega (3,), extra columns)
-    columns: tuple         # extra columns
-
-
-def _rigid_record(x, start, a):
-    return start.Om[0], ()
-
-
-def _flexible_record(x, start, a):
-    up = start.update
-    b = up.table.bonded
-    dist = up.gap[b] + 2 * a
-    extra = (float(dist.min()) if dist.size else np.nan, float(dist.max()) if dist.size else np.nan, int(b.sum()))
-    return aggregate_angular_velocity(x, start.U, start.Om, a), extra
-
-
-MODES = {      # keys: engines.dynamics.MODES
-    "rigid": _Mode(
-        prepare=lambda x0, cfg: x0,
-        scene=lambda x0, a: build_rigid_scene([x0], a),
-        system=lambda cfg, scene: RigidStepper(cfg.radius, cfg.viscosity, cfg.flow,
-                                               scene.body_of_sphere, None, cfg.hydro, cfg.control),
-        record=_rigid_record, columns=()),
-    "flexible": _Mode(
-        prepare=lambda x0, cfg: to_bond_equilibrium(x0, cfg.colloids) if len(x0) > 1 else x0,
-        scene=build_free_scene,
-        system=lambda cfg, scene: FlexibleStepper(cfg.colloids, cfg.flow, cfg.hydro, cfg.control),
-        record=_flexible_record, columns=FLEXIBLE_COLUMNS),
-}
-assert set(MODES) == set(SYSTEMS)
+#: the moving units of a mode's scene (engines.dynamics.Mode.units): one clump per rigid body, or
+#: every sphere on its own
+_SCENES = {"bodies": lambda x0, a: build_rigid_scene([x0], a), "spheres": build_free_scene}
 
 
 @dataclass(frozen=True)
@@ -245,8 +208,8 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     a = _check_radius(cfg, agg)
     require_memory(agg.n, cfg.hydro.level, "a shear run", cfg.hydro.lubrication_cutoff)
     x0 = np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0)
-    scene = m.scene(m.prepare(x0, cfg), a)
-    engine = yade_engine.StokesianEngine(scene, m.system(cfg, scene))
+    scene = _SCENES[m.units](m.prepare(x0, cfg), a)
+    engine = yade_engine.StokesianEngine(scene, m.build(cfg, scene.body_of_sphere))
     yade_engine.install_engine(engine)
     O.dt = cfg.control.dt
     rows = []
