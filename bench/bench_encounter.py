@@ -7,7 +7,7 @@ at the paper's Table 1 parameters (RunConfig defaults).
 
 For each case:
 
-* **the canonical encounter** of the issue (x0 = 0.25, y0 = 0.5, orientations
+* **the canonical encounter** (x0 = 0.25, y0 = 0.5, orientations
   quat_i = (0.1, 0.2, 0.3, 0.927), quat_j = (-0.3, 0.1, 0.5, 0.806)): steps, SD
   evaluations and wall time of every setting; its wall time is checked against the target;
 * **sampled encounters**: ``--points`` start points (x0, y0 uniform in [0, 1]^2, units of
@@ -55,7 +55,7 @@ from engines.dynamics import StepControl  # noqa: E402
 from engines.encounter import EncounterSetup, StartPlacement  # noqa: E402
 from engines.outputs import write_frame, write_sidecar  # noqa: E402
 
-#: (name, n_i, n_j, target wall of the canonical encounter in s (issue 10), "now" at the last commit)
+#: (name, n_i, n_j, target wall of the canonical encounter in s, "now" at the last commit)
 CASES = (("mono-mono", 1, 1, 0.08, 0.36), ("doublet-mono", 2, 1, 0.3, 2.7), ("5-5", 5, 5, None, 4.7),
          ("10-10", 10, 10, 1.4, 14.2), ("20-20", 20, 20, 4.0, 12.5), ("50-50", 50, 50, 40.0, 102.0))
 CANONICAL = StartPlacement(x0=0.25, y0=0.5, quat_i=(0.1, 0.2, 0.3, 0.927), quat_j=(-0.3, 0.1, 0.5, 0.806))
@@ -67,7 +67,7 @@ OLD = StepControl(scheme="heun", tol=1e-4, max_strain_step=1.0, gap_fraction=0.5
 FIXED = StepControl(max_loosen=1.0)
 #: the solve_ivp baseline's tolerances (rtol; atol in units of a on the centres and the quaternions)
 IVP_RTOL, IVP_ATOL = 1e-6, 3e-5
-#: targets on the sampled encounters (issue 10)
+#: accuracy targets on the sampled encounters (agreement of outcomes, min-gap and y-deviation errors)
 AGREE_MIN, GAP_ERR_MAX, YDEV_ERR_MAX = 0.98, 0.01, 0.01
 
 
@@ -102,7 +102,7 @@ def run_one(agg_i, agg_j, start, cfg):
                 min_gap_m=o.min_gap_m, max_y_dev=o.max_y_dev, strain_end=o.strain_end)
 
 
-#: per-evaluation targets (issue 10): spheres in the pair -> ms for one velocity evaluation
+#: per-evaluation speed targets: spheres in the pair -> ms for one velocity evaluation
 EVAL_TARGETS_MS = {3: 0.3, 20: 1.5}
 
 

@@ -346,7 +346,7 @@ def print_table(rows, out=sys.stdout):
 
 
 def targets(rows):
-    """Check the issue's targets on the FTS + lubrication rows of the main thread setting."""
+    """Check the speed targets on the FTS + lubrication rows of the main thread setting."""
     res = []
     sel = {(r["n"], r["path"], r["blas_threads"]): r for r in rows
            if r["level"] == "FTS" and r["lubrication"] == 1}

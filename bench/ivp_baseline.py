@@ -1,4 +1,4 @@
-"""The library baseline of issue 10: one encounter of rigid aggregates by scipy.integrate.solve_ivp.
+"""The library baseline: one encounter of rigid aggregates by scipy.integrate.solve_ivp.
 
 Same physics and the same velocity function as the project's stepper (``RigidStepper.velocities``:
 SD + colloidal forces, the cached rigid-body solver), no YADE.  State: each body's centre X_b and

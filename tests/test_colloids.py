@@ -112,7 +112,7 @@ def test_retardation_branches_as_quoted_and_continuous():
     lo, _ = retardation_factor(hs * (1 - 1e-12), P0)
     hi, _ = retardation_factor(hs * (1 + 1e-12), P0)
     assert abs(lo - hi) < 1e-10
-    # at p = 1 (the switch the issue names) the branches differ by 3.7 %
+    # at p = 1 (the switch of the published fit) the branches differ by 3.7 %
     f1 = (1 + 3.54) / 2.77 ** 2
     f2 = 0.98 - 0.434 + 0.0674286
     assert (f2 - f1) / f1 == pytest.approx(0.0367, abs=5e-4)

@@ -378,3 +378,59 @@ def test_tolerance_loosens_with_the_gap_as_documented():
     assert loosening(c, np.inf, a) == 1.0
     with pytest.raises(ValueError, match="max_loosen must be >= 1"):
         StepControl(max_loosen=0.5)
+
+
+def test_update_and_scan_evaluate_one_list_of_stop_events():
+    """The monitor's events are the pose criteria of END_REASONS, in order of precedence; after a
+    step j exactly on the miss plane has not passed (strict), inside a step the scan counts it."""
+    mon = _monitor()
+    assert tuple(ev.end for ev in mon.events) == END_REASONS[:4]
+    on_plane = np.array([0.0, 0.5, 2.0])                      # miss plane at z = miss_factor R = 2
+    assert mon.update(0.0, np.zeros(3), on_plane, 5.0) is None
+    assert _monitor().scan(lambda tau: (on_plane, 5.0), 0.0, 1.0) is not None
+    assert _monitor().update(0.0, np.zeros(3), on_plane + [0.0, 0.0, 1e-12], 5.0) == "missed"
+    # the strain limit: gamma t >= limit after a step, its root inside a step
+    setup = EncounterSetup(StartPlacement(x0=0.0, y0=0.5, upstream=5.0), StopCriteria(max_strain=3.0))
+    lim = EncounterMonitor(setup, r_sum=1.0, radius=1.0, shear_rate=2.0)
+    far = lambda tau: (np.array([0.0, 0.5, -1.0]), 5.0)       # noqa: E731
+    tau = lim.scan(far, 1.0, 1.0)
+    assert tau is not None and abs(1.0 + tau - 1.5) < 1e-8
+    assert lim.update(1.5, np.zeros(3), far(0)[0], 5.0) == "undetermined" and lim.end == "strain limit"
+
+
+def test_body_solver_kinds_follow_the_model():
+    """solver_kind / body_solver: the one factory of the stepper's body solvers."""
+    from engines.hydrodynamics.solve import GeneralBodySD
+    from engines.hydrodynamics.solvers import body_solver, solver_kind
+    from engines.hydrodynamics.body_far import BodyFarField
+    assert solver_kind(HydroModel(), 5, 2) == "rigid"
+    assert solver_kind(HydroModel(level="FT"), 5, 2) == "general"
+    assert solver_kind(HydroModel(lubrication=False), 5, 2) == "general"
+    assert solver_kind(HydroModel(), 2, 1) == "general"           # a doublet alone
+    assert solver_kind(HydroModel(), 2, 2) == "rigid"             # two monomers: the closed form
+    m = HydroModel(body_far_gap=8.0)
+    assert solver_kind(m, 5, 2, gap=9.0) == "far" and solver_kind(m, 5, 2, gap=7.0) == "rigid"
+    assert solver_kind(m, 5, 1, gap=np.inf) == "rigid"
+    x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.0, 12.0], [2.0, 0.0, 12.0]])
+    body = np.array([4, 4, 9, 9])
+    assert isinstance(body_solver(x, body, HydroModel()), RigidBodyHydro)
+    assert isinstance(body_solver(x, body, HydroModel(level="FT")), GeneralBodySD)
+    assert isinstance(body_solver(x, body, m, gap=9.0), BodyFarField)
+
+
+@pytest.mark.parametrize("level", ["F", "FT", "FTS"])
+@pytest.mark.parametrize("lub", [True, False])
+def test_general_body_solver_gives_mobility_solves_numbers(level, lub):
+    """GeneralBodySD.solve is mobility_solve's rigid-body path, bit for bit (a = mu = 1)."""
+    from engines.hydrodynamics.solve import GeneralBodySD
+    rng = np.random.default_rng(5)
+    x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 1.8, 0.0], [0.5, 0.4, 2.2], [2.6, 0.9, 2.0]])
+    body = np.array([3, 3, 3, 1, 1])
+    F = rng.normal(size=(5, 3))
+    flow = SimpleShear(2.0)
+    model = HydroModel(level=level, lubrication=lub)
+    ref = mobility_solve(x, 1.0, 1.0, flow=flow, forces=F, bodies=body, model=model)
+    sol = GeneralBodySD(x, body, model).solve(x, flow.strain_rate, F)
+    assert np.array_equal(sol.U + flow.velocity(sol.centres), ref.body_velocities)
+    assert np.array_equal(sol.Om + flow.angular_velocity, ref.body_angular_velocities)
+    assert np.array_equal(sol.centres, ref.body_centres) and sol.residual == ref.residual

@@ -1,5 +1,5 @@
-"""Pure checks before any work (issue 11): encounter starts in contact (item 2), outputs that cannot be
-written (item 5), one-line script errors (item 9).  No yade."""
+"""Pure checks before any work: encounter starts in contact, outputs that cannot be written, one-line
+script errors.  No yade."""
 import dataclasses
 import os
 

@@ -1,4 +1,5 @@
-"""The YADE engines on the issue's hard cases: each ends in a pass, never a hang or NaN.
+"""The YADE engines on the hard cases (overlapping starts, near contact, stiff bonds, long runs): each
+ends in a pass, never a hang or NaN.
 
 Real YADE scenes (plain /usr/bin/python3 + import yade), several per process.
 """
@@ -275,7 +276,7 @@ def _main_namespace():
 
 @pytest.mark.parametrize("run", ["encounter", "shear"])
 def test_runs_leave_the_callers_namespace_alone(run):
-    """Issue 11 item 3: YADE's PyRunner copied run_encounter's locals (out, steps, ...) into __main__."""
+    """A run leaves __main__ alone (YADE's PyRunner once copied run_encounter's locals (out, steps, ...) into it)."""
     import __main__
     precious = {"out": "precious", "c": "caller's c", "steps": "caller's steps", "engine": "mine", "rows": [1]}
     added = [k for k in precious if k not in vars(__main__)]
@@ -299,7 +300,7 @@ def test_runs_leave_the_callers_namespace_alone(run):
 
 
 def test_overlapping_start_is_refused_before_any_step():
-    """Issue 11 item 2: upstream 0.5 puts two monomers into each other; that was 'aggregated' at step 0."""
+    """Upstream 0.5 puts two monomers into each other: refused before any step (not 'aggregated' at step 0)."""
     from engines.encounter import StartError
     m = builtin_aggregate("monomer", A)
     O.reset()
