@@ -246,7 +246,6 @@ class RigidFrames:
         self.n = x.shape[0]
         self.n_bodies = bm.n_bodies
         self.counts = bm.counts
-        self._onehot = bm.onehot
         self.ref = np.ascontiguousarray(x - self._centres(x)[bm.inv])
 
     def _centres(self, x: np.ndarray) -> np.ndarray:

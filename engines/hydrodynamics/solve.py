@@ -46,7 +46,7 @@ import scipy.linalg as sla
 from ..flows import LinearFlow, Quiescent
 from . import levels
 from .basis import from_5, to_5
-from .bodymap import BodyMap, BodySolution, cross_matrix
+from .bodymap import BodyMap, BodySolution, kinematics
 from .ftsystem import FTSystem
 from .resistance import HydroModel, ft_system
 
@@ -284,12 +284,8 @@ def _rigid_solve(x, E, Ft, Tt, bm: BodyMap, Rff, rfe_e, lv, bf, bt, body_torques
     inv, order, starts, B = bm.inv, bm.order, bm.starts, bm.n_bodies
     Xb = bm.centres(x)
     r = bm.offsets(x, Xb)
-    # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion.
-    J = np.zeros((n, k, 6))
-    J[:, :3, :3] = np.eye(3)
-    J[:, :3, 3:] = -cross_matrix(r)
-    if lv.has_rotation:
-        J[:, 3:, 3:] = np.eye(3)
+    # J_i: (n, k, 6) maps body motion (U_b, Om_b) to sphere motion (its first k rows: U at level F)
+    J = np.ascontiguousarray(kinematics(r)[:, :k])
     # Sigma^T R Sigma without forming Sigma: reduce spheres of each body (contiguous after sorting).
     Rs = Rff.reshape(n, k, n, k)[order][:, :, order]
     Js = J[order]
