@@ -45,7 +45,7 @@ def kinematics(r: np.ndarray) -> np.ndarray:
     return J
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BodyMap:
     """Sphere-to-body numbering of N spheres in B rigid bodies (independent of the positions).
 
@@ -249,6 +249,8 @@ class RigidFrames:
         self.ref = np.ascontiguousarray(x - self._centres(x)[bm.inv])
 
     def _centres(self, x: np.ndarray) -> np.ndarray:
+        """The numpy backend's body centres: the 0/1 product ``BodyMap.sums`` over the counts (its
+        numbers as they always were; the compiled pose sums in sphere order, as ``BodyMap.centres``)."""
         return self.map.sums(x) / self.counts[:, None]
 
     def _pose(self, x: np.ndarray):
