@@ -73,7 +73,7 @@ BENCH_CUTOFF = dict(lubrication_cutoff=2.0, lubrication_taper=0.0)
 def bench_model(level, lubrication) -> HydroModel:
     """The HydroModel of every timed solve: ``level``, ``lubrication`` and BENCH_CUTOFF."""
     return HydroModel(level, bool(lubrication), **BENCH_CUTOFF)
-from engines.hydrodynamics import farfield, lubrication, resistance, solve  # noqa: E402
+from engines.hydrodynamics import farfield, lubrication, resistance  # noqa: E402
 from engines.outputs import write_sidecar  # noqa: E402
 
 A = 5e-7          # m
