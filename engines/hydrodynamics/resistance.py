@@ -47,13 +47,14 @@ from scipy.spatial import cKDTree
 
 from .. import jit
 from ..errors import OverlapError
-from . import compiled, farfield, levels
+from . import farfield, levels
 from .ftsystem import DenseFTSystem, FactoredFTSystem, FTSystem
 from .levels import LEVELS, global_indices
 from .lubrication import (XI_HI, XI_LO, correction_scalars_direct, correction_table,
                           farfield_scalars_direct, pair_blocks_from_scalars, pair_correction_blocks)
 
 __all__ = [
+    "two_sphere_layout",
     "HydroModel",
     "OverlapError",
     "GrandResistance",
@@ -258,7 +259,7 @@ def _two_sphere_resistance(x: np.ndarray, model: HydroModel, bodies) -> GrandRes
     floor = model.rigid_min_gap if same else model.min_gap
     n_reg = int(lubricated and r - 2.0 < floor)
     blocks = pair_blocks_from_scalars(sc, (rvec / r)[None, :])[0]
-    src, dst = _two_sphere_layout(lvl)
+    src, dst = two_sphere_layout(lvl)
     R = np.empty((src[0].size, src[0].size))
     R[dst] = blocks[src]
     return GrandResistance(R, lvl, pairs, gaps, n_reg)
@@ -292,7 +293,7 @@ def two_sphere_scalars(r: float, model: HydroModel, same_body: bool = False):
 _LAYOUT2: dict = {}
 
 
-def _two_sphere_layout(lvl: str):
+def two_sphere_layout(lvl: str):
     """(source, destination) index grids placing a 22-layout pair block at the global N = 2 indices."""
     t = _LAYOUT2.get(lvl)
     if t is None:
@@ -409,7 +410,7 @@ def ft_system(x: np.ndarray, model: HydroModel, bodies=None, *, method: str = "a
     n5 = 5 * n
     # P M P^T with P = [S; FT].  Ap is C-ordered and Ap.T (Fortran-ordered, same values) goes
     # to LAPACK in place; the lower triangle of Ap.T is the upper of Ap (Ap[n5:, :n5] is not read)
-    Ap = compiled.fts_mobility(x, stresslet_first=True, backend=model.backend)
+    Ap = farfield.fts_mobility(x, stresslet_first=True, backend=model.backend)
     c, info = lapack.dpotrf(Ap.T, lower=1, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"far-field mobility not positive definite (dpotrf info={info})")
