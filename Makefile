@@ -16,35 +16,39 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: setup test check-long bench bench-hydro bench-encounter bad-inputs-doc clean
+.PHONY: help setup test check-long bench bench-hydro bench-encounter bad-inputs-doc clean
 
-.DEFAULT_GOAL := test
+# bare make lists the targets (it installs and runs nothing)
+.DEFAULT_GOAL := help
 
-setup:
+help: ## this list: every target with one line (tools/make_help.py)
+	@$(PY) tools/make_help.py $(MAKEFILE_LIST)
+
+setup: ## install the Debian packages the project needs (idempotent; root for apt-get)
 	@bash tools/setup.sh
 
-test: setup
+test: setup ## the test suite (pytest; a few minutes)
 	$(RUN) -m pytest -q
 
 # the hard physics cases at full length (tests marked long: ~7 min on this 2-core machine)
-check-long: setup
+check-long: setup ## the hard physics cases at full length (tests marked long)
 	$(RUN) -m pytest -q -m long
 
-bench: bench-hydro bench-encounter
+bench: bench-hydro bench-encounter ## both benchmarks
 
-bench-hydro: setup
+bench-hydro: setup ## hydrodynamics benchmark -> OUT/bench/hydro.csv
 	@mkdir -p $(OUT)/bench
 	env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-2} PYTHONPATH=$(CURDIR):$(YADEPY) $(PY) bench/bench_hydro.py --out $(OUT)/bench/hydro.csv
 
-bench-encounter: setup
+bench-encounter: setup ## encounter benchmark (BENCH_ARGS=) -> OUT/bench/encounter.csv
 	@mkdir -p $(OUT)/bench
 	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv $(BENCH_ARGS)
 
 # docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
-bad-inputs-doc: setup
+bad-inputs-doc: setup ## regenerate docs/bad_inputs.md from the tests' BAD_INPUTS cases
 	$(RUN) tools/make_bad_inputs_doc.py
 
-clean:
+clean: ## remove OUT and .pytest_cache
 	rm -rf $(OUT) .pytest_cache
 
 # campaign targets (demo, map, campaign, figures, aggregates, ...) live in mk/*.mk

@@ -26,16 +26,16 @@ AGG_REALISATION ?= dem
 AGG_ENV         := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
 AGG_CMD         := $(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py
 
-aggregates: setup
+aggregates: setup ## regenerate the committed aggregate library and compare (identical?)
 	@mkdir -p $(AGG_REGEN)
 	$(AGG_CMD) --from-record $(AGG_LIBRARY)/summary.csv.json --out $(AGG_REGEN) --jobs $(JOBS) \
 	  --compare $(AGG_LIBRARY) $(ARGS)
 
-aggregates-check:
+aggregates-check: ## compare a regenerated library (AGG_REGEN) with AGG_LIBRARY
 	$(AGG_ENV) $(PY) -c "import sys; from engines.studies.aggregate_library import compare_libraries as c; \
 	d = c('$(AGG_REGEN)', '$(AGG_LIBRARY)'); print('identical' if not d else 'differs: ' + '; '.join(d)); sys.exit(bool(d))"
 
-aggregates-new: setup
+aggregates-new: setup ## a new aggregate library (AGG_SEED=, AGG_MAX_SIZE=, ...) -> AGG_OUT
 	@mkdir -p $(AGG_OUT)
 	$(AGG_CMD) --out $(AGG_OUT) --seed $(AGG_SEED) --max-size $(AGG_MAX_SIZE) --n-particles $(AGG_N0) \
 	  --realisation $(AGG_REALISATION) --jobs $(JOBS) $(ARGS)

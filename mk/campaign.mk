@@ -20,21 +20,20 @@ MPIEXEC         ?= mpiexec
 MPIEXEC_FLAGS   ?= $(if $(filter 0,$(shell id -u)),--allow-run-as-root) --oversubscribe
 MPI_NP          ?= $(JOBS)
 
-ifeq ($(EXECUTOR),mpi)
-CAMPAIGN_CMD = $(CAMPAIGN_ENV) $(MPIEXEC) $(MPIEXEC_FLAGS) -n $(MPI_NP) $(PY) -m mpi4py.futures $(CAMPAIGN_SCRIPT) --executor mpi
-else
-CAMPAIGN_CMD = $(CAMPAIGN_ENV) $(PY) $(CAMPAIGN_SCRIPT) --executor $(EXECUTOR) --jobs $(JOBS)
-endif
+# the command line of a campaign script $(1) (collision_map.py, adaptive_map.py) under EXECUTOR
+campaign_launch = $(CAMPAIGN_ENV) $(if $(filter mpi,$(EXECUTOR)),$(MPIEXEC) $(MPIEXEC_FLAGS) -n $(MPI_NP) $(PY) \
+  -m mpi4py.futures $(1) --executor mpi,$(PY) $(1) --executor $(EXECUTOR) --jobs $(JOBS))
+CAMPAIGN_CMD = $(call campaign_launch,$(CAMPAIGN_SCRIPT))
 
 CAMPAIGN_OPTS = $(if $(GRID_N),--grid-n $(GRID_N)) $(if $(REPS),--reps $(REPS)) $(if $(SEED),--seed $(SEED)) $(ARGS)
 
-map: setup
+map: setup ## one pair's collision map (I=, J=, GRID_N=, REPS=) -> OUT/map/
 	@if [ -z "$(I)" ] || [ -z "$(J)" ]; then \
 	  echo "usage: make map I=<aggregate i> J=<aggregate j> [GRID_N=20] [REPS=4] [JOBS=K] [EXECUTOR=local|mpi|serial] [ARGS=...]" >&2; \
 	  echo "       aggregates: monomer, doublet, rod:N, tetrahedron, or an aggregate CSV file" >&2; exit 2; fi
 	$(CAMPAIGN_CMD) --i '$(I)' --j '$(J)' --out-dir $(OUT)/map $(CAMPAIGN_OPTS)
 
-campaign: setup
+campaign: setup ## a collision map for every pair of a table (TABLE=) -> OUT/campaign/
 	@if [ -z "$(TABLE)" ]; then \
 	  echo "usage: make campaign TABLE=<pairs table> [JOBS=K] [EXECUTOR=local|mpi|serial] [ARGS=...]" >&2; \
 	  echo "       table: a header line 'i j options', then one 'i j [--opt value ...]' per line" >&2; exit 2; fi

@@ -5,7 +5,7 @@
 DEMO_DIR ?= $(OUT)/demo
 DEMO_EXTRA_Y0 ?= 1.2,1.5,2,3,4,6
 .PHONY: demo
-demo: setup
+demo: setup ## the monomer-monomer map at the paper's parameters, its alpha and figures -> OUT/demo/
 	@mkdir -p $(DEMO_DIR)
 	$(CAMPAIGN_CMD) --i monomer --j monomer --out $(DEMO_DIR)/monomer__monomer.csv \
 	  $(if $(DEMO_EXTRA_Y0),--extra-y0 $(DEMO_EXTRA_Y0)) $(CAMPAIGN_OPTS)

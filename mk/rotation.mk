@@ -1,4 +1,4 @@
-# Rotation in shear (the paper's Figs 7-8, issue 12 section 3) and the paper's Fig 2 set-up picture.
+# Rotation in shear (the paper's Figs 7-8) and the paper's Fig 2 set-up picture.
 #
 #   make rotation [ROT_LIB=data/aggregates] [ROT_OUT=$(OUT)/rotation] [ROT_SCALE=quick|full] [ROT_JOBS=2] [ARGS=...]
 #        the library's rod-like 12-sphere (S.A. nearest 3.3) and round 6-sphere (S.A. nearest 1.5)
@@ -18,10 +18,10 @@ ROT_JOBS  ?= 2
 X0        ?= 0.25
 Y0        ?= 0.5
 
-rotation: setup
+rotation: setup ## rigid and flexible aggregates rotating in shear (Figs 7-8) -> ROT_OUT
 	$(RUN) yade_scripts/rotation.py --library $(ROT_LIB) --out $(ROT_OUT) --scale $(ROT_SCALE) --jobs $(ROT_JOBS) $(ARGS)
 
-setup-figure: setup
+setup-figure: setup ## the encounter set-up picture of a pair (Fig 2; I=, J=)
 	@if [ -z "$(I)" ] || [ -z "$(J)" ]; then \
 	  echo "usage: make setup-figure I=<aggregate i> J=<aggregate j> [X0=0.25] [Y0=0.5] [SETUP_OUT=file.png] [ARGS=...]" >&2; \
 	  echo "       aggregates: monomer, doublet, rod:N, tetrahedron, or an aggregate CSV file" >&2; exit 2; fi

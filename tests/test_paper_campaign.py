@@ -1,17 +1,15 @@
 """The paper's campaigns (issue 12 secs 4-5, 8): the plan chosen from a library
 (engines/studies/paper_plan.py, yade_scripts/paper_plan.py), the data and figures of Figs 5, 6, 9
-(postproc/paper_figures.py), the report with its sections present or absent (postproc/paper.py) and
-the ``make paper`` entry point (dry run).  Synthetic libraries and maps: no yade, no encounters."""
+(postproc/paper_figures.py) and the report with its sections present or absent (postproc/paper.py).
+The ``make paper`` driver: tests/test_paper_run.py.  Synthetic libraries and maps: no yade, no encounters."""
 from __future__ import annotations
 
 import glob
 import importlib.util
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pandas as pd
@@ -425,34 +423,6 @@ def test_correlation_without_the_pairs_it_cannot_take():
     assert corr is not None and corr.n_pairs == len(table) - 1 and "p4" in note and "does not hold" in note
 
 
-def test_make_paper_dry_run(tmp_path):
-    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p",
-                        "PAPER_LIB=/nonexistent/lib", "JOBS=2", "EXECUTOR=mpi"], cwd=ROOT, capture_output=True,
-                       text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    out = r.stdout
-    work = f"{tmp_path}/p/quick"
-    assert f"DEMO_DIR={work}/demo GRID_N=10" in out
-    # another PAPER_LIB: no supplementary library unless named (PAPER_SUPP)
-    assert f"paper_plan.py --library /nonexistent/lib --out-dir {work}/plan --scale quick --jobs 2" in out
-    assert "mpiexec" in out and f"collision_map.py --executor mpi --table {work}/plan/grid_pairs.txt" in out
-    assert "adaptive_map.py --executor mpi" in out
-    assert f"-m postproc.alpha_table $(cat {work}/plan/maps.txt) --out {tmp_path}/p/alpha_table.csv" in out
-    assert f"-m postproc.paper --out {tmp_path}/p --work {work} --scale quick --library /nonexistent/lib \\" in out
-    # Fig 2 lands where the report looks for it (PaperInputs setup_dir: WORK/setup/*.png)
-    assert f"mkdir -p {work}/setup" in out and f"SETUP_OUT={work}/setup/fig2_setup.png" in out
-    full = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=full", f"PAPER_OUT={tmp_path}/p",
-                           "PAPER_SUPP=/x/sup"], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert "GRID_N=20" in full.stdout and "--scale full" in full.stdout
-    assert "paper_plan.py --library data/aggregates --supplement /x/sup --out-dir" in full.stdout
-    default = subprocess.run(["make", "-n", "--no-print-directory", "paper-plan", f"PAPER_OUT={tmp_path}/p"],
-                             cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert "paper_plan.py --library data/aggregates --supplement data/aggregates_large --out-dir" in default.stdout
-    none = subprocess.run(["make", "-n", "--no-print-directory", "paper-plan", f"PAPER_OUT={tmp_path}/p", "PAPER_SUPP="],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert "paper_plan.py --library data/aggregates --out-dir" in none.stdout and "--supplement" not in none.stdout
-
-
 def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
     """A resumed make paper redoes nothing already done: the report's wall time is the sum over the
     invocations recorded on the work folder (killed and failed ones too) plus the running one, and
@@ -478,57 +448,6 @@ def test_wall_time_sums_resumed_invocations(tmp_path, monkeypatch):
     (work / "invocations.csv").write_text("1000;2500\n")
     with pytest.raises(ValueError, match="unreadable invocation line '1000;2500'"):
         paper._wall_time(paper.PaperInputs(out=str(tmp_path), work=str(work)))
-
-
-@pytest.mark.parametrize("how", ["fails", "killed-group", "killed-make", "interrupted-group"])
-def test_make_paper_records_failed_and_killed_invocations(tmp_path, how):
-    """mk/paper.mk appends each invocation's span and exit status to WORK/invocations.csv when it ends,
-    also when a step fails or the run is stopped: SIGTERM or SIGINT (Ctrl-C) to the process group, or
-    SIGTERM to the make process alone (passed on to the run, which must stop too: the recipe's shell
-    would otherwise hold the signal until the run ended).  The run's steps are a stub."""
-    stub, marker = tmp_path / "stub", tmp_path / "running"
-    stub.write_text("#!/bin/sh\n" + ("exit 7\n" if how == "fails" else f"touch {marker}\nexec sleep 60\n"))
-    stub.chmod(0o755)
-    cmd = ["make", "--no-print-directory", "paper", f"MAKE={stub}", f"PAPER_OUT={tmp_path}/p", "SCALE=quick"]
-    t0 = time.time()
-    # SIGINT at its default in the child, as in a terminal: a test run from a background job (nohup, CI)
-    # inherits it ignored, and a shell cannot trap a signal ignored on entry
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    log = tmp_path / "p" / "quick" / "invocations.csv"
-    if how != "fails":
-        deadline = time.time() + 60
-        while not marker.exists() and time.time() < deadline:
-            time.sleep(0.05)
-        assert marker.exists(), "the stub run never started"
-        time.sleep(0.2)
-        if how == "killed-make":
-            os.kill(proc.pid, signal.SIGTERM)
-        else:
-            os.killpg(proc.pid, signal.SIGINT if how == "interrupted-group" else signal.SIGTERM)
-    proc.communicate(timeout=30)                     # the stub's sleep 60 must not outlive the make
-    assert proc.returncode != 0
-    assert time.time() - t0 < 30
-    rows = [line.split(",") for line in log.read_text().split()]
-    assert len(rows) == 1
-    start, end, status = float(rows[0][0]), float(rows[0][1]), int(rows[0][2])
-    assert t0 - 1 <= start <= end <= time.time() + 1
-    assert status == {"fails": 7, "killed-group": 143, "killed-make": 143, "interrupted-group": 130}[how]
-    assert start == float((tmp_path / "p" / "started_at").read_text())
-
-
-def test_make_paper_dry_run_records_nothing(tmp_path):
-    """make -n paper runs the $(MAKE) lines (GNU make does even under -n) but must not record an
-    invocation (it would add a made-up span, or an unreadable line, to the run's wall time)."""
-    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert not (tmp_path / "p" / "quick" / "invocations.csv").exists()
-    (tmp_path / "p").mkdir(exist_ok=True)
-    (tmp_path / "p" / "started_at").write_text("1000\n")                     # an old run's start
-    r = subprocess.run(["make", "-n", "--no-print-directory", "paper", "SCALE=quick", f"PAPER_OUT={tmp_path}/p"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and not (tmp_path / "p" / "quick" / "invocations.csv").exists()
 
 
 def test_cost_floor_is_the_estimator_floor_of_grid_maps(tmp_path):
