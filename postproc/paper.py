@@ -1,4 +1,4 @@
-"""``out/paper/report.md``: the paper's results beside ours, from what ``make paper`` ran (issue 12 sec 8).
+"""``out/paper/report.md``: the paper's results beside ours, from what ``make paper`` ran.
 
 Reads (every input optional: a section that did not run is reported as "not run", never an error):
 
@@ -14,12 +14,8 @@ Reads (every input optional: a section that did not run is reported as "not run"
   mean size against gamma t with alpha = 1 and with alpha from the correlation, or from the
   particle-cluster alphas when no correlation could be fitted).
 
-Claims (``postproc.report.Claim``): the deflection exponent (paper y0^-2.7), alpha falling with
-the mass ratio (Fig 5), the deflection growing with it (Fig 6), elongated aggregates aligned with
-the flow for longer (Figs 7-8), alpha falling with SA_j (Fig 9, per central) and with the
-anisotropy of i (rod-like vs round central), and the correlation's signs.  Where the numbers
-disagree, the claim carries the reason we can give from the data (the fit window and local slope,
-the scale, the library's realisation).
+The paper's claims beside these numbers: ``postproc.paper_claims``; the report's prose (captions,
+notes): ``postproc.paper_text``; the Markdown and its verdicts: ``postproc.report``.
 
 Command line (``make paper`` runs it last)::
 
@@ -48,12 +44,13 @@ from . import alpha_table as at
 from . import efficiency as eff
 from . import estimator as est
 from . import paper_figures as pf
+from . import paper_text as text
 from . import pbe
-from .report import Claim, Figure, Table, build_report, verdict
+from .paper_claims import claims
+from .report import Figure, Table, build_report
 
-__all__ = ["PaperInputs", "collect", "fit_for_report", "pbe_alpha", "pbe_figure", "claims", "write_report", "main"]
+__all__ = ["PaperInputs", "collect", "fit_for_report", "pbe_alpha", "pbe_figure", "write_report", "main"]
 
-PAPER_EXPONENT = -2.7
 PBE_VOLUME_FRACTION = 1e-4     # the paper's suspension (sec 2.2)
 PBE_TARGETS = (1.25, 1.5, 2.0)  # mean sizes whose times the population balance compares
 
@@ -104,10 +101,7 @@ def _demo(inp: PaperInputs, c: Collected) -> None:
     r = eff.collision_efficiency(eff.load_campaign(csv))
     c.numbers["mono"] = {"alpha": r.alpha, "low": r.ci_low, "high": r.ci_high, "grid_n": r.grid_n,
                          "interval": r.interval}
-    for suffix, cap in (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
-                        ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
-                        ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and "
-                                       "local slope")):
+    for suffix, cap in text.DEMO_CAPTIONS:
         png = os.path.join(d, "figures", f"monomer__monomer_{suffix}.png")
         if os.path.exists(png):
             c.figures.append(Figure(png, cap))
@@ -135,8 +129,8 @@ def _rotation(inp: PaperInputs, c: Collected) -> None:
                          "fraction within 20 deg of the flow": m.get("frac_within_20deg"), "orbits": m.get("orbits")})
         for f in a.get("figures", []):
             png = f if os.path.isabs(f) else os.path.join(os.path.dirname(path), f)
-            c.figures.append(Figure(png, f"Figs 7-8: {a.get('label')} aggregate ({a.get('n')} spheres, "
-                                         f"S.A. {a.get('sa')}): omega_x/(gamma/2) and n1_z over the orbits"))
+            c.figures.append(Figure(png, text.ROTATION_CAPTION.format(label=a.get("label"), n=a.get("n"),
+                                                                      sa=a.get("sa"))))
     c.tables.append(Table("Rotation in shear (Figs 7-8)", pd.DataFrame(rows),
                           note=f"From {path} (scale {rot.get('scale')}, wall {rot.get('wall_s')} s)."))
     c.numbers["rotation"] = rot
@@ -147,7 +141,7 @@ def _setup(inp: PaperInputs, c: Collected) -> None:
     d = inp.path("setup_dir", "setup")
     pngs = sorted(glob.glob(os.path.join(d, "*.png")))
     for p in pngs:
-        c.figures.insert(0, Figure(p, "Fig 2: the encounter set-up of a pair (start plane, grid, aggregates)"))
+        c.figures.insert(0, Figure(p, text.SETUP_CAPTION))
     c.section("8 set-up picture (Fig 2)", bool(pngs), ", ".join(pngs) if pngs else f"no PNG in {d} (make setup-figure)")
 
 
@@ -188,37 +182,19 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     o6 = pf.fig6(defl, os.path.join(fig_dir, "fig6_deflection_vs_mass_ratio.png"), inp.scale, meta)
     cc = pf.cluster_cluster_data(table, plan)
     o9 = pf.fig9(cc, os.path.join(fig_dir, "fig9_alpha_vs_sa_j.png"), inp.scale, meta)
-    c.figures += [Figure(o5.png, "Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass ratio, 95 % "
-                                 "intervals, colour S.A._i (morphology scatter), weighted trend in ln(mass ratio)"),
-                  Figure(o6.png, "Fig 6: mean ± SD of the monomer's max(y) - y0 (units of a) over missed "
-                                 "encounters against the mass ratio"),
-                  Figure(o9.png, "Fig 9: alpha against S.A._j for the rod-like and the round central aggregate, "
-                                 "95 % intervals")]
+    c.figures += [Figure(o5.png, text.FIG5_CAPTION), Figure(o6.png, text.FIG6_CAPTION),
+                  Figure(o9.png, text.FIG9_CAPTION)]
     c.numbers.update(fig5=o5.params["trend"], fig6=o6.params["trend"], fig9=o9.params["trends"],
                      anisotropy=o9.params["anisotropy"])
     cols = ["pair_id", "n_i", "n_j", "mass_ratio", "sa_i", "sa_j", "alpha", "alpha_lo", "alpha_hi", "encounters",
             "estimator"]
-    c.tables.append(Table("alpha table", table[cols],
-                          note=f"Every column (files, R_out, brackets, model hash): `{table_path}` (+ .json)."))
+    c.tables.append(Table("alpha table", table[cols], note=text.ALPHA_TABLE_NOTE.format(table=table_path)))
     cost = _cost(table, plan)
-    c.tables.append(Table("Plan and measured cost per pair", cost,
-                          note="estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum "
-                               "of the encounters' wall times (one core each). floor_lo..floor_hi (grid maps): the "
-                               "encounters ANY estimator that stratifies the start point and draws the orientations "
-                               "at random needs for the grid's interval width, even with perfect allocation "
-                               "(postproc.estimator.sampling_floor: the orientation variance at each node; two "
-                               "estimates that bracket it on synthetic maps). Above encounters / 3 the issue's "
-                               "'a third of the grid' is out of reach for such an estimator."))
+    c.tables.append(Table("Plan and measured cost per pair", cost, note=text.COST_NOTE))
     c.numbers["cost"] = cost
     versus = adaptive_vs_grid(table, inp)
     if len(versus):
-        c.tables.append(Table("Section 6: the adaptive estimator beside the grid, same pair and model", versus,
-                              note="agree: the two 95 % intervals overlap; encounters_ratio: adaptive / grid; "
-                                   "half_width_ratio: adaptive / grid (<= 1: the grid's width reached). Rows of "
-                                   "aggregate pairs come from make paper-check (a third of the grid's encounters, "
-                                   "the issue's budget): there the width is not reached, as the floor columns above "
-                                   "say it cannot be by an estimator that draws orientations at random; so aggregate "
-                                   "pairs take the grid (the plan's rule; docs/paper_results.md)."))
+        c.tables.append(Table(text.VERSUS_TITLE, versus, note=text.VERSUS_NOTE))
     corr, note = fit_for_report(table)
     c.numbers["correlation"] = (corr, note)
     if corr is not None:
@@ -229,11 +205,9 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
         rows = [{"term": t, "coefficient": b, "std error": s}
                 for t, b, s in zip(("intercept",) + tuple(corr.terms), corr.coef, corr.stderr)]
         lq, sa = corr.ranges["ln_q"], corr.ranges["sa"]
-        c.tables.append(Table("Correlation logit alpha = b0 + b1 ln q + b2 (s_i + s_j) + b3 s_i s_j", pd.DataFrame(rows),
-                              note=f"{note}. Fitted on mass ratio {math.exp(lq[0]):.3g}..{math.exp(lq[1]):.3g}, "
-                                   f"S.A. {sa[0]:.3g}..{sa[1]:.3g} ({corr.n_pairs} pairs, chi2/dof "
-                                   f"{corr.chi2_dof:.3g}, rms residual {corr.rms_residual:.3g}); it does not hold "
-                                   f"outside that box. {' '.join(corr.notes)} File: `{path}`."))
+        c.tables.append(Table(text.CORRELATION_TITLE, pd.DataFrame(rows), note=text.CORRELATION_NOTE.format(
+            note=note, q_lo=math.exp(lq[0]), q_hi=math.exp(lq[1]), sa_lo=sa[0], sa_hi=sa[1], n_pairs=corr.n_pairs,
+            chi2_dof=corr.chi2_dof, rms=corr.rms_residual, notes=" ".join(corr.notes), path=path)))
     else:
         c.tables.append(Table("Correlation", pd.DataFrame([{"correlation": note}])))
     c.numbers["tables"] = (table, plan)
@@ -244,7 +218,7 @@ def adaptive_vs_grid(table: pd.DataFrame, inp: PaperInputs) -> pd.DataFrame:
     """Each adaptive map of the alpha table, and each of WORK/adaptive_check/*.csv (make paper-check),
     beside a grid map of the same pair (same files i, j in either order) and the same model
     (model_hash): a grid row of the table, or the demo's monomer-monomer map; one row per such couple
-    (issue 12 sec 6: agreement within intervals, cost)."""
+    (the adaptive estimator's check: agreement within intervals, cost)."""
     grids = table[table["estimator"] == "grid"]
     demo = os.path.join(inp.path("demo_dir", "demo"), "monomer__monomer.csv")
     if os.path.exists(demo) and os.path.exists(demo + ".json"):
@@ -370,99 +344,6 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
     c.section("7 population balance", True, f"{png}; alpha: {how}")
 
 
-# --------------------------------------------------------------------------- claims
-def _trend_claim(key, statement, kind, trend, source, why_disagree) -> Claim:
-    if not trend or trend.get("slope") is None:
-        return Claim(key, statement, kind=kind, reason=(trend or {}).get("note", "not run"), source=source)
-    t = Claim(key, statement, kind=kind, ours=trend["slope"], low=trend["low"], high=trend["high"], source=source)
-    note = why_disagree if verdict(t) == "disagree" else (f"{trend['n']} points" + (
-        f", chi2/dof {trend['chi2_dof']:.3g}" if trend.get("chi2_dof") is not None else ""))
-    return Claim(key, statement, kind=kind, ours=trend["slope"], low=trend["low"], high=trend["high"],
-                 reason=note, source=source)
-
-
-def claims(c: Collected, scale: str, library_note: str = "") -> List[Claim]:
-    """The paper's claims beside our numbers (module doc)."""
-    n = c.numbers
-    coarse = (f"at {scale} scale (coarse grids, few pairs) the sign may change at full scale; " if scale != "full"
-              else "")
-    out = []
-    f4 = (n.get("fig4b") or {}).get("fit")
-    if f4:
-        slopes = (n.get("fig4b") or {}).get("local_slope") or []
-        far = slopes[-1] if slopes else None
-        why = "no local slope"
-        if far:
-            close = abs(far["slope"] - PAPER_EXPONENT) <= 0.3
-            why = (f"one power law does not describe our deflection: the local slope changes with y0 (at y0 = "
-                   f"{far['y0']:.3g}: {far['slope']:.2f}), so the exponent depends on the fit window "
-                   f"[{f4['y0_min']:.3g}, {f4['y0_max']:.3g}]; " +
-                   ("the paper's -2.7 is within 0.3 of our far-field local slope" if close else
-                    "our far-field local slope differs from -2.7 as well"))
-        half = 1.96 * f4["exponent_se"]
-        out.append(Claim("fig4b-exponent", "the monomer's deflection decays as y0^-2.7 (Fig 4b, x0 = 0 runs)",
-                         paper_value=PAPER_EXPONENT, ours=f4["exponent"], low=f4["exponent"] - half,
-                         high=f4["exponent"] + half, reason=why, source="demo figures/*_deflection.csv.json"))
-    else:
-        out.append(Claim("fig4b-exponent", "the monomer's deflection decays as y0^-2.7 (Fig 4b)",
-                         paper_value=PAPER_EXPONENT, reason="not run (no x0 = 0 runs in the demo)"))
-    out.append(_trend_claim("fig5-mass-ratio", "alpha_{i,1} falls with the mass ratio (Fig 5): slope in ln q",
-                            "negative", n.get("fig5"), "figures/fig5_alpha_vs_mass_ratio.png.json",
-                            coarse + "our particle-cluster alphas do not fall with the mass ratio " + library_note))
-    out.append(_trend_claim("fig6-deflection", "a larger aggregate deflects the monomer more (Fig 6): slope of "
-                            "the mean max(y) - y0 in ln q", "positive", n.get("fig6"),
-                            "figures/fig6_deflection_vs_mass_ratio.png.json",
-                            coarse + "the mean over missed runs mixes start points: with R_out growing the grid "
-                                     "(in units of R_i + R_j) moves outwards " + library_note))
-    rot = n.get("rotation")
-    out.append(_alignment_claim(rot))
-    out.append(_alignment_claim(rot, "flexible"))
-    for role, t in sorted((n.get("fig9") or {}).items()):
-        out.append(_trend_claim(f"fig9-{role}", f"alpha falls with S.A._j (Fig 9), central i {role}: slope in S.A._j",
-                                "negative", t, "figures/fig9_alpha_vs_sa_j.png.json",
-                                coarse + "S.A._j and the size of j vary together in our selection " + library_note))
-    an = n.get("anisotropy")
-    if an and an.get("difference") is not None:
-        out.append(_trend_claim("fig9-anisotropy-i", "an elongated i aggregates less than a compact one with the "
-                                "same j (Fig 9): mean alpha(rod-like i) - alpha(round i)", "negative",
-                                {"slope": an["difference"], "low": an["low"], "high": an["high"], "n": an["n"]},
-                                "figures/fig9_alpha_vs_sa_j.png.json",
-                                coarse + "the rod-like central is larger (12 vs 6 spheres): its larger R_out "
-                                         "changes the mass ratio too " + library_note))
-    corr = (n.get("correlation") or (None, ""))[0]
-    if corr is not None:
-        for term, what in (("ln_q", "alpha falls with the mass ratio (correlation b1 < 0)"),
-                           ("sa_sum", "alpha falls with the anisotropy of either aggregate (correlation b2 < 0)")):
-            if term in corr.terms:
-                k = 1 + corr.terms.index(term)
-                b, s = corr.coef[k], corr.stderr[k]
-                out.append(_trend_claim(f"corr-{term}", what, "negative",
-                                        {"slope": b, "low": b - 1.96 * s, "high": b + 1.96 * s, "n": corr.n_pairs},
-                                        "correlation.json", coarse + "see the Fig 5 / Fig 9 rows " + library_note))
-    return out
-
-
-def _alignment_claim(rot, mode: str = "rigid") -> Claim:
-    """Figs 7-8: rod-like minus round fraction of the orbit within 20 deg of the flow, in one mode (rigid:
-    key fig7-8-alignment; flexible: fig7-8-alignment-flexible, the paper's bonded aggregates)."""
-    key = "fig7-8-alignment" + ("" if mode == "rigid" else f"-{mode}")
-    st = ("an elongated aggregate spends more of its Jeffery orbit aligned with the flow "
-          f"(Figs 7-8): fraction within 20 deg, rod-like minus round, {mode} mode")
-    if not rot:
-        return Claim(key, st, kind="positive", reason="not run (make rotation)")
-    frac = {a.get("label"): ((a.get("modes") or {}).get(mode) or {}).get("frac_within_20deg")
-            for a in rot.get("aggregates", [])}
-    if frac.get("rod-like") is None or frac.get("round") is None:
-        return Claim(key, st, kind="positive",
-                     reason=f"the rotation summary lacks a rod-like or a round aggregate in {mode} mode")
-    d = float(frac["rod-like"]) - float(frac["round"])
-    return Claim(key, st, kind="positive", ours=d, low=d, high=d,
-                 reason=("deterministic runs (no sampling interval): " + (
-                     "" if d > 0 else "our rod-like aggregate is not more aligned than the round one; its S.A. "
-                                      "and shape differ from the paper's")),
-                 source="rotation/rotation_summary.json")
-
-
 # --------------------------------------------------------------------------- the report
 def _machine() -> str:
     model = ""
@@ -498,7 +379,7 @@ def _library_note(library: str) -> str:
 
 def _read_invocations(path: str) -> list:
     """(start, end) epoch s of every finished invocation in a make paper work folder's invocations.csv
-    (lines "start,end[,exit status]", written by mk/paper.mk when an invocation ends, also a failed or
+    (lines "start,end[,exit status]", written by postproc/paper_run.py when an invocation ends, also a failed or
     killed one; '#' lines are comments); [] if there is none."""
     spans = []
     try:
@@ -543,7 +424,7 @@ def _wall_time(inp: PaperInputs) -> str:
 def write_report(inp: PaperInputs) -> str:
     """Collect everything and write OUT/report.md (+ sidecar); returns its path."""
     c = collect(inp)
-    cl = claims(c, inp.scale, _library_note(inp.library))
+    cl = claims(c.numbers, inp.scale, _library_note(inp.library))
     lib_text = inp.library + " " + _library_note(inp.library)
     if inp.supplement:
         lib_text = f"{lib_text.strip()}; supplementary (section-4 sizes it lacks): {inp.supplement}"
@@ -558,10 +439,7 @@ def write_report(inp: PaperInputs) -> str:
                                                       f"{cost['cpu_s'].sum() / 60:.1f} core-min")
     tables = [Table("Status of the sections", pd.DataFrame(c.status))] + c.tables
     path = os.path.join(inp.out, "report.md")
-    intro = ("Frungieri & Vanni's aggregate results reproduced with this code: each claim of the paper beside our "
-             "number and its 95 % interval (verdicts from the numbers: postproc/report.py). Methods: "
-             "docs/paper_results.md.")
-    return build_report(path, "The paper's results beside ours", cl, c.figures, tables, scale=inp.scale, intro=intro,
+    return build_report(path, text.TITLE, cl, c.figures, tables, scale=inp.scale, intro=text.INTRO,
                         run_info=run_info, meta={"inputs": inp.__dict__, "status": c.status})
 
 

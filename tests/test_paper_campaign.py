@@ -21,6 +21,7 @@ from engines.studies import collision_map as cm
 from engines.studies import paper_plan as pp
 from postproc import alpha_table as at
 from postproc import paper as paper
+from postproc import paper_claims
 from postproc import paper_figures as pf
 from postproc import synthetic as syn
 
@@ -412,7 +413,7 @@ def test_report_with_and_without_rotation(tmp_path):
     assert "lacks a rod-like or a round aggregate in flexible mode" in claim      # the round one ran rigid only
     rot = json.loads(json.dumps(ROTATION))
     rot["aggregates"][1]["modes"]["flexible"] = {"frac_within_20deg": 0.75}
-    c = paper._alignment_claim(rot, "flexible")                 # flexible bonds can reverse the order
+    c = paper_claims.alignment_claim(rot, "flexible")                 # flexible bonds can reverse the order
     assert c.key == "fig7-8-alignment-flexible" and c.ours == pytest.approx(0.68 - 0.75)
 
 

@@ -1,0 +1,43 @@
+"""The prose of ``out/paper/report.md``: figure captions, table notes and the introduction
+(postproc/paper.py fills in the numbers and paths; ``{name}`` fields are ``str.format`` fields)."""
+from __future__ import annotations
+
+__all__ = ["TITLE", "INTRO", "DEMO_CAPTIONS", "ROTATION_CAPTION", "SETUP_CAPTION", "FIG5_CAPTION", "FIG6_CAPTION",
+           "FIG9_CAPTION", "ALPHA_TABLE_NOTE", "COST_NOTE", "VERSUS_TITLE", "VERSUS_NOTE", "CORRELATION_TITLE",
+           "CORRELATION_NOTE"]
+
+TITLE = "The paper's results beside ours"
+INTRO = ("Frungieri & Vanni's aggregate results reproduced with this code: each claim of the paper beside our "
+         "number and its 95 % interval (verdicts from the numbers: postproc/report.py). Methods: "
+         "docs/paper_results.md.")
+
+#: the demo's figures (postproc.figures: DEMO/figures/monomer__monomer_<suffix>.png) and their captions
+DEMO_CAPTIONS = (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
+                 ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
+                 ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and local slope"))
+ROTATION_CAPTION = ("Figs 7-8: {label} aggregate ({n} spheres, S.A. {sa}): omega_x/(gamma/2) and n1_z over the "
+                    "orbits")
+SETUP_CAPTION = "Fig 2: the encounter set-up of a pair (start plane, grid, aggregates)"
+FIG5_CAPTION = ("Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass ratio, 95 % intervals, colour "
+                "S.A._i (morphology scatter), weighted trend in ln(mass ratio)")
+FIG6_CAPTION = ("Fig 6: mean ± SD of the monomer's max(y) - y0 (units of a) over missed encounters against the "
+                "mass ratio")
+FIG9_CAPTION = "Fig 9: alpha against S.A._j for the rod-like and the round central aggregate, 95 % intervals"
+
+ALPHA_TABLE_NOTE = "Every column (files, R_out, brackets, model hash): `{table}` (+ .json)."
+COST_NOTE = ("estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum of the encounters' "
+             "wall times (one core each). floor_lo..floor_hi (grid maps): the encounters ANY estimator that "
+             "stratifies the start point and draws the orientations at random needs for the grid's interval width, "
+             "even with perfect allocation (postproc.estimator.sampling_floor: the orientation variance at each "
+             "node; two estimates that bracket it on synthetic maps). Above encounters / 3 the budget of 'a third "
+             "of the grid' is out of reach for such an estimator.")
+VERSUS_TITLE = "Section 6: the adaptive estimator beside the grid, same pair and model"
+VERSUS_NOTE = ("agree: the two 95 % intervals overlap; encounters_ratio: adaptive / grid; half_width_ratio: adaptive "
+               "/ grid (<= 1: the grid's width reached). Rows of aggregate pairs come from make paper-check (a "
+               "third of the grid's encounters): there the width is not reached, as the floor columns above say it "
+               "cannot be by an estimator that draws orientations at random; so aggregate pairs take the grid (the "
+               "plan's rule; docs/paper_results.md).")
+CORRELATION_TITLE = "Correlation logit alpha = b0 + b1 ln q + b2 (s_i + s_j) + b3 s_i s_j"
+CORRELATION_NOTE = ("{note}. Fitted on mass ratio {q_lo:.3g}..{q_hi:.3g}, S.A. {sa_lo:.3g}..{sa_hi:.3g} "
+                    "({n_pairs} pairs, chi2/dof {chi2_dof:.3g}, rms residual {rms:.3g}); it does not hold outside "
+                    "that box. {notes} File: `{path}`.")
