@@ -43,12 +43,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
+from engines.cli import run_script  # noqa: E402
 from engines.outputs import atomic_write_text, write_sidecar  # noqa: E402
 
-from .efficiency import (Campaign, add_campaign_arguments, collision_efficiency, expand_paths,  # noqa: E402
-                         load_campaign, load_cli_campaigns, node_weights, parse_campaign_cli)
+from .campaign_file import Campaign, cli_campaigns, expand_paths, load_campaign  # noqa: E402
+from .efficiency import add_campaign_arguments, collision_efficiency, node_weights  # noqa: E402
 
-__all__ = ["FigureOutput", "Trajectory", "PowerLawFit", "load_trajectories", "is_monomer_pair",
+__all__ = ["FigureOutput", "save_figure", "Trajectory", "PowerLawFit", "load_trajectories", "is_monomer_pair",
            "collision_map_figure", "trajectories_figure", "deflection_table", "fit_power_law",
            "local_slope", "DeflectionAnalysis", "analyse_deflection", "deflection_figure", "alpha_table", "convergence_table", "sensitivity_table",
            "write_table", "main"]
@@ -65,7 +66,8 @@ class FigureOutput:
     params: dict
 
 
-def _save(fig, png: str, params: dict, dpi: int) -> FigureOutput:
+def save_figure(fig, png: str, params: dict, dpi: int) -> FigureOutput:
+    """Save ``fig`` as ``png`` (folders made) with its JSON sidecar of ``params``; closes the figure."""
     os.makedirs(os.path.dirname(os.path.abspath(png)), exist_ok=True)
     fig.savefig(png, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
@@ -133,7 +135,7 @@ def collision_map_figure(campaign: Campaign, png: str, undetermined: str = "excl
                     "n_boot": n_boot, "seed": seed},
         "efficiency": res.to_dict(),
     }
-    return _save(fig, png, params, dpi)
+    return save_figure(fig, png, params, dpi)
 
 
 # --------------------------------------------------------------------------- trajectories
@@ -213,7 +215,7 @@ def trajectories_figure(trajectories: Sequence[Trajectory], png: str, radius: Op
         "files": [t.path for t in trs],
         "n_unknown_outcome": sum(t.outcome is None for t in trs),
     }
-    return _save(fig, png, params, dpi)
+    return save_figure(fig, png, params, dpi)
 
 
 # --------------------------------------------------------------------------- Fig 4b
@@ -429,7 +431,7 @@ def deflection_figure(table: pd.DataFrame, png: str, analysis: Optional[Deflecti
                     "dpi": dpi, **{k: v for k, v in fit_kw.items()}},
         **an.to_dict(),
     }
-    return _save(fig, png, params, dpi)
+    return save_figure(fig, png, params, dpi)
 
 
 # --------------------------------------------------------------------------- tables
@@ -517,12 +519,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    args, files = parse_campaign_cli(build_parser(), argv)
-    if not files:
-        return 2
-    camps = load_cli_campaigns("figures", args, files)
-    if camps is None:
-        return 2
+    """The command line; a file that cannot be read: one line, status 2."""
+    return run_script("figures", _main, argv)
+
+
+def _main(argv) -> int:
+    args, files, camps = cli_campaigns(build_parser(), argv)
     os.makedirs(args.out, exist_ok=True)
     for c in camps:
         stem = os.path.splitext(os.path.basename(c.path))[0]

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from engines.aggregates.montecarlo import number_density
+from engines.cli import run_script
 from engines.outputs import write_sidecar
 
 from . import alpha_table as at
@@ -475,7 +476,7 @@ def _main(argv) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    from engines.cli import run_script
+    """The command line (module doc); bad input: one line, status 2."""
     return run_script("python3 -m postproc.paper", _main, argv)
 
 

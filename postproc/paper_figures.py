@@ -1,5 +1,5 @@
 """Figures 5, 6 and 9 of the paper's aggregate results, from the alpha table, the campaign plan and
-the collision-map CSVs (issue 12 sections 4-5; methods: ``docs/paper_results.md``).
+the collision-map CSVs (the particle-cluster and cluster-cluster campaigns; methods: ``docs/paper_results.md``).
 
 * Fig 5 (:func:`particle_cluster_data`, :func:`fig5`): alpha_{i,1} of aggregates i against a
   monomer vs the mass ratio n_i/n_j, with each pair's interval, coloured by SA_i (the morphology
@@ -33,7 +33,7 @@ from scipy import stats  # noqa: E402
 
 from engines.outputs import plain  # noqa: E402
 
-from .figures import FigureOutput, _save  # noqa: E402
+from .figures import FigureOutput, save_figure  # noqa: E402
 
 __all__ = ["weighted_trend", "particle_cluster_data", "deflection_data", "cluster_cluster_data",
            "anisotropy_effect", "fig5", "fig6", "fig9"]
@@ -171,7 +171,7 @@ def fig5(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
     ax.set_title("Fig 5: particle-cluster efficiency" + _scale_tag(scale))
     if trend.get("slope") is not None:
         ax.legend(fontsize=8)
-    return _save(fig, png, _params(meta, scale, data, trend=trend), dpi)
+    return save_figure(fig, png, _params(meta, scale, data, trend=trend), dpi)
 
 
 def fig6(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict] = None, dpi: int = 130) -> FigureOutput:
@@ -191,7 +191,7 @@ def fig6(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
     ax.set_xlabel(r"mass ratio $m_i/m_j$")
     ax.set_ylabel(r"max($y$) $-$ $y_0$ of the monomer (units of $a$)")
     ax.set_title("Fig 6: deflection of the monomer over missed encounters" + _scale_tag(scale))
-    return _save(fig, png, _params(meta, scale, data, trend=trend), dpi)
+    return save_figure(fig, png, _params(meta, scale, data, trend=trend), dpi)
 
 
 def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict] = None, dpi: int = 130) -> FigureOutput:
@@ -214,7 +214,7 @@ def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
     ax.set_xlabel(r"S.A.$_j$ (eq 15)")
     ax.set_ylabel(r"$\alpha_{i,j}$ (95 % interval)")
     ax.set_title("Fig 9: cluster-cluster efficiency" + _scale_tag(scale))
-    return _save(fig, png, _params(meta, scale, data, trends=trends, anisotropy=anisotropy_effect(data)), dpi)
+    return save_figure(fig, png, _params(meta, scale, data, trends=trends, anisotropy=anisotropy_effect(data)), dpi)
 
 
 def _level(d: pd.DataFrame) -> float:

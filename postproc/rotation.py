@@ -1,4 +1,4 @@
-"""One aggregate tumbling in shear: the paper's Figs 7-8 and what they say (issue 12, section 3).
+"""One aggregate tumbling in shear: the paper's Figs 7-8 and what they say (the rotation runs of make paper).
 
 Analysis of the time series of ``engines.yade.runs.run_shear_single`` (columns SHEAR_COLUMNS:
 t_s, omega_x, ..., n1_x, n1_y, n1_z) in the paper's flow u = gamma y e_z (flow z, gradient y,
@@ -45,7 +45,7 @@ __all__ = ["zero_crossings", "PeriodEstimate", "measure_period", "fraction_withi
            "jeffery_fraction", "jeffery_orbit", "equivalent_aspect_ratio", "analyse_run", "rotation_figures",
            "write_summary", "SUMMARY_COLUMNS", "ALIGN_DEG"]
 
-#: the angle to the flow direction within which n1 counts as aligned (the issue's 20 degrees)
+#: the angle to the flow direction within which n1 counts as aligned (the paper's 20 degrees)
 ALIGN_DEG = 20.0
 #: columns of rotation_summary.csv (one row per aggregate and mode)
 SUMMARY_COLUMNS = ("label", "file", "n", "sa", "mode", "strain", "jeffery_period_strain", "period_sd_strain",
