@@ -165,6 +165,8 @@ class Runner:
         out = open(stdout, "w") if stdout else None
         try:
             self.child = subprocess.Popen(list(cmd), cwd=ROOT, env=self.env, stdin=subprocess.DEVNULL, stdout=out)
+            if self.stopped is not None:         # the signal came before the step was known to the handler
+                self.child.send_signal(signal.SIGTERM)
             rc = self.child.wait()
         finally:
             self.child = None
