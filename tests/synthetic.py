@@ -17,7 +17,7 @@ import pandas as pd
 
 from engines.outputs import write_sidecar
 from engines.encounter import TRAJECTORY_COLUMNS as _TRAJECTORY_COLUMNS
-from engines.studies.collision_map import COLUMNS
+from engines.studies.map_format import COLUMNS, node_position
 
 __all__ = ["CAMPAIGN_COLUMNS", "TRAJECTORY_COLUMNS", "synthetic_campaign", "write_campaign",
            "write_trajectories", "default_meta"]
@@ -70,8 +70,8 @@ def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,
             return (x * x + y * y < hit_radius ** 2).astype(float)
     ix, iy, rep = np.meshgrid(np.arange(grid_n), np.arange(grid_n), np.arange(reps), indexing="ij")
     ix, iy, rep = ix.ravel(), iy.ravel(), rep.ravel()
-    x0 = (ix + 0.5) / grid_n
-    y0 = (iy + 0.5) / grid_n
+    x0 = node_position(ix, grid_n)
+    y0 = node_position(iy, grid_n)
     ey = np.asarray(extra_y0, float)
     if ey.size:
         k, r = np.meshgrid(np.arange(ey.size), np.arange(reps), indexing="ij")
