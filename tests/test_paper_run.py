@@ -10,7 +10,6 @@ import os
 import shlex
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
@@ -18,9 +17,9 @@ import pytest
 from engines.errors import InputError
 from postproc import paper_run as pr
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PY = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
-ENV = dict(os.environ, PYTHONPATH=ROOT)
+from paths import PY, ROOT
+
+ENV = dict(os.environ, PYTHONPATH=ROOT)     # the driver alone: its steps run a stub interpreter
 DRIVER = [PY, "-m", "postproc.paper_run"]
 
 
