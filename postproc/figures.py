@@ -21,7 +21,8 @@ Command line::
 
     python3 -m postproc.figures FILE.csv [FILE2.csv ...] --out DIR [--traj GLOB_OR_DIR ...]
 
-No ``yade`` import; matplotlib with the Agg backend.
+No ``yade`` import; matplotlib with the Agg backend.  One file (~570 lines): the figures of one map share
+its reading, their sidecar writer (:func:`save_figure`) and the command line that makes them together.
 """
 from __future__ import annotations
 
