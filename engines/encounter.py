@@ -45,7 +45,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from .errors import InputError, StartError
+from .errors import StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "StopEvent", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",

@@ -31,7 +31,7 @@ import os
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
-from .errors import InputError, MemoryLimitError
+from .errors import MemoryLimitError
 
 __all__ = ["MemoryEstimate", "solve_memory", "available_memory", "require_memory", "MemoryLimitError"]
 

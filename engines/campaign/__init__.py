@@ -17,11 +17,11 @@ from .executors import EXECUTORS, ExecutorPool, Terminated, available_cores, die
 from .journal import (CampaignError, Journal, fingerprint, journal_path, read_journal, task_digest, task_key,
                       task_rng)
 from .runner import CampaignOptions, CampaignResult, Progress, format_duration, run_tasks
-from .run import CampaignsResult, campaign_sidecar, run_campaign, run_campaigns, write_finished_sidecar
+from .run import CampaignsResult, campaign_sidecar, kernel_stamps, run_campaign, run_campaigns, write_finished_sidecar
 from .study import Study, TrustedCSV, read_sidecar, trusted_csv
 
 __all__ = ["CampaignError", "CampaignOptions", "CampaignResult", "ExecutorPool", "Journal", "Progress",
            "task_rng", "task_key", "task_digest", "fingerprint", "run_campaign", "journal_path", "read_journal",
            "available_cores", "EXECUTORS", "Terminated", "terminate_as_interrupt", "die_with_parent",
            "format_duration", "run_tasks", "campaign_sidecar", "write_finished_sidecar", "Study", "TrustedCSV",
-           "trusted_csv", "read_sidecar", "run_campaigns", "CampaignsResult"]
+           "trusted_csv", "read_sidecar", "run_campaigns", "CampaignsResult", "kernel_stamps"]

@@ -21,7 +21,18 @@ from .executors import ExecutorPool
 from .runner import CampaignOptions, CampaignResult, run_tasks
 from .study import Study
 
-__all__ = ["campaign_sidecar", "write_finished_sidecar", "run_campaign", "run_campaigns", "CampaignsResult"]
+__all__ = ["kernel_stamps", "campaign_sidecar", "write_finished_sidecar", "run_campaign", "run_campaigns", "CampaignsResult"]
+
+def kernel_stamps(backend: Optional[str]) -> dict:
+    """What a sidecar records of the kernels that ran (not model choices, outside every fingerprint):
+    ``hydro_backend_resolved``, the ``HydroModel.backend`` setting as resolved here ("auto" -> numba
+    or numpy; None where no hydrodynamics ran: ``backend`` None), and ``blas_core``, the OpenBLAS
+    kernels (engines/blas.py)."""
+    from ..blas import openblas_core
+    from ..jit import resolve_backend
+    return {"hydro_backend_resolved": resolve_backend(backend) if backend is not None else None,
+            "blas_core": openblas_core()}
+
 
 def campaign_sidecar(study: Study, options: CampaignOptions, pool: ExecutorPool) -> dict:
     """The sidecar of ``study`` while it runs: its static keys, its record, ``status`` "running", the
@@ -32,9 +43,7 @@ def campaign_sidecar(study: Study, options: CampaignOptions, pool: ExecutorPool)
     side.update(study.record)
     side.update(status="running", executor=options.executor, jobs=pool.jobs if pool.kind == "local" else None)
     if study.backend is not None:
-        from ..blas import openblas_core
-        from ..jit import resolve_backend
-        side.update(hydro_backend_resolved=resolve_backend(study.backend), blas_core=openblas_core())
+        side.update(kernel_stamps(study.backend))
     return side
 
 

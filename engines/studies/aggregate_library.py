@@ -82,14 +82,12 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..blas import openblas_core
 from ..aggregates import Aggregate, save_aggregate
 from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResult, grow_aggregates
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
-from ..campaign import ExecutorPool, Journal, format_duration
+from ..campaign import ExecutorPool, Journal, format_duration, kernel_stamps
 from ..config import RunConfig, dataclass_from_record, dataclass_record
-from ..jit import resolve_backend
 from ..outputs import file_sha256, plain, sidecar_path, write_frame, write_sidecar
 
 __all__ = ["SUMMARY_COLUMNS", "REALISATIONS", "LibrarySpec", "LibraryResult", "LibraryRealise", "library_rows",
@@ -423,8 +421,8 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
                         "aggregates_per_size": {str(int(k)): int(v) for k, v in by_n.items()},
                         "selection": "every aggregate formed (merge products, as formed)"},
             "journal": JOURNAL_NAME, "timing": timing, "status": "complete", "n_rows": len(rows),
-            "csv_sha256": file_sha256(summary_csv), "blas_core": openblas_core(),
-            "hydro_backend_resolved": resolve_backend(spec.config.hydro.backend) if spec.realisation == "dem" else None}
+            "csv_sha256": file_sha256(summary_csv),
+            **kernel_stamps(spec.config.hydro.backend if spec.realisation == "dem" else None)}
     figs = []
     if figures is not None and rows:
         figs = figures(os.path.join(spec.out, "figures"), rows, [agg for _, agg, _ in lib], a,
