@@ -17,7 +17,8 @@
 #        PAPER_OUT/$(SCALE)/invocations.csv.  Resumable: run it again after a kill.  SCALE=quick (default):
 #        6 x 6 x 2 grids and about 20 pairs, labelled quick everywhere; SCALE=full: 20 x 20 x 4, about 40 pairs.
 #        PAPER_ARGS: run options for every campaign encounter; PLAN_ARGS: options of yade_scripts/paper_plan.py.
-#        make -n paper lists the commands it would run (and runs and records nothing).
+#        make -n paper (-plan, -campaigns, -check) lists the commands it would run (and runs and records nothing).
+#        Only PAPER_ARGS and PLAN_ARGS reach the steps (ARGS, REPS, SEED of make map do not).
 #   make paper-plan / paper-campaigns: those steps alone (same variables)
 #   make paper-check [SCALE=full]: the check of the adaptive estimator on aggregate pairs (the plan's
 #        check_pairs.txt: a particle-cluster and a cluster-cluster pair at a third of the grid's encounters)
@@ -37,6 +38,8 @@ PAPER_RUN        = $(RUN) -m postproc.paper_run --out $(PAPER_OUT) --scale $(SCA
   --supplement='$(PAPER_SUPP)' --jobs $(JOBS) --executor $(EXECUTOR) --mpiexec='$(MPIEXEC) $(MPIEXEC_FLAGS)' \
   --mpi-np $(MPI_NP) --paper-args='$(PAPER_ARGS)' --plan-args='$(PLAN_ARGS)' --demo-extra-y0 '$(DEMO_EXTRA_Y0)' \
   --rotation-jobs $(ROT_JOBS) --setup-x0 $(X0) --setup-y0 $(Y0) --python $(PY)
+# under make -n: the driver's dry run
+PAPER_DRY        = $(if $(findstring n,$(firstword -$(MAKEFLAGS))), --dry-run)
 
 adaptive-map: setup ## adaptive estimate of one pair's alpha (I=, J=) -> OUT/adaptive/
 	@if [ -z "$(I)" ] || [ -z "$(J)" ]; then \
@@ -49,13 +52,13 @@ alpha-table: setup ## the alpha table and correlation of collision maps (CSV=) -
 
 # '+': under make -n the driver runs too, with --dry-run (it prints its commands, runs and records nothing)
 paper: setup ## the paper's results: every section and PAPER_OUT/report.md (SCALE=quick|full)
-	+exec $(PAPER_RUN)$(if $(findstring n,$(firstword -$(MAKEFLAGS))), --dry-run)
+	+exec $(PAPER_RUN)$(PAPER_DRY)
 
 paper-plan: setup ## the plan of the paper's campaigns alone -> PAPER_OUT/SCALE/plan/
-	$(PAPER_RUN) plan
+	+$(PAPER_RUN) plan$(PAPER_DRY)
 
 paper-campaigns: setup ## the plan and the paper's campaigns alone (grid and adaptive pairs)
-	$(PAPER_RUN) campaigns
+	+$(PAPER_RUN) campaigns$(PAPER_DRY)
 
 paper-check: setup ## the adaptive estimator on the plan's check pairs (SCALE=full) -> PAPER_OUT/full/adaptive_check/
-	$(PAPER_RUN) check
+	+$(PAPER_RUN) check$(PAPER_DRY)

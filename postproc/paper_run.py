@@ -131,8 +131,11 @@ def pair_rows(path: str) -> list:
 
 def setup_pair(path: str) -> Optional[List[str]]:
     """The pair "i j" of the set-up picture (the plan's setup_pair.txt, shell-quoted), or None."""
-    with open(path) as fh:
-        tok = shlex.split(fh.read())
+    try:
+        with open(path) as fh:
+            tok = shlex.split(fh.read())
+    except OSError as exc:
+        raise InputError(f"cannot read the set-up pair {path!r} (run the plan first): {exc}") from None
     if not tok:
         return None
     if len(tok) != 2:
@@ -245,8 +248,11 @@ def _alpha_table_and_report(p: PaperRun, r: Runner, started: int) -> int:
         print(f"  (MAPS...: the map CSVs listed in {maps_txt})")
         maps = ["MAPS..."]
     else:
-        with open(maps_txt) as fh:
-            maps = fh.read().split()
+        try:
+            with open(maps_txt) as fh:
+                maps = fh.read().split()
+        except OSError as exc:
+            raise InputError(f"cannot read the plan's map list {maps_txt!r} (run the plan first): {exc}") from None
     sup = ["--supplement", p.supplement] if p.supplement else []
     return (r.run([p.python, "-m", "postproc.alpha_table", *maps, "--out", os.path.join(p.out, "alpha_table.csv")])
             or r.run([p.python, "-m", "postproc.paper", "--out", p.out, "--work", p.work, "--scale", p.scale,
@@ -324,6 +330,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _main(argv) -> int:
     a = build_parser().parse_args(argv)
+    if os.path.realpath(os.getcwd()) != os.path.realpath(ROOT):
+        # the steps run in the checkout (their scripts' paths are relative to it) and the driver reads the
+        # plan's files from here: relative paths given elsewhere are the caller's, made absolute
+        a.out, a.library = os.path.abspath(a.out), os.path.abspath(a.library)
+        a.supplement = os.path.abspath(a.supplement) if a.supplement else a.supplement
     if a.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {a.jobs}")
     if a.section == "all" and not a.dry_run and os.path.exists(a.out) and not os.path.isdir(a.out):

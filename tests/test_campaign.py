@@ -363,9 +363,10 @@ def test_make_map_with_a_bad_option_leaves_no_folder(tmp_path):
 def test_columns_and_outcomes_have_one_definition():
     """The CSV contract: the library's columns are the documented ones; postproc reads the same lists."""
     import synthetic
+    from engines.studies import map_format
     from postproc import efficiency
-    assert list(cm.COLUMNS) == COLUMNS == synthetic.CAMPAIGN_COLUMNS
-    assert cm.OUTCOMES == ("aggregated", "missed", "undetermined", "error") == efficiency.OUTCOMES
+    assert list(map_format.COLUMNS) == COLUMNS == synthetic.CAMPAIGN_COLUMNS
+    assert map_format.OUTCOMES == ("aggregated", "missed", "undetermined", "error") == efficiency.OUTCOMES
 
 
 def test_journal_fingerprint_depends_on_the_physics_only(tmp_path):

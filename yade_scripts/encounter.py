@@ -28,7 +28,7 @@ import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
-                         add_vtk_options, config_from_args, dataclass_from_args, input_errors, run_script,
+                         add_vtk_options, config_from_args, dataclass_from_args, input_errors, script_main,
                          stop_from_args, vtk_from_args, yade_argv)
 from engines.encounter import StartPlacement  # noqa: E402
 
@@ -87,9 +87,4 @@ def _main(argv) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    return run_script("encounter.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "encounter.py", _main)

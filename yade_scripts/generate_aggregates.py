@@ -38,7 +38,7 @@ from engines.aggregates.growth import DemRealisationOptions  # noqa: E402
 from engines.aggregates.montecarlo import MonteCarloParams  # noqa: E402
 from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
-                         config_from_args, dataclass_from_args, input_errors, run_script, stop_from_args, str2bool,
+                         config_from_args, dataclass_from_args, input_errors, script_main, stop_from_args, str2bool,
                          yade_argv)
 from engines.studies.aggregate_library import LibrarySpec  # noqa: E402
 
@@ -112,9 +112,4 @@ def _main(argv) -> int:
         return run_library(spec, figures=figures if args.figures else None, compare=args.compare)
 
 
-def main(argv=None) -> int:
-    return run_script("generate_aggregates.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "generate_aggregates.py", _main)

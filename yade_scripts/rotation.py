@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
-from engines.cli import add_run_options, config_from_args, input_errors, run_script, yade_argv  # noqa: E402
+from engines.cli import add_run_options, config_from_args, input_errors, script_main, yade_argv  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,9 +62,4 @@ def _main(argv) -> int:
     return run_rotation(spec, analysis)
 
 
-def main(argv=None) -> int:
-    return run_script("rotation.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "rotation.py", _main)

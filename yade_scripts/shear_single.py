@@ -27,7 +27,7 @@ import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_run_options, add_vtk_options, config_from_args, input_errors,  # noqa: E402
-                         parse_quat, run_script, vtk_from_args, yade_argv)
+                         parse_quat, script_main, vtk_from_args, yade_argv)
 from engines.dynamics import MODES  # noqa: E402
 
 
@@ -74,9 +74,4 @@ def _main(argv) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    return run_script("shear_single.py", _main, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+main = script_main(__name__, "shear_single.py", _main)

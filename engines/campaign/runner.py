@@ -17,8 +17,11 @@ Pure module (no ``yade``): the YADE work is the task *function* the caller suppl
   rewritten atomically from the journal, rows sorted by key, floats written with ``repr``
   (exact round trip): the same tasks give the same CSV whatever the completion order or
   worker count.  An interrupted campaign leaves the CSV untouched (the journal holds the
-  partial state).  A CSV found beside a journal that starts afresh (a new journal, or one moved
-  aside by ``restart``) belongs to other parameters: it is moved aside with its sidecar
+  partial state).  Without a journal, a finished CSV whose sidecar proves it (complete, same
+  parameter record, its n_rows and csv_sha256: :func:`engines.campaign.study.trusted_csv`) stands for
+  its tasks: all of them there, nothing runs; some, its rows seed a new journal.  A complete sidecar of
+  other parameters is refused unless ``restart``.  Any other CSV found beside a journal that starts
+  afresh (a new journal, or one moved aside by ``restart``) is moved aside with its sidecar
   (``<out>.old``, ``<out>.old.json``) before any task runs, so an old CSV never sits beside the
   sidecar of a new campaign.  :attr:`CampaignResult.csv_sha256` identifies the CSV written, for
   the sidecar (readers check that the CSV is the one the sidecar describes).
@@ -238,7 +241,7 @@ def run_tasks(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns:
                 errs = {k: trusted.errors.get(k) or "error" for k in sorted(keys) if _is_error(seed_rows[k])}
                 return CampaignResult(os.fspath(out_csv), jpath, len(tasks), len(tasks), 0, len(errs), True,
                                       time.monotonic() - t_start, rows, errs, trusted.sha256, from_csv=True)
-        elif why is not None:
+        elif why is not None:     # a warning beside the move of the user's file (shown under quiet too)
             print(f"[{options.label}] {out_csv} is not taken as finished: {why}", file=sys.stderr, flush=True)
     journal = Journal(jpath, meta, restart=options.restart)
     try:
@@ -247,8 +250,10 @@ def run_tasks(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns:
                 row = seed_rows[k]
                 journal.append(k, digests[k], row, (trusted.errors.get(k) or "error") if _is_error(row) else None)
             if len(seed_rows) < len(trusted.rows):
-                _move_stale_csv(out_csv, options.label, f"{len(trusted.rows) - len(seed_rows)} of its rows are "
-                                f"not tasks of this campaign (its {len(seed_rows)} others are in the new journal)")
+                extra = (f"{len(trusted.rows) - len(seed_rows)} of its rows are later stages' tasks, which run "
+                         f"again (a staged design's CSV is taken whole or not at all)" if partial else
+                         f"{len(trusted.rows) - len(seed_rows)} of its rows are not tasks of this campaign")
+                _move_stale_csv(out_csv, options.label, f"{extra} (its {len(seed_rows)} others are in the new journal)")
             elif not options.quiet:
                 print(f"[{options.label}] {len(seed_rows)} finished tasks taken from {out_csv} (its sidecar says "
                       f"complete) into a new journal", file=sys.stderr, flush=True)

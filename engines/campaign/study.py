@@ -140,8 +140,8 @@ def _value(cell: str):
 def trusted_csv(out_csv: str, record: dict) -> tuple:
     """Whether the sidecar of ``out_csv`` proves the CSV a finished campaign of the parameters
     ``record``: ``(TrustedCSV, None, False)`` if it does; else ``(None, why not, foreign)``, foreign
-    True where the sidecar says complete but records other parameters (another campaign's finished
-    result: :func:`engines.campaign.run_tasks` refuses to touch it unless restart); ``(None, None,
+    True where the sidecar says complete but records other parameters or lacks one of ``record``'s
+    keys (another campaign's finished result: :func:`engines.campaign.run_tasks` refuses to touch it unless restart); ``(None, None,
     False)``: there is no CSV."""
     out_csv = os.fspath(out_csv)
     if not os.path.exists(out_csv):

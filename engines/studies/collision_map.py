@@ -35,7 +35,7 @@ The sidecar of a complete map records ``n_rows`` and ``csv_sha256`` (the CSV it 
 Table of pairs (:func:`read_table`): a whitespace table, first line a header
 (``i j [options]``), then one pair per line ``i j [--opt value ...]``.
 
-Exit status of :func:`run_maps` (:attr:`MapsResult.exit_status`): 0 all encounters ran,
+Exit status of :func:`run_maps` (:attr:`engines.campaign.CampaignsResult.exit_status`): 0 all encounters ran,
 3 some ended in outcome 'error' (the CSV is still written), 1 a campaign is incomplete.
 """
 from __future__ import annotations
@@ -61,9 +61,9 @@ from ..resources import require_memory
 from ..outputs import write_csv_rows
 from .map_format import COLUMNS, FORMAT, OUTCOMES, aggregate_digest, node_position
 
-__all__ = ["COLUMNS", "OUTCOMES", "EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
+__all__ = ["EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
            "PairSetup", "prepare_setup", "GridDesign", "PreparedPair", "prepare_pair", "ENCOUNTER_MODE", "read_table", "default_pair_id", "trajectory_name",
-           "write_trajectory", "run_prepared", "run_maps", "MapsResult"]
+           "write_trajectory", "run_prepared", "run_maps"]
 
 
 
@@ -496,12 +496,9 @@ def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool)
     return res
 
 
-#: what :func:`run_maps` did (one CampaignResult per map; exit status 0, 3 or 1)
-MapsResult = CampaignsResult
-
-
 def run_maps(specs: Sequence[MapSpec], options=CampaignOptions(),
-             origins: Optional[Sequence[str]] = None, pool_options: Optional[CampaignOptions] = None) -> MapsResult:
+             origins: Optional[Sequence[str]] = None,
+             pool_options: Optional[CampaignOptions] = None) -> CampaignsResult:
     """Validate every map first (InputError before any work), then run them on one worker pool
     (:func:`engines.campaign.run_campaigns`).
 
