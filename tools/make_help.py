@@ -2,10 +2,11 @@
 
 A target is described on its rule line, after ``##``::
 
-    demo: setup ## the monomer-monomer map at the paper's Table 1 parameters, its alpha and figures
+    demo: setup ## the monomer-monomer map at the paper's parameters, its alpha and figures -> OUT/demo/
 
 Usage: ``python3 tools/make_help.py Makefile mk/*.mk`` (make help passes $(MAKEFILE_LIST)).  A rule
-without a description is listed as such (tests/test_make_help.py fails on one).
+without a description is listed as such (tests/test_paper_run.py::test_make_help_is_the_default_goal
+fails on one).
 """
 from __future__ import annotations
 
