@@ -74,12 +74,20 @@ def test_make_paper_dry_run_records_nothing(tmp_path):
 
 
 def test_step_targets_call_the_driver(tmp_path):
+    """make -n paper-plan (-campaigns, -check) calls the driver's section with --dry-run: it lists the
+    section's steps (the plan first) and creates nothing."""
+    steps = {"paper-plan": ["paper_plan.py"], "paper-campaigns": ["paper_plan.py", "collision_map.py", "adaptive_map.py"],
+             "paper-check": ["paper_plan.py", "adaptive_map.py"]}
     for target, section in (("paper-plan", " plan"), ("paper-campaigns", " campaigns"), ("paper-check", " check")):
         r = subprocess.run(["make", "-n", "--no-print-directory", target, f"PAPER_OUT={tmp_path}/p", "SCALE=full"],
                            cwd=ROOT, capture_output=True, text=True, timeout=60)
         line = [ln for ln in r.stdout.splitlines() if "postproc.paper_run" in ln]
-        assert r.returncode == 0 and len(line) == 1 and line[0].endswith(section), r.stdout
-        assert "--scale full" in line[0] and "--dry-run" not in line[0]
+        assert r.returncode == 0 and len(line) == 1 and line[0].endswith(section + " --dry-run"), r.stdout
+        assert "--scale full" in line[0]
+        ran = [s for ln in r.stdout.splitlines() if "postproc.paper_run" not in ln
+               for s in ("paper_plan.py", "collision_map.py", "adaptive_map.py") if f"yade_scripts/{s}" in ln]
+        assert ran == steps[target], r.stdout
+    assert not os.path.exists(tmp_path / "p")
 
 
 # --------------------------------------------------------------------------- a run with a stub interpreter
