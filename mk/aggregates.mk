@@ -6,7 +6,7 @@
 #        $(OUT)/aggregates, then compares: prints "identical" or "differs: ..." (and fails).
 #        Resumable: a killed run resumes from $(OUT)/aggregates/events.journal (same command).
 #   make aggregates AGG_LIBRARY=data/aggregates_large AGG_REGEN=$(OUT)/aggregates_large
-#        the same for the supplementary library (sizes 20 and 27-50; data/aggregates_large/README.md)
+#        the same for the supplementary library (the sizes the main one lacks: 20, 23, 24 and 27-70 in part; data/aggregates_large/README.md)
 #   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only (no generation):
 #        prints "... identical" or "... differs: ..." (and fails)
 #   make aggregates-new [AGG_OUT=$(OUT)/aggregates-new] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=150]

@@ -31,7 +31,7 @@ ALPHA_TABLE     ?= $(OUT)/paper/alpha_table.csv
 SCALE           ?= quick
 PAPER_OUT       ?= $(OUT)/paper
 PAPER_LIB       ?= data/aggregates
-# the supplementary library (sizes PAPER_LIB lacks: 20 and 27-50; section 4 only); empty: none
+# the supplementary library (sizes PAPER_LIB lacks: 20, 23, 24 and 27-70 in part; section 4 only); empty: none
 # (by default only beside the committed main library: another PAPER_LIB gets none unless named)
 PAPER_SUPP      ?= $(if $(filter data/aggregates data/aggregates/,$(PAPER_LIB)),$(if $(wildcard data/aggregates_large/summary.csv),data/aggregates_large))
 PAPER_RUN        = $(RUN) -m postproc.paper_run --out $(PAPER_OUT) --scale $(SCALE) --library $(PAPER_LIB) \
