@@ -12,7 +12,10 @@ at --max-strain / --max-steps ('undetermined').  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:
 j's centre of mass relative to i's); --vtk DIR [--vtk-every N]: VTK frames for ParaView
-(YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu, time index DIR/frame.pvd).  Every input and output path is checked before the
+(YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu, time index DIR/frame.pvd); --dump FILE
+(.dump LAMMPS text dump, .xyz extended XYZ) [--dump-every-strain X]: every sphere's centre, radius and
+aggregate at a fixed strain interval, for OVITO and ASE (docs/interop.md).  Aggregates: a builtin or a
+file (our CSV, a LAMMPS data file, a LAMMPS/LIGGGHTS dump, extended XYZ; FORMAT,options:PATH).  Every input and output path is checked before the
 run (a start in contact or overlap, a solve too large for the memory, an output that
 cannot be written are refused); outputs are written atomically.
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
@@ -27,6 +30,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
+from engines.yade.dump import add_dump_options, dump_from_args  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          add_vtk_options, config_from_args, dataclass_from_args, input_errors, script_main,
                          stop_from_args, vtk_from_args, yade_argv)
@@ -37,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="encounter.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("pair and start")
-    g.add_argument("--i", default="monomer", help="aggregate i: monomer, doublet, rod:N, tetrahedron, or a CSV file")
+    g.add_argument("--i", default="monomer", help="aggregate i: monomer, doublet, rod:N, tetrahedron, or a file: CSV, LAMMPS data, "
+                   "LAMMPS/LIGGGHTS dump, extended XYZ ([FORMAT][,frame=N,units=U,radius=R]:PATH; docs/interop.md)")
     g.add_argument("--j", default="monomer", help="aggregate j (as --i)")
     add_dataclass_options(p, StartPlacement, only=("x0", "y0", "quat_i", "quat_j"), group=g,
                           defaults={"quat_i": None, "quat_j": None})      # None: a random orientation
@@ -48,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--trajectory", default=None, help="trajectory CSV of j relative to i")
     add_run_options(p)
     add_vtk_options(p)
+    add_dump_options(p)
     return p
 
 
@@ -79,10 +85,13 @@ def _main(argv) -> int:
     if vtk:
         from engines.yade.vtk import VtkOptions
         vtk = VtkOptions(*vtk, meta=meta)
-    run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=args.trajectory is not None, vtk=vtk)
+    dump = dump_from_args(args, meta)
+    run = run_encounter(agg_i, agg_j, setup, cfg, trajectory=args.trajectory is not None, vtk=vtk, dump=dump)
     print(" ".join(f"{k}={v}" for k, v in run.outcome.as_row().items()))
     if vtk:
         print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
+    if dump:
+        print(f"dump: {dump.file}")
     run.save(meta, out=args.out, trajectory=args.trajectory)
     return 0
 

@@ -4,7 +4,7 @@
     yade -n -x yade_scripts/shear_single.py --agg doublet --mode flexible --strain 10 --out d.csv
 
 The aggregate is a builtin (monomer, doublet, rod:N, tetrahedron) or an
-aggregate CSV file.  --mode rigid (a YADE clump) or flexible (free spheres
+aggregate file (our CSV, a LAMMPS data file, a LAMMPS/LIGGGHTS dump, extended XYZ: docs/interop.md).  --mode rigid (a YADE clump) or flexible (free spheres
 held by JKR bonds and Becker-Briesen springs).  --flow picks the background
 flow (default the paper's simple shear), --shear-rate its rate.  CSV columns:
 t_s, omega_x, omega_y, omega_z (rad/s: the aggregate's angular velocity), n1_x,
@@ -12,7 +12,8 @@ n1_y, n1_z (unit vector along the longest principal semi-axis, eqs 12-14; NaN
 for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
 n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
 --vtk DIR [--vtk-every N]: VTK frames for ParaView (YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu,
-time index DIR/frame.pvd).
+time index DIR/frame.pvd).  --dump FILE (.dump LAMMPS text dump, .xyz extended XYZ)
+[--dump-every-strain X]: every sphere's centre, radius and aggregate at a fixed strain interval (OVITO, ASE).
 Inputs and the output path are checked before the run; the output is written atomically.
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
@@ -26,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys._getframe
 import argparse  # noqa: E402
 
 from engines.errors import InputError  # noqa: E402
+from engines.yade.dump import add_dump_options, dump_from_args  # noqa: E402
 from engines.cli import (add_run_options, add_vtk_options, config_from_args, input_errors,  # noqa: E402
                          parse_quat, script_main, vtk_from_args, yade_argv)
 from engines.dynamics import MODES  # noqa: E402
@@ -34,7 +36,8 @@ from engines.dynamics import MODES  # noqa: E402
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="shear_single.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--agg", default="rod:12", help="monomer, doublet, rod:N, tetrahedron, or an aggregate CSV")
+    p.add_argument("--agg", default="rod:12", help="monomer, doublet, rod:N, tetrahedron, or an aggregate file "
+                   "(CSV, LAMMPS data, LAMMPS/LIGGGHTS dump, extended XYZ; [FORMAT][,options]:PATH)")
     p.add_argument("--strain", type=float, default=20.0, help="total strain gamma t to simulate")
     p.add_argument("--quat", default="0,-0.7071067811865476,0,0.7071067811865476",
                    help="initial orientation x,y,z,w applied about the centre of mass (default turns the "
@@ -43,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="time-series CSV (+ JSON sidecar)")
     add_run_options(p, flow=True)
     add_vtk_options(p)
+    add_dump_options(p)
     return p
 
 
@@ -65,10 +69,13 @@ def _main(argv) -> int:
     if vtk:
         from engines.yade.vtk import VtkOptions
         vtk = VtkOptions(*vtk, meta=meta)
-    run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat, vtk=vtk)
+    dump = dump_from_args(args, meta)
+    run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat, vtk=vtk, dump=dump)
     print(f"{args.agg} ({args.mode}): {run.summary()}")
     if vtk:
         print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
+    if dump:
+        print(f"dump: {dump.file}")
     if args.out:
         run.save(args.out, meta)
     return 0

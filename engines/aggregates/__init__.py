@@ -4,6 +4,8 @@ Pure kernels (numpy/scipy, no ``yade``); SI units.
 
 * ``geometry``: the aggregate file format and its validation, builtins (monomer, doublet,
   rod:N, tetrahedron), random orientation, placement, merging (re-exported here).
+* ``formats``: the particle-code formats (LAMMPS data, LAMMPS/LIGGGHTS dump, extended XYZ) in and
+  out, and ``resolve_aggregate`` (a builtin or a file of any format).
 * ``morphology``: R_out (exact minimal enclosing ball), inertia ellipsoid and shape
   anisotropy (eqs 12-15), radius of gyration, fractal fit.
 * ``montecarlo``: Monte Carlo sampling of shear-aggregation events (eq 10, sec 2.2).
@@ -13,9 +15,11 @@ Pure kernels (numpy/scipy, no ``yade``); SI units.
 """
 from .geometry import (BUILTIN_NAMES, DEFAULT_CONTACT_TOL, DEFAULT_OVERLAP_TOL, RADIUS_REL_TOL, Aggregate,
                        AggregateError, builtin_aggregate, load_aggregate, merge_aggregates, place_aggregate,
-                       random_quaternion, random_rotation, randomly_oriented, resolve_aggregate, save_aggregate,
+                       random_quaternion, random_rotation, randomly_oriented, save_aggregate,
                        validate_aggregate)
+from .formats import load_any, resolve_aggregate, save_any
 
 __all__ = ["AggregateError", "Aggregate", "DEFAULT_OVERLAP_TOL", "DEFAULT_CONTACT_TOL", "RADIUS_REL_TOL",
            "BUILTIN_NAMES", "validate_aggregate", "load_aggregate", "save_aggregate", "builtin_aggregate",
-           "resolve_aggregate", "random_rotation", "random_quaternion", "place_aggregate", "randomly_oriented", "merge_aggregates"]
+           "resolve_aggregate", "random_rotation", "random_quaternion", "place_aggregate", "randomly_oriented", "merge_aggregates",
+           "load_any", "save_any"]

@@ -1,7 +1,8 @@
 """Geometry of rigid aggregates of equal spheres: file format, validation,
 builtins, random orientation, placement and merging.
 
-Pure kernel (numpy/scipy, no ``yade``); SI units (m).  Used by the YADE
+Pure kernel (numpy/scipy, no ``yade``); SI units (m).  A builtin name or a file of any format
+(the particle-code formats too) is resolved by ``formats.resolve_aggregate``.  Used by the YADE
 scripts to build scenes and by :mod:`engines.aggregates.montecarlo` (paper sec 2.2) to
 grow aggregates.
 
@@ -62,7 +63,6 @@ __all__ = [
     "load_aggregate",
     "save_aggregate",
     "builtin_aggregate",
-    "resolve_aggregate",
     "random_rotation",
     "random_quaternion",
     "place_aggregate",
@@ -328,35 +328,6 @@ def builtin_aggregate(name: str, radius: float) -> Aggregate:
     P = P - P.mean(axis=0)
     validate_aggregate(P, a)
     return Aggregate(P, a, {"builtin": key})
-
-
-def _is_builtin(spec: str) -> bool:
-    k = spec.strip().lower()
-    return k in ("monomer", "doublet", "tetrahedron") or k.startswith("rod:")
-
-
-def resolve_aggregate(spec: str, radius: float | None = None,
-                      overlap_tol: float = DEFAULT_OVERLAP_TOL) -> Aggregate:
-    """Builtin name (needs ``radius``) or path to an aggregate CSV.
-
-    Builtin names take precedence over file names.  For a file, if
-    ``radius`` is given it must match the file's radius (rel. 1e-6), else
-    :class:`AggregateError`.  Files are returned as stored (not recentred).
-    """
-    if not isinstance(spec, (str, os.PathLike)):
-        raise AggregateError(f"aggregate spec must be a string or path, got {type(spec).__name__}")
-    s = os.fspath(spec)
-    if _is_builtin(s):
-        if radius is None:
-            raise AggregateError(f"builtin {s!r} needs a radius")
-        return builtin_aggregate(s, radius)
-    if not os.path.exists(s):
-        raise AggregateError(
-            f"{s!r} is neither a builtin ({', '.join(BUILTIN_NAMES)}) nor an existing file")
-    agg = load_aggregate(s, overlap_tol=overlap_tol)
-    if radius is not None and abs(agg.radius - float(radius)) > RADIUS_REL_TOL * float(radius):
-        raise AggregateError(f"{s}: file radius {agg.radius!r} m differs from requested {radius!r} m")
-    return agg
 
 
 def random_rotation(rng: np.random.Generator) -> Rotation:

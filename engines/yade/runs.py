@@ -27,6 +27,7 @@ from ..outputs import write_frame, write_sidecar
 from ..resources import require_memory
 from . import engine as yade_engine
 from .scene import build_free_scene, build_rigid_scene
+from .dump import DumpOptions, trajectory_dump
 from .vtk import VtkOptions, vtk_frames
 
 __all__ = ["run_encounter", "EncounterRun", "run_shear_single", "ShearRun", "MODES",
@@ -72,13 +73,15 @@ def _check_radius(cfg: RunConfig, *aggs: Aggregate) -> float:
 
 def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg: RunConfig,
                   trajectory: bool = False, return_positions: bool = False,
-                  vtk: Optional[VtkOptions] = None, system: Callable = encounter_system) -> EncounterRun:
+                  vtk: Optional[VtkOptions] = None, system: Callable = encounter_system,
+                  dump: Optional[DumpOptions] = None) -> EncounterRun:
     """One encounter of rigid aggregates i (centre at the origin) and j (paper section 2.3).
 
     setup: start placement and stop criteria (engines.encounter); cfg: physics and numerics.
     The encounter geometry is the simple shear's (u = gamma y e_z): other flows are refused.
     trajectory: also return j's path relative to i; return_positions: also return the final world
     sphere centres (m) as ``EncounterRun.positions``; vtk: VTK frames for ParaView (engines.yade.vtk);
+    dump: the trajectory as a LAMMPS dump or extended XYZ at a fixed strain interval (engines.yade.dump);
     system: (cfg, the body of each sphere (N,)) -> the system of the step controller to run (default:
     ``engines.dynamics.encounter_system``, the two rigid bodies); its state must be the sphere centres
     and it must give ``min_inter_gap(x)``, the smallest surface gap between spheres of different bodies.
@@ -122,12 +125,15 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
         return mon.update(t, c[0], c[1], gap, steps)
 
     frames = vtk_frames(vtk)
+    dumped = trajectory_dump(dump, scene, engine, scene.body_of_sphere + 1, a, cfg.shear_rate)
     out = observe(0.0, 0)
     while out is None:
         yade_engine.step()
         frames.step(engine.steps)
+        dumped.step()
         out = observe(O.time, engine.steps)
     frames.close(outcome=out)
+    dumped.close(outcome=out)
     res = EncounterOutcome(
         outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
         min_gap_m=float(mon.min_gap), max_y_dev=mon.max_y_dev(), wall_s=time.perf_counter() - t0,
@@ -184,14 +190,14 @@ class ShearRun:
 
 def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = "rigid",
                      orientation: Optional[tuple] = None, max_steps: int = 10_000_000,
-                     vtk: Optional[VtkOptions] = None) -> ShearRun:
+                     vtk: Optional[VtkOptions] = None, dump: Optional[DumpOptions] = None) -> ShearRun:
     """One aggregate (centre of mass at the origin) in the run's flow for ``strain`` (rate x time).
 
     mode "rigid": a YADE clump (RigidStepper); "flexible": free spheres held by
     JKR bonds and Becker-Briesen springs, formed at the start wherever spheres
     touch (FlexibleStepper).  orientation: a quaternion (x, y, z, w) applied to the
     aggregate about its centre of mass first (None: as given); vtk: VTK frames for ParaView
-    (engines.yade.vtk).  Rows are recorded at
+    (engines.yade.vtk); dump: the trajectory as a LAMMPS dump or extended XYZ (engines.yade.dump).  Rows are recorded at
     every step's start state; omega is the aggregate's angular velocity (rad/s), n1 its
     longest principal semi-axis direction (eq 14), sign kept continuous in time.
     A solve that needs more memory than available is refused first (engines.resources.MemoryLimitError).
@@ -215,6 +221,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     rows = []
     n1_prev = None
     frames = vtk_frames(vtk)
+    dumped = trajectory_dump(dump, scene, engine, np.ones(agg.n, dtype=int), a, cfg.shear_rate)
     t_end = strain / cfg.shear_rate
     while engine.steps < max_steps:
         x = scene.positions()
@@ -223,12 +230,14 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
             break
         yade_engine.step()
         frames.step(engine.steps)
+        dumped.step()
         om, extra = m.record(x, engine.last.start, a)
         n1 = morphology(x, a, reference_axis=n1_prev).n1 if agg.n > 1 else np.full(3, np.nan)
         n1_prev = n1 if agg.n > 1 else None
         rows.append((t, float(om[0]), float(om[1]), float(om[2]), float(n1[0]), float(n1[1]), float(n1[2]))
                     + extra)
     frames.close(mode=mode, strain=strain)
+    dumped.close(mode=mode, strain=strain)
     table = pd.DataFrame(rows, columns=list(SHEAR_COLUMNS + m.columns))
     return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0, morphology(agg.centres, a),
                     cfg.shear_rate)
