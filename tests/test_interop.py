@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from engines.aggregates import AggregateError, builtin_aggregate, load_aggregate, load_any, resolve_aggregate, save_any
-from engines.aggregates.formats import check_length_units, detect_format, dump_frame_text, parse_spec
+from engines.aggregates.formats import check_length_units, detect_format, parse_spec
 from paths import ROOT
 
 A = 5e-7
@@ -99,7 +99,7 @@ def test_scaled_coordinates_and_diameter(tmp_path):
     lo, hi = -2e-6, 2e-6
     xs = (agg.centres - lo) / (hi - lo)
     rows = "".join(f"{i + 1} 1 {2 * A!r} {x[0]!r} {x[1]!r} {x[2]!r}\n" for i, x in enumerate(xs))
-    p = write(tmp_path / "s.dump", f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS ff ff ff\n"
+    p = write(tmp_path / "s.dump", "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS ff ff ff\n"
                                    + f"{lo} {hi}\n" * 3 + f"ITEM: ATOMS id type diameter xs ys zs\n{rows}")
     back = load_any(p)
     assert np.allclose(back.centres, agg.centres, rtol=0, atol=1e-20) and back.radius == A
@@ -138,10 +138,13 @@ def test_validation_as_the_csv(tmp_path):
 
 
 # -- ASE's own readers and writers --------------------------------------------------------------------------------
-ase_io = pytest.importorskip("ase.io")
+@pytest.fixture
+def ase_io():
+    """ase.io (Debian's python3-ase, installed by make setup); the test is skipped without it."""
+    return pytest.importorskip("ase.io")
 
 
-def test_ase_reads_our_extxyz_and_dump(tmp_path):
+def test_ase_reads_our_extxyz_and_dump(tmp_path, ase_io):
     agg = load_aggregate(library_file(10))
     xyz, dump = str(tmp_path / "a.xyz"), str(tmp_path / "a.dump")
     save_any(xyz, agg, meta={"script": "test"})
@@ -154,7 +157,7 @@ def test_ase_reads_our_extxyz_and_dump(tmp_path):
     assert len(atoms) == agg.n and np.array_equal(atoms.get_positions(), agg.centres)
 
 
-def test_ase_cannot_read_atom_style_sphere(tmp_path):
+def test_ase_cannot_read_atom_style_sphere(tmp_path, ase_io):
     """Why the data reader and writer are our own: ASE 3.22 knows no atom_style sphere (no diameter)."""
     p = str(tmp_path / "a.data")
     save_any(p, builtin_aggregate("rod:3", A))
@@ -163,7 +166,7 @@ def test_ase_cannot_read_atom_style_sphere(tmp_path):
             ase_io.read(p, format="lammps-data", style=style)
 
 
-def test_we_read_what_ase_writes(tmp_path):
+def test_we_read_what_ase_writes(tmp_path, ase_io):
     from ase import Atoms
 
     agg = load_aggregate(library_file(10))
@@ -201,7 +204,7 @@ def test_same_encounter_from_every_format(tmp_path):
     src = library_file(2)
     files = {"csv": src, "data": str(tmp_path / "data.lammps"), "xyz": str(tmp_path / "agg.xyz"),
              "dump": str(tmp_path / "post.liggghts")}
-    assert convert([src, "data:" + files["data"]]) == 0
+    assert convert([src, files["data"]]) == 0
     assert convert([src, files["xyz"]]) == 0
     liggghts_dump(load_aggregate(src), files["dump"])
     rows = {}
@@ -227,7 +230,7 @@ BAD_INPUTS = [
      lambda t: [CONVERT, write(t / "m.data", data_text([(1, 1, 1e-6, 1000, 0, 0, 0), (2, 1, 1.2e-6, 1000, 1.1e-6, 0, 0)])),
                 str(t / "o.csv")], "unequal radii"),
     ("extended XYZ of overlapping spheres",
-     lambda t: [CONVERT, write(t / "o.xyz", '2\nProperties=species:S:1:pos:R:3:radius:R:1\nX 0 0 0 5e-7\n'
+     lambda t: [CONVERT, write(t / "ov.xyz", '2\nProperties=species:S:1:pos:R:3:radius:R:1\nX 0 0 0 5e-7\n'
                                'X 5e-7 0 0 5e-7\n'), str(t / "o.csv")], "overlap by"),
     ("a data file in nm read as SI",
      lambda t: [CONVERT, write(t / "nm.data", data_text([(1, 1, 1000, 1000, 0, 0, 0), (2, 1, 1000, 1000, 1000, 0, 0)])),
@@ -238,7 +241,10 @@ BAD_INPUTS = [
     ("a frame that is not there",
      lambda t: [ENC, "--i", (liggghts_dump(builtin_aggregate("doublet", A), t / "m.dump", frames=2),
                              "dump,frame=5:" + str(t / "m.dump"))[1]], "frame 5 does not exist (2 frame(s))"),
-    ("an unknown format prefix", [CONVERT, "pdb:{tmp}/a.pdb", "{tmp}/o.csv"], "unknown format 'pdb'"),
+    ("an unknown format prefix", lambda t: [CONVERT, "pdb:" + write(t / "a.pdb", "ATOM\n"), str(t / "o.csv")],
+     "unknown format 'pdb'"),
+    ("a format prefix of a file that is not there", [CONVERT, "data:{tmp}/a.data", "{tmp}/o.csv"],
+     "'data:$TMP/a.data' is neither a builtin (monomer, doublet, tetrahedron, rod:N) nor an existing file"),
     ("an output extension no writer knows", [CONVERT, "rod:3", "{tmp}/o.pdb"], "OUT '{tmp}/o.pdb': unknown extension"
      .replace("{tmp}", "$TMP")),
     ("--dump to a format that is not a trajectory", [ENC, "--dump", "{tmp}/t.csv"],
@@ -247,3 +253,11 @@ BAD_INPUTS = [
                                          "--dump-every-strain", "0"], "--dump-every-strain must be finite and > 0"),
     ("--dump-every-strain without --dump", [ENC, "--dump-every-strain", "0.5"], "--dump-every-strain needs --dump FILE"),
 ]
+
+
+@pytest.mark.parametrize("desc,case,expected", BAD_INPUTS, ids=[d for d, _, _ in BAD_INPUTS])
+def test_bad_file_is_one_line(desc, case, expected, tmp_path):
+    import bad_inputs as bi
+
+    bi.check(bi.run_case(case, tmp_path), expected)
+    assert not [f for f in os.listdir(tmp_path) if f.startswith("o.") or f.startswith("t.")], "an output was written"

@@ -3,7 +3,7 @@
 # Idempotent: checks dpkg first and returns in well under a second when all is there.
 set -euo pipefail
 PKGS="yade python3-numpy python3-scipy python3-pandas python3-pytest python3-matplotlib \
-python3-sympy python3-mpmath python3-numba python3-nbclient python3-nbformat python3-ipykernel python3-mpi4py openmpi-bin"
+python3-sympy python3-mpmath python3-numba python3-ase python3-nbclient python3-nbformat python3-ipykernel python3-mpi4py openmpi-bin"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -72,7 +72,9 @@ _GUESS = (("cm", "cgs", 1e-2), ("mm", "mm", 1e-3), ("um", "micro", 1e-6), ("nm",
 def parse_spec(spec: str) -> tuple:
     """``[FORMAT][,key=value...]:PATH`` or a plain path -> (path, format or None, options dict).
 
-    A string that names an existing file is a path as it stands.  Options: frame, units, radius.
+    A string that names an existing file is a path as it stands, and so is one whose prefix is no format
+    or option and whose PATH does not exist (the caller reports a missing file).  Options: frame, units,
+    radius.
     """
     s = os.fspath(spec)
     head, sep, rest = s.partition(":")
@@ -82,11 +84,15 @@ def parse_spec(spec: str) -> tuple:
     for tok in (t.strip() for t in head.split(",")):
         key, eq, value = tok.partition("=")
         if eq:
+            if key.lower() not in _KEYS and not os.path.exists(rest):
+                return s, None, {}
             if key.lower() not in _KEYS:
                 raise AggregateError(f"{s!r}: unknown option {key!r} (options: {', '.join(_KEYS)})")
             opts[key.lower()] = value.strip()
         elif tok.lower() in _NAMES:
             fmt = _NAMES[tok.lower()]
+        elif not os.path.exists(rest):          # 'nosuch:agg': a missing file (or a misspelt builtin)
+            return s, None, {}
         else:
             raise AggregateError(f"{s!r}: unknown format {tok!r} (formats: {', '.join(FORMATS)}; "
                                  f"or the aliases {', '.join(a for a in _NAMES if a not in FORMATS)})")
@@ -131,7 +137,7 @@ def check_length_units(radius_m: float, where: str, read_as: str = "m") -> None:
     fits = sorted((abs(math.log10(raw * f / 1e-6)), name, key) for name, key, f in _GUESS if lo <= raw * f <= hi)
     hint = (f": the lengths look like {fits[0][1]} given as {read_as}; state the unit, e.g. "
             f"'units={fits[0][2]}:FILE'" if fits else "")
-    raise AggregateError(f"{where}: radius {radius_m:.6g} m (read in {read_as}) is outside "
+    raise AggregateError(f"{where}: radius {radius_m:.6g} m (lengths read as {read_as}) is outside "
                          f"{lo:g}..{hi:g} m{hint}")
 
 
@@ -440,7 +446,7 @@ def extxyz_frame_text(x, radius: float, body, info: Mapping | None = None) -> st
     1, 2, ...); ``info`` (scalars) and ``units="m"`` on the comment line."""
     P = np.asarray(x, dtype=float)
     pairs = dict(info or {}, units="m")
-    comment = " ".join([f'Properties=species:S:1:pos:R:3:radius:R:1:body:I:1 pbc="F F F"'] +
+    comment = " ".join(['Properties=species:S:1:pos:R:3:radius:R:1:body:I:1 pbc="F F F"'] +
                        [f"{k}={_info_value(v)}" for k, v in pairs.items() if re.fullmatch(r"[A-Za-z_]\w*", k)])
     r = _g(radius)
     rows = [f"X {_g(p[0])} {_g(p[1])} {_g(p[2])} {r} {int(b)}\n" for p, b in zip(P, body)]
