@@ -135,6 +135,8 @@ def test_validation_as_the_csv(tmp_path):
     with pytest.raises(AggregateError, match="has no diameter; give radius="):
         load_any(p)
     assert load_any(f"data,radius=5e-7:{p}").n == 2
+    with pytest.raises(AggregateError, match="frame= is for dumps"):
+        load_any(f"data,frame=1,radius=5e-7:{p}")
 
 
 # -- ASE's own readers and writers --------------------------------------------------------------------------------

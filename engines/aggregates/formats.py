@@ -366,6 +366,9 @@ def load_any(spec: str, overlap_tol: float = DEFAULT_OVERLAP_TOL,
         if opts:
             raise AggregateError(f"{spec!r}: the project's CSV takes no options (got {', '.join(opts)})")
         return load_aggregate(path, overlap_tol, contact_tol)
+    if fmt == "lammps-data" and "frame" in opts:
+        raise AggregateError(f"{spec!r}: a LAMMPS data file has one configuration; frame= is for dumps and "
+                             f"extended XYZ")
     x, radii, units, meta = _READERS[fmt](path, lines, opts)
     scale = _unit(units, path)
     if "radius" in opts:
