@@ -173,7 +173,9 @@ _SECTIONS = ("Atoms", "Velocities", "Masses", "Bonds", "Angles", "Dihedrals", "I
 
 
 def _read_data(path: str, lines: list, opts: dict):
-    units = opts.get("units") or (re.search(r"units\s*=?\s*([A-Za-z]+)", lines[0] if lines else "") or [0, "si"])[1]
+    stated = [m.group(1) for ln in lines[:1] + [ln for ln in lines if ln.lstrip().startswith("#")]
+              for m in re.finditer(r"\bunits\s*=?\s*([A-Za-z]+)", ln) if m.group(1).lower() in UNITS]
+    units = opts.get("units") or (stated[0] if stated else "si")      # the title (write_data: units = si)
     n_atoms, style, rows, section = None, None, [], None
     for lineno, raw in enumerate(lines[1:], start=2):
         line, _, comment = raw.partition("#")
