@@ -4,13 +4,13 @@ PY      := /usr/bin/python3
 YADEPY  := /usr/lib/x86_64-linux-gnu/yade-double/py
 # one BLAS thread by default: the systems of a scene are small and OpenBLAS threads spin on a busy
 # machine (a 2-sphere solve takes 3.3 ms with 2 threads under load, 0.9 ms with 1); bench-hydro sets 2 itself
-# OpenBLAS picks its kernels from the CPU model; on a VM whose CPUID names no model (this project's
-# 2-core machine: "Intel(R) Xeon(R) Processor") it falls back to its Prescott (SSE3) kernels: a dense
-# LU of 440 unknowns 4.6 ms instead of 2.6 ms, and other round-off than the AVX-512 (SkylakeX) kernels
-# the committed aggregate library was made with.  Where the CPU has AVX-512 F/BW/DQ/VL and
-# OPENBLAS_CORETYPE is unset, the make targets ask for SkylakeX (engines/blas.py reports the kernels).
-AVX512  := $(shell grep -qw avx512bw /proc/cpuinfo 2>/dev/null && grep -qw avx512vl /proc/cpuinfo && grep -qw avx512dq /proc/cpuinfo && grep -qw avx512f /proc/cpuinfo && echo yes)
-BLAS_ENV := $(if $(AVX512),OPENBLAS_CORETYPE=$${OPENBLAS_CORETYPE:-SkylakeX})
+# Floating-point kernels: OpenBLAS picks its kernels from the CPU and numpy dispatches some ufuncs to
+# AVX-512 code, so round-off differs from machine to machine (and an aggregate library's history with
+# it).  Every target asks for one portable family that any x86-64 CPU with AVX2 + FMA runs, Intel or
+# AMD: OpenBLAS Haswell, numpy without AVX-512 (tools/numeric_env.py prints the variables; a variable
+# you set yourself wins; engines/blas.py, docs/reproducibility.md).  make aggregates asks for the
+# family the library records instead, where this CPU can run it.
+BLAS_ENV := $(shell $(PY) tools/numeric_env.py)
 RUN     := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY) $(PY)
 JOBS    ?= $(shell nproc)
 EXECUTOR ?= local

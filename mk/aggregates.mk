@@ -3,7 +3,8 @@
 #   make aggregates [JOBS=K]
 #        regenerates the committed library data/aggregates from its recorded seed and parameters
 #        (data/aggregates/summary.csv.json: every parameter, none from today's defaults) into
-#        $(OUT)/aggregates, then compares: prints "identical" or "differs: ..." (and fails).
+#        $(OUT)/aggregates, then compares: prints "identical", "same process, round-off divergence ..." (exit 0, labelled)
+#        or "differs: ..." (and fails); docs/reproducibility.md says what holds on which machines.
 #        Resumable: a killed run resumes from $(OUT)/aggregates/events.journal (same command).
 #   make aggregates AGG_LIBRARY=data/aggregates_large AGG_REGEN=$(OUT)/aggregates_large
 #        the same for the supplementary library (the sizes the main one lacks: 20, 23, 24 and 27-70 in part; data/aggregates_large/README.md)
@@ -26,10 +27,14 @@ AGG_N0          ?= 150
 AGG_REALISATION ?= dem
 AGG_ENV         := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
 AGG_CMD         := $(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py
+# a regeneration asks for the kernel family its record names, where this CPU runs it (else the portable one)
+AGG_REGEN_CMD    = env $(shell $(PY) tools/numeric_env.py --record $(AGG_LIBRARY)/summary.csv.json) \
+                   OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY) \
+                   $(PY) yade_scripts/generate_aggregates.py
 
 aggregates: setup ## regenerate the committed aggregate library and compare (identical?)
 	@mkdir -p $(AGG_REGEN)
-	$(AGG_CMD) --from-record $(AGG_LIBRARY)/summary.csv.json --out $(AGG_REGEN) --jobs $(JOBS) \
+	$(AGG_REGEN_CMD) --from-record $(AGG_LIBRARY)/summary.csv.json --out $(AGG_REGEN) --jobs $(JOBS) \
 	  --compare $(AGG_LIBRARY) $(ARGS)
 
 aggregates-check: ## compare a regenerated library (AGG_REGEN) with AGG_LIBRARY

@@ -21,8 +21,9 @@ from engines.campaign import ExecutorPool
 from engines.campaign.journal import first_difference
 from engines.config import RunConfig, dataclass_from_record, dataclass_record
 from engines.dynamics import StepControl
-from engines.studies.aggregate_library import (JOURNAL_NAME, LibrarySpec, compare_libraries, generate_library,
+from engines.studies.aggregate_library import (JOURNAL_NAME, LibrarySpec, generate_library,
                                                library_parameters, spec_from_record)
+from engines.studies.library_compare import compare_libraries
 from fakes import FlakySticking
 
 from paths import ENV, PY, ROOT

@@ -57,20 +57,21 @@ any ``jobs`` and across interruptions:
   size, sizes still missing, elapsed, ETA (from the fraction of the size range formed).
 * **Sidecar lifecycle**: DIR/summary.csv.json says ``status`` "running" once the journal is
   accepted and "complete" with ``n_rows`` and ``csv_sha256`` (of summary.csv) at the end, as a
-  campaign's sidecar does; it records the BLAS kernels (``blas_core``) and, with the DEM
+  campaign's sidecar does; it records the floating-point kernels (``numeric_environment``:
+  OpenBLAS's, numpy's AVX-512 paths, their family, engines/blas.py; and ``blas_core``) and, with the DEM
   realisation, the hydrodynamic kernels' backend as resolved (``hydro_backend_resolved``): a
   library regenerates bit for bit only with the same BLAS kernels.
 * **Record**: the sidecar's ``parameters`` (:func:`library_parameters`: seed, Monte Carlo,
   fill rule, DEM options, the complete RunConfig, all fields exact) rebuilds the spec
   (:func:`spec_from_record`), so a library is regenerated with what it recorded, whatever the
-  defaults are now; :func:`compare_libraries` says whether two libraries are identical.
+  defaults are now; engines.studies.library_compare says whether two libraries are identical, the
+  same process diverging by round-off, or different.
 
 The command line's run (input checks, signals, the comparison's report): engines.studies.library_run.
 """
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import platform
 import sys
@@ -82,16 +83,17 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
+from ..blas import numeric_stamps
 from ..aggregates import Aggregate, save_aggregate
 from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResult, grow_aggregates
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
 from ..campaign import ExecutorPool, Journal, format_duration, kernel_stamps
 from ..config import RunConfig, dataclass_from_record, dataclass_record
-from ..outputs import file_sha256, plain, sidecar_path, write_frame, write_sidecar
+from ..outputs import file_sha256, plain, write_frame, write_sidecar
 
 __all__ = ["SUMMARY_COLUMNS", "REALISATIONS", "LibrarySpec", "LibraryResult", "LibraryRealise", "library_rows",
-           "library_parameters", "spec_from_record", "generate_library", "compare_libraries", "JOURNAL_NAME",
+           "library_parameters", "spec_from_record", "generate_library", "JOURNAL_NAME",
            "RECORD_FORMAT"]
 
 #: the journal of a library, in its folder
@@ -422,6 +424,7 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
                         "selection": "every aggregate formed (merge products, as formed)"},
             "journal": JOURNAL_NAME, "timing": timing, "status": "complete", "n_rows": len(rows),
             "csv_sha256": file_sha256(summary_csv),
+            "numeric_environment": numeric_stamps(),
             **kernel_stamps(spec.config.hydro.backend if spec.realisation == "dem" else None)}
     figs = []
     if figures is not None and rows:
@@ -439,54 +442,3 @@ def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, real
     if growth.missing_sizes:
         print(f"warning: sizes never formed: {list(growth.missing_sizes)} (raise --n-particles)", file=sys.stderr)
     return LibraryResult(summary, growth, meta, tuple(figs), wall)
-
-
-def _read_json(path: str) -> dict:
-    with open(path) as fh:
-        return json.load(fh)
-
-
-#: columns of events.csv that vary between identical runs (not compared)
-_WALL_COLUMNS = ("wall_s",)
-
-
-def _without_version(params):
-    """A parameter record without the code version: a newer version that regenerates a library
-    identically has regenerated it (run_config is a dataclass record: it holds no version)."""
-    if not isinstance(params, dict):
-        return params
-    return {k: v for k, v in params.items() if k != "version"}
-
-
-def compare_libraries(a: str, b: str) -> list:
-    """Differences between the libraries in folders ``a`` and ``b`` (empty: identical): the file
-    lists, summary.csv and every aggregate file byte for byte, events.csv apart from its wall
-    times, and the sidecars' parameters (apart from the code version that made them)."""
-    diffs = []
-
-    def files(d):
-        return sorted(f for f in os.listdir(d) if f.startswith("agg_n") and f.endswith(".csv"))
-
-    fa, fb = files(a), files(b)
-    if fa != fb:
-        only_a, only_b = sorted(set(fa) - set(fb)), sorted(set(fb) - set(fa))
-        diffs.append(f"aggregate files differ: {len(only_a)} only in {a} {only_a[:3]}, "
-                     f"{len(only_b)} only in {b} {only_b[:3]}")
-    for name in ["summary.csv"] + sorted(set(fa) & set(fb)):
-        with open(os.path.join(a, name), "rb") as ha, open(os.path.join(b, name), "rb") as hb:
-            if ha.read() != hb.read():
-                diffs.append(f"{name} differs")
-    ea, eb = (pd.read_csv(os.path.join(d, "events.csv")) for d in (a, b))
-    ea, eb = (e.drop(columns=[c for c in _WALL_COLUMNS if c in e.columns]) for e in (ea, eb))
-    if list(ea.columns) != list(eb.columns) or len(ea) != len(eb) or not ea.equals(eb):
-        n = min(len(ea), len(eb))
-        first = next((k for k in range(n) if not ea.iloc[k].equals(eb.iloc[k])), n) if list(ea.columns) == list(
-            eb.columns) else 0
-        diffs.append(f"events.csv differs ({len(ea)} vs {len(eb)} events; first difference at event {first + 1})")
-    pa, pb = (_without_version(_read_json(sidecar_path(os.path.join(d, "summary.csv"))).get("parameters"))
-              for d in (a, b))
-    if pa != pb:
-        from ..campaign.journal import first_difference
-        diffs.append(f"parameters differ ({first_difference(pa, pb)})")
-    return diffs
-
