@@ -9,7 +9,7 @@
 #   make aggregates AGG_LIBRARY=data/aggregates_large AGG_REGEN=$(OUT)/aggregates_large
 #        the same for the supplementary library (the sizes the main one lacks: 20, 23, 24 and 27-70 in part; data/aggregates_large/README.md)
 #   make aggregates-check        compare $(OUT)/aggregates with data/aggregates only (no generation):
-#        prints "... identical" or "... differs: ..." (and fails)
+#        prints "... identical", "... same process, round-off divergence ..." or "... differs: ..." (and fails)
 #   make aggregates-new [AGG_OUT=$(OUT)/aggregates-new] [AGG_SEED=0] [AGG_MAX_SIZE=20] [AGG_N0=150]
 #                       [AGG_REALISATION=dem|instant] [JOBS=K] [ARGS="--volume-fraction 1e-4 --restart ..."]
 #        a new library -> AGG_OUT/agg_n<N>_id<id>.csv (one aggregate each), summary.csv (+ .json sidecar),

@@ -29,10 +29,20 @@ def test_openblas_core_names_the_kernels_asked_for():
     assert _core_in_child("Prescott") == "Prescott"          # generic SSE3 kernels run on every x86-64
 
 
-def test_make_asks_for_skylakex_kernels_on_avx512():
-    flags = open("/proc/cpuinfo").read() if os.path.exists("/proc/cpuinfo") else ""
-    avx512 = all(f" {f} " in flags.replace("\n", " ") for f in ("avx512f", "avx512bw", "avx512dq", "avx512vl"))
-    r = subprocess.run(["make", "-s", "-n", "test"], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                       env={k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"})
-    line = [ln for ln in r.stdout.splitlines() if "pytest" in ln][-1]
-    assert ("OPENBLAS_CORETYPE=${OPENBLAS_CORETYPE:-SkylakeX}" in line) == avx512
+def test_make_asks_for_the_portable_kernels_on_every_avx2_cpu():
+    """make's targets run OpenBLAS Haswell (and numpy without AVX-512 where the CPU has it) on any CPU
+    with AVX2 + FMA, Intel or AMD (engines/blas.py); a CORETYPE the user set is left alone."""
+    from engines.blas import PORTABLE, cpu_flags, environment_for
+    flags = cpu_flags(open("/proc/cpuinfo").read()) if os.path.exists("/proc/cpuinfo") else frozenset()
+    clean = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
+
+    def test_line(env):
+        r = subprocess.run(["make", "-s", "-n", "test"], cwd=ROOT, capture_output=True, text=True, timeout=60, env=env)
+        return [ln for ln in r.stdout.splitlines() if "pytest" in ln][-1]
+    line = test_line(clean)
+    if {"avx2", "fma"} <= flags:
+        for k, v in environment_for(PORTABLE, flags, environ={}).items():
+            assert f"{k}={v}" in line.split(), line
+    else:
+        assert "OPENBLAS_CORETYPE" not in line
+    assert "OPENBLAS_CORETYPE" not in test_line(dict(clean, OPENBLAS_CORETYPE="Prescott"))

@@ -198,3 +198,44 @@ def test_a_legacy_field_is_read_as_then_not_a_difference(library, tmp_path):
     assert c.verdict == "identical", c.text()
     assert any(f.startswith("run_config.hydro.backend = 'numpy'") for f in c.legacy)
     assert "legacy fields read as then" in c.text()
+
+
+# --------------------------------------------------------------------------- off this machine's kernels
+PREFIX = """
+import json, sys
+from engines.studies.aggregate_library import generate_library, spec_from_record
+rec = json.load(open(sys.argv[1]))
+spec, _ = spec_from_record(rec, sys.argv[2], max_events=int(sys.argv[3]), quiet=True, jobs=1)
+generate_library(spec)
+"""
+
+
+def _prefix(folder, out, k, coretype):
+    env = dict(ENV, OPENBLAS_CORETYPE=coretype)
+    env.pop("NPY_DISABLE_CPU_FEATURES", None)
+    r = subprocess.run([PY, "-c", PREFIX, os.path.join(folder, "summary.csv.json"), out, str(k)], env=env, cwd=ROOT,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    with open(os.path.join(out, "summary.csv.json")) as fh:
+        return json.load(fh)["numeric_environment"]
+
+
+def test_committed_prefix_under_two_kernel_families(tmp_path):
+    """The first 12 events of data/aggregates regenerated under two OpenBLAS kernel families, neither
+    of them the library's (SkylakeX): Haswell (the portable family) and Prescott (generic SSE3).  Each
+    repeats the committed events' outcomes and partners and its numbers to 1e-8; the two compare as
+    the same process (identical or round-off divergence), never as different histories."""
+    pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
+    folder, k = os.path.join(ROOT, "data", "aggregates"), 12
+    committed = pd.read_csv(os.path.join(folder, "events.csv"), float_precision="round_trip").drop(
+        columns="wall_s").iloc[:k]
+    outs = {}
+    for core in ("Haswell", "Prescott"):
+        outs[core] = str(tmp_path / core)
+        stamps = _prefix(folder, outs[core], k, core)
+        assert stamps["blas_core"] in (core, None)
+        ours = pd.read_csv(os.path.join(outs[core], "events.csv"), float_precision="round_trip").drop(columns="wall_s")
+        pd.testing.assert_frame_equal(ours, committed, check_exact=False, rtol=1e-8, atol=1e-20)
+    c = classify_libraries(outs["Haswell"], outs["Prescott"])
+    assert c.verdict in ("identical", "roundoff"), c.text()
+    print(f"Haswell vs Prescott, first {k} events: {c.text()}")
