@@ -272,10 +272,11 @@ def test_committed_library_prefix_regenerates(tmp_path, folder, k):
     the supplementary data/aggregates_large: 5 merges in its first 12) regenerate identically from
     its record (DEM: needs yade).
 
-    Bit for bit only with the BLAS kernels the library was made with (OpenBLAS SkylakeX: the make
-    targets ask for them on AVX-512 machines; engines/blas.py); with other kernels the round-off of
-    the dense solves differs (~1e-11 relative in strain_end on Prescott kernels), so there the same
-    outcomes and aggregates are asserted to 1e-8."""
+    Bit for bit only with the BLAS kernels the library was made with (OpenBLAS SkylakeX: make
+    aggregates asks for them on AVX-512 machines; engines/blas.py, docs/reproducibility.md); with other
+    kernels the round-off of the dense solves differs (~1e-11 relative in strain_end on Prescott and
+    Haswell kernels), so there the same outcomes and aggregates are asserted to 1e-8 (and under two
+    named kernel families: tests/test_reproducibility.py)."""
     pytest.importorskip("engines.yade.runs", reason="the yade package is installed by `make setup`")
     if not os.path.exists(os.path.join(folder, "summary.csv.json")):
         pytest.skip(f"no committed library at {folder}")
