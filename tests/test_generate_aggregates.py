@@ -190,7 +190,7 @@ def test_cli_compare_only(tmp_path):
     assert r.stdout.strip() == f"{a} vs {b}: identical" and sorted(os.listdir(a)) == before
     r = subprocess.run([PY, SCRIPT, "--out", a, "--compare", c, "--compare-only"], env=ENV, capture_output=True,
                        text=True, timeout=120, cwd=ROOT)
-    assert r.returncode == 1 and r.stdout.startswith(f"{a} vs {c}: differs: ") and "summary.csv differs" in r.stdout
+    assert r.returncode == 1 and r.stdout.startswith(f"{a} vs {c}: differs: ") and "parameters differ (seed" in r.stdout
     r = subprocess.run([PY, SCRIPT, "--out", a, "--compare-only"], env=ENV, capture_output=True, text=True,
                        timeout=120, cwd=ROOT)
     assert r.returncode == 2 and "--compare-only needs --compare DIR" in r.stderr
