@@ -30,7 +30,8 @@ FLOORS = {
     # generic machinery over the kernels: the run configuration, options, resources, campaigns; the growth of a
     # library (speculative, journalled execution of Monte Carlo events: it seeds its realisations from the
     # campaign's task_rng and drives an executor, so it is machinery, not a kernel)
-    2: ("engines.config", "engines.cli", "engines.resources", "engines.campaign", "engines.aggregates.growth"),
+    2: ("engines.config", "engines.groups", "engines.cli", "engines.resources", "engines.campaign",
+        "engines.aggregates.growth"),
     # the YADE adapters (the only library code that imports yade)
     3: ("engines.yade",),
     # the studies: what each campaign computes, its rows, its map format, its designs and estimators
