@@ -10,9 +10,9 @@ Reads (every input optional: a section that did not run is reported as "not run"
 * the campaign plan (``plan/plan.csv``), the alpha table (``alpha_table.csv`` of
   ``postproc.alpha_table``) and the collision-map CSVs: Figs 5, 6, 9 (``postproc.paper_figures``),
   the correlation, the measured cost per pair;
-* the library (``summary.csv``): the R_out(n) law of the population balance (``postproc.pbe``:
-  mean size against gamma t with alpha = 1 and with alpha from the correlation, or from the
-  particle-cluster alphas when no correlation could be fitted).
+* the library (``summary.csv``): the R_out(n) law of the population balance (``postproc.pbe``: the
+  sectional solution's mean sizes against gamma t with alpha = 1 and with alpha from the table, its
+  mass balance, gel time and extrapolation, beside the Monte Carlo of the same kernel).
 
 The paper's claims beside these numbers: ``postproc.paper_claims``; the report's prose (captions,
 notes): ``postproc.paper_text``; the Markdown and its verdicts: ``postproc.report``.
@@ -37,7 +37,6 @@ from typing import List, Optional, Sequence
 import numpy as np
 import pandas as pd
 
-from engines.aggregates.montecarlo import number_density
 from engines.cli import run_script
 from engines.outputs import write_sidecar
 
@@ -47,6 +46,8 @@ from . import estimator as est
 from . import paper_figures as pf
 from . import paper_text as text
 from . import pbe
+from . import pbe_figure as pfig
+from . import pbe_kernel as pk
 from .paper_claims import claims
 from .report import Figure, Table, build_report
 
@@ -71,7 +72,7 @@ class PaperInputs:
     plan: Optional[str] = None
     alpha_table: Optional[str] = None
     started: Optional[float] = None
-    pbe_k: int = 50
+    pbe_max_size: float = 1e5
 
     def path(self, name: str, default: str, top: bool = False) -> str:
         """An input's path: as given, else ``default`` below the work folder (``top``: below out)."""
@@ -275,31 +276,19 @@ def _cost(table: pd.DataFrame, plan: pd.DataFrame) -> pd.DataFrame:
 
 
 # --------------------------------------------------------------------------- population balance
-def pbe_alpha(lib: pd.DataFrame, K: int, corr=None, pc: Optional[pd.DataFrame] = None):
-    """alpha_ij for sizes 1..K: the correlation at the library's mean S.A. per size (clipped into the
-    fitted box: constant beyond it), else alpha_{max/min, 1} interpolated in ln(mass ratio) from the
-    particle-cluster pairs (constant beyond their range); returns (callable or None, how)."""
-    sa_by_n = lib.groupby("n")["sa"].mean()
-    sizes = np.arange(1, K + 1)
-    sa = np.interp(sizes, np.r_[1, sa_by_n.index.to_numpy(float)], np.r_[1.0, sa_by_n.to_numpy(float)])
-    if corr is not None:
-        lq, (s_lo, s_hi) = corr.ranges["ln_q"], corr.ranges["sa"]
-
-        def f(i, j):
-            q = np.exp(np.clip(np.abs(np.log(i / j)), lq[0], lq[1]))
-            return corr.predict(q, np.clip(sa[i - 1], s_lo, s_hi), np.clip(sa[j - 1], s_lo, s_hi))
-        return f, "the correlation at the library's mean S.A. per size (clipped to the fitted box)"
-    if pc is not None and len(pc) >= 2:
-        g = pc.groupby("mass_ratio")["alpha"].mean()
-        x, y = np.log(g.index.to_numpy(float)), g.to_numpy(float)
-
-        def h(i, j):
-            return np.interp(np.abs(np.log(i / j)), x, y)
-        return h, "alpha_{i,1} of the particle-cluster pairs interpolated in ln(mass ratio) (no correlation)"
-    return None, "no alpha data"
+def pbe_alpha(lib: pd.DataFrame, table: Optional[pd.DataFrame], corr=None):
+    """The population balance's alpha model (``pbe.alpha_from_table``: the correlation at the library's mean
+    S.A. per size, else the table's particle-cluster pairs), or None without a usable table."""
+    if table is None or not len(table):
+        return None
+    try:
+        return pbe.alpha_from_table(table, pk.sa_per_size(lib["n"], lib["sa"]), corr)
+    except ValueError:
+        return None
 
 
 def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) -> None:
+    """Section 7: the sectional population balance with alpha = 1 and with the table's alpha (``postproc.pbe``)."""
     summary = os.path.join(inp.library, "summary.csv")
     if not os.path.exists(summary):
         c.section("7 population balance", False, f"no {summary}")
@@ -315,33 +304,41 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
             cfg = json.load(fh).get("config") or {}
         radius = float((cfg.get("colloids") or {}).get("radius", radius))
         gamma = float(cfg.get("shear_rate", gamma))
-    law = pbe.fit_radius_law(lib["n"], lib["r_out_m"], radius)
-    corr = c.numbers.get("correlation", (None, ""))[0]
-    pc = pf.particle_cluster_data(*c.numbers["tables"]) if "tables" in c.numbers else None
-    alpha, how = pbe_alpha(lib, inp.pbe_k, corr, pc)
-    n0 = number_density(PBE_VOLUME_FRACTION, radius)
-    rate11 = 8 * PBE_VOLUME_FRACTION * gamma / math.pi        # beta_11 N0 at alpha = 1
-    kernels = {"alpha = 1": 1.0}
-    a11 = 1.0
+    params = pbe.GrowthParams(radius=radius, shear_rate=gamma, volume_fraction=PBE_VOLUME_FRACTION,
+                              max_size=inp.pbe_max_size)
+    law = pk.fit_radius_law(lib["n"], lib["r_out_m"], radius)
+    alpha = pbe_alpha(lib, table, c.numbers.get("correlation", (None, ""))[0])
+    alphas = {"alpha = 1": None}
     if alpha is not None:
-        a = pbe.alpha_matrix(inp.pbe_k, alpha)
-        a11 = max(float(a[0, 0]), 0.05)
-        kernels["alpha from the table"] = a
-    t = np.linspace(0.0, 3.0 / (rate11 * a11), 300)       # three monomer-monomer collision times at alpha_11
-    sols = {k: pbe.solve_pbe(pbe.shear_kernel(inp.pbe_k, gamma, law, v), n0, t) for k, v in kernels.items()}
+        alphas[alpha.label] = alpha
+    curves = pbe.run_growth(params, law, alphas)
+    mc = {lab: pbe.monte_carlo_check(params, law, cv.alpha, np.linspace(0, 0.8, 6)[1:] * cv.sol.t[-1])
+          for lab, cv in curves.items()}
     png = os.path.join(inp.out, "figures", "pbe_growth.png")
-    side = pbe.growth_figure(png, sols, gamma, meta={"radius_law": law.__dict__, "K": inp.pbe_k,
-                                                     "libraries": [inp.library] + ([inp.supplement] if sup else []),
-                                                     "volume_fraction": PBE_VOLUME_FRACTION, "alpha": how,
-                                                     "scale": inp.scale}, target_sizes=PBE_TARGETS)
-    c.figures.append(Figure(png, f"Population balance (discrete Smoluchowski, shear kernel, K = {inp.pbe_k}, "
-                                 f"phi = {PBE_VOLUME_FRACTION:g}): mean size against gamma t, alpha = 1 and {how}"))
+    side = pfig.growth_figure(png, params, law, curves, monte_carlo=mc,
+                              meta={"libraries": [inp.library] + ([inp.supplement] if sup else []),
+                                    "scale": inp.scale})
+    how = alpha.source if alpha is not None else "no alpha table: alpha = 1 only"
+    c.figures.append(Figure(png, f"{pfig.CAPTION} (phi = {PBE_VOLUME_FRACTION:g}; alpha = 1 and {how})"))
     c.numbers["pbe"] = side["time_ratio_to_reference"]
-    ratios = pd.DataFrame([{"kernel": k, **{f"mean size {m}": v for m, v in r.items()}}
-                           for k, r in side["time_ratio_to_reference"].items()])
-    c.tables.append(Table("Population balance: time to reach a mean size, relative to alpha = 1", ratios,
-                          note=f"alpha: {how}; R_out(n) = a {law.prefactor:.3g} n^{law.exponent:.3g} fitted on the "
-                               f"{'libraries' if sup else 'library'}' sizes {law.n_range}. Figure and curves: `{png}` (+ .json)."))
+    rows = []
+    for lab, cv in curves.items():
+        ex = cv.extrapolated
+        rows.append({"kernel": lab, "gamma t at the end": side["curves"][lab]["gamma_t_end"],
+                     "mass retained": side["mass_retained"][lab], "gel gamma t (this grid)": side["gel_time"][lab]["gamma_t"],
+                     **{f"time to mean size {m}": v for m, v in side["time_ratio_to_reference"][lab].items()},
+                     "mass beyond the data at the end": max(v.get("mass_fraction_beyond_at_end", 0.0)
+                                                           for v in ex.values() if isinstance(v, dict)),
+                     "collision rate with alpha outside the data": ex["alpha"].get("collision_rate_fraction_outside_at_end")})
+    gel = {lab: ", ".join(f"{k}: {v:.4g}" for k, v in g["gamma_t_by_max_size"].items()) for lab, g in side["gel_time"].items()}
+    c.tables.append(Table("Population balance: mass balance, gel time, time to a mean size relative to alpha = 1",
+                          pd.DataFrame(rows),
+                          note=f"alpha: {how}. R_out(n) = a {law.prefactor:.3g} n^{law.exponent:.3g} fitted on sizes "
+                               f"{law.n_range} (n >= 2; R_out(1) = a exactly). Kernel homogeneity {pk.homogeneity(law):.3g} > 1 "
+                               "with beta(1, x) ~ x^" f"{pk.homogeneity(law):.3g}: the untruncated equation gels at once, the "
+                               "gel time of a finite grid falls with its largest size (gamma t by largest size: "
+                               + "; ".join(f"{k} {v}" for k, v in gel.items()) + "); each run stops where 0.1 % of the "
+                               f"mass reached the grid's top ({params.max_size:g} spheres). Figure and curves: `{png}` (+ .json)."))
     c.section("7 population balance", True, f"{png}; alpha: {how}")
 
 

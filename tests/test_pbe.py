@@ -1,5 +1,6 @@
-"""The population balance (postproc/pbe.py): constant kernel against the analytic solution, the shear
-kernel's ODE against the Monte Carlo with the same kernel, mass conservation, the growth figure."""
+"""The discrete population balance (postproc/pbe.py): constant kernel against the analytic solution, the shear
+kernel's ODE against the Monte Carlo with the same kernel, mass conservation, the empty system, the radius law
+(R_1 = a exactly) and the kernel (postproc/pbe_kernel.py).  The sectional solver: tests/test_pbe_sectional.py."""
 from __future__ import annotations
 
 import json
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from postproc import pbe
+from postproc import pbe_kernel as pk
 
 A = 500e-9          # primary radius, m (Table 1)
 GAMMA = 10.0        # shear rate, 1/s
@@ -34,7 +36,7 @@ def test_truncation_books_the_lost_mass():
 
 
 def _shear_beta(K):
-    law = pbe.RadiusLaw(A, prefactor=1.0, exponent=1 / 2.2)
+    law = pk.RadiusLaw(A, prefactor=1.0, exponent=1 / 2.2)
     return pbe.shear_kernel(K, GAMMA, law, alpha=lambda i, j: 0.28 * (np.minimum(i, j) / np.maximum(i, j)) ** 0.3)
 
 
@@ -69,24 +71,50 @@ def test_monte_carlo_constant_kernel_matches_the_analytic_total():
 
 def test_radius_law_fit_and_kernel():
     n = np.array([1, 2, 4, 8, 16])
-    law = pbe.fit_radius_law(n, 1.3 * A * n ** 0.55, A)
-    assert (law.prefactor, law.exponent, law.n_range) == (pytest.approx(1.3), pytest.approx(0.55), (1, 16))
-    b = pbe.shear_kernel(3, GAMMA, pbe.RadiusLaw(A), alpha=0.5)
+    r = 1.3 * A * n ** 0.55
+    r[0] = A                                              # a lone sphere: R_out = a, no member of the fit
+    law = pk.fit_radius_law(n, r, A)
+    assert (law.prefactor, law.exponent, law.n_range) == (pytest.approx(1.3), pytest.approx(0.55), (2, 16))
+    b = pbe.shear_kernel(3, GAMMA, pk.RadiusLaw(A), alpha=0.5)
     assert b[0, 0] == pytest.approx(0.5 * 4 / 3 * GAMMA * (2 * A) ** 3)     # eq 10 with alpha
     with pytest.raises(ValueError, match="symmetric"):
-        pbe.shear_kernel(3, GAMMA, pbe.RadiusLaw(A), alpha=lambda i, j: i / j)
+        pbe.shear_kernel(3, GAMMA, pk.RadiusLaw(A), alpha=lambda i, j: i / j)
     with pytest.raises(ValueError, match="two distinct sizes"):
-        pbe.fit_radius_law([3, 3], [1e-6, 1.1e-6], A)
+        pk.fit_radius_law([1, 3, 3], [A, 1e-6, 1.1e-6], A)
 
 
-def test_growth_figure_reports_how_much_slower(tmp_path):
-    K = 30
-    law = pbe.RadiusLaw(A, exponent=1 / 2.2)
-    t = np.linspace(0, 3000.0, 60)
-    sols = {"alpha = 1": pbe.solve_pbe(pbe.shear_kernel(K, GAMMA, law, 1.0), N0, t),
-            "alpha = 0.28": pbe.solve_pbe(pbe.shear_kernel(K, GAMMA, law, 0.28), N0, t)}
-    side = pbe.growth_figure(str(tmp_path / "pbe.png"), sols, GAMMA, {"scale": "test"}, target_sizes=(2.0,))
-    assert (tmp_path / "pbe.png").stat().st_size > 1000
-    assert json.load(open(tmp_path / "pbe.png.json"))["scale"] == "test"
-    # a constant factor alpha on the kernel rescales time: 1/0.28 times slower
-    assert side["time_ratio_to_reference"]["alpha = 0.28"]["2.0"] == pytest.approx(1 / 0.28, rel=0.02)
+def test_the_monomer_radius_is_a_and_the_law_holds_from_two():
+    law = pk.RadiusLaw(A, prefactor=1.34, exponent=0.594, n_range=(2, 70))
+    assert float(law(1)) == pytest.approx(A, rel=1e-14) and law.r1_over_a == pytest.approx(1.0, rel=1e-14)
+    assert law([2, 10, 70]) == pytest.approx(A * 1.34 * np.array([2, 10, 70]) ** 0.594, rel=1e-12)
+    assert list(law.outside([1, 2, 70, 71])) == [False, False, False, True]
+    assert law.to_dict()["r1_over_a"] == pytest.approx(1.0) and law.to_dict()["valid_from_n"] == 2
+    # beta_11 with R_1 = a: N_0 beta_11 = 8 phi gamma / pi, the monomer rate the runs are timed by; beta_12 likewise
+    p = pbe.GrowthParams(radius=A, shear_rate=GAMMA)
+    b = pbe.shear_kernel(2, GAMMA, law)
+    assert b[0, 0] * p.n0 == pytest.approx(p.monomer_rate, rel=1e-12)
+    assert b[0, 1] == pytest.approx(4 / 3 * GAMMA * (A + A * 1.34 * 2 ** 0.594) ** 3, rel=1e-12)
+    assert pk.shear_beta([1.0, 2.0], GAMMA, law) == pytest.approx(b, rel=1e-12)
+    with pytest.raises(ValueError, match="n_range"):
+        pk.RadiusLaw(A, n_range=(1, 70))
+
+
+def test_an_empty_system_is_the_trivial_answer(capfd):
+    K = 5
+    t = np.linspace(0, 100.0, 4)
+    sol = pbe.solve_pbe(_shear_beta(K), 0.0, t)
+    assert np.all(sol.N == 0) and np.all(sol.lost == 0) and sol.t == pytest.approx(t)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""                       # no Fortran messages from LSODA
+
+
+def test_monte_carlo_takes_a_kernel_function():
+    """The same kernel as a matrix and as a function: the same realisation, event by event."""
+    m = 40
+    law = pk.RadiusLaw(A, prefactor=1.34, exponent=0.594)
+    beta = pbe.shear_kernel(m, GAMMA, law)
+    t = np.array([0.0, 0.5, 1.5]) / (beta[0, 0] * N0)
+    f = lambda i, j: 4 / 3 * GAMMA * (law(i) + law(j)) ** 3      # noqa: E731
+    a = pbe.monte_carlo(beta, N0, m / N0, t, np.random.default_rng(3))
+    b = pbe.monte_carlo(f, N0, m / N0, t, np.random.default_rng(3))
+    assert a.events == b.events > 0 and np.allclose(a.N, b.N, rtol=0, atol=1e-9 * N0)
