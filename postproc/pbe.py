@@ -306,12 +306,9 @@ class Curve:
 
 
 def _solve(params: GrowthParams, grid: ps.SizeGrid, beta: np.ndarray, times: int) -> ps.SectionalSolution:
-    """Run to the strain or the loss limit; then again with ``times`` outputs up to where it stopped."""
-    t_end = params.strain / params.shear_rate
-    first = ps.solve_sectional(grid.x, beta, params.n0, np.linspace(0, t_end, 201)[1:], loss_limit=params.loss_limit)
-    t_stop = float(first.t[-1])
-    sol = ps.solve_sectional(grid.x, beta, params.n0, np.linspace(0.0, t_stop, times), loss_limit=params.loss_limit)
-    return sol if first.stopped == "end" else ps.SectionalSolution(sol.t, sol.x, sol.N, sol.lost, sol.n0, "loss limit")
+    """Run to the strain or the loss limit, ``times`` outputs evenly up to where it stopped."""
+    return ps.solve_sectional(grid.x, beta, params.n0, [params.strain / params.shear_rate],
+                              loss_limit=params.loss_limit, until_stop=times)
 
 
 def _extrapolated(sol: ps.SectionalSolution, beta: np.ndarray, law: pk.RadiusLaw,
@@ -365,18 +362,19 @@ def run_growth(params: GrowthParams, law: pk.RadiusLaw, alphas: dict, gel_trend:
 
 
 def monte_carlo_check(params: GrowthParams, law: pk.RadiusLaw, alpha: Optional[pk.AlphaModel], t_eval,
-                      particles: int = 2000, runs: int = 4, seed: int = 0) -> dict:
-    """The Marcus-Lushnikov process of the same (untruncated) kernel: mean and standard error over ``runs``
-    realisations of ``particles`` monomers of the number-average size at t_eval (s)."""
-    def kernel(i, j):
-        i, j = np.broadcast_arrays(np.asarray(i, float), np.asarray(j, float))
-        b = (4.0 / 3.0) * params.shear_rate * (law(i) + law(j)) ** 3
-        return b * alpha(i, j) if alpha is not None else b
+                      particles: int = 1000, runs: int = 4, seed: int = 0) -> dict:
+    """The Marcus-Lushnikov process of the same kernel, untruncated (the kernel on every size up to
+    ``particles``): mean and standard error over ``runs`` realisations of ``particles`` monomers of the
+    number-average size at t_eval (s)."""
+    if not (isinstance(particles, int) and 2 <= particles <= 5000):
+        raise ValueError(f"particles must be an integer in [2, 5000], got {particles!r}")
+    sizes = np.arange(1, particles + 1, dtype=float)        # every size the process can make: nothing truncated
+    beta = pk.shear_beta(sizes, params.shear_rate, law, alpha)
     rng = np.random.default_rng(seed)
     vol = particles / params.n0
-    sizes = np.array([mean_size(monte_carlo(kernel, params.n0, vol, t_eval, rng).N) for _ in range(runs)])
-    return {"t_s": np.asarray(t_eval, float).tolist(), "mean_size": sizes.mean(axis=0).tolist(),
-            "stderr": (sizes.std(axis=0, ddof=1) / math.sqrt(runs)).tolist() if runs > 1 else None,
+    runs_n = np.array([mean_size(monte_carlo(beta, params.n0, vol, t_eval, rng).N) for _ in range(runs)])
+    return {"t_s": np.asarray(t_eval, float).tolist(), "mean_size": runs_n.mean(axis=0).tolist(),
+            "stderr": (runs_n.std(axis=0, ddof=1) / math.sqrt(runs)).tolist() if runs > 1 else None,
             "particles": particles, "runs": runs, "seed": seed}
 
 

@@ -167,10 +167,11 @@ class SectionalSolution:
 
 
 def solve_sectional(x, beta, n0: float, t_eval, loss_limit: Optional[float] = 1e-3, rtol: float = 1e-8,
-                    method: str = "BDF") -> SectionalSolution:
+                    method: str = "BDF", until_stop: Optional[int] = None) -> SectionalSolution:
     """The fixed pivot equations (module doc) from n0 monomers/m^3 at times t_eval (s, >= 0, increasing);
-    stops early when the mass beyond the grid reaches ``loss_limit`` x n0 (None: never).  n0 = 0: the
-    empty system, zero at every time (no solver call)."""
+    stops early when the mass beyond the grid reaches ``loss_limit`` x n0 (None: never).  ``until_stop``:
+    instead of t_eval's points, that many points evenly from 0 to where the run stopped (t_eval[-1] or the
+    loss limit; the solver's dense output).  n0 = 0: the empty system, zero at every time (no solver call)."""
     fp = FixedPivot(x, beta)
     n0 = float(n0)
     if not (math.isfinite(n0) and n0 >= 0):
@@ -180,11 +181,14 @@ def solve_sectional(x, beta, n0: float, t_eval, loss_limit: Optional[float] = 1e
         raise ValueError("t_eval must be non-empty, finite, >= 0 and strictly increasing")
     if loss_limit is not None and not (0 < loss_limit < 1):
         raise ValueError(f"loss_limit must lie in (0, 1), got {loss_limit}")
+    if until_stop is not None and until_stop < 2:
+        raise ValueError(f"until_stop must be >= 2 points, got {until_stop}")
     M = fp.M
     if n0 == 0 or not np.any(fp.beta > 0):
-        N = np.zeros((t_eval.size, M))
+        t = np.linspace(0.0, t_eval[-1], until_stop) if until_stop else t_eval
+        N = np.zeros((t.size, M))
         N[:, 0] = n0
-        return SectionalSolution(t=t_eval, x=fp.x, N=N, lost=np.zeros(t_eval.size), n0=n0, stopped="end")
+        return SectionalSolution(t=t, x=fp.x, N=N, lost=np.zeros(t.size), n0=n0, stopped="end")
     y0 = np.zeros(M + 1)
     y0[0] = n0
     events = None
@@ -193,16 +197,21 @@ def solve_sectional(x, beta, n0: float, t_eval, loss_limit: Optional[float] = 1e
             return y[M] - loss_limit * n0
         limit.terminal, limit.direction = True, 1
         events = limit
-    sol = solve_ivp(fp.rhs, (0.0, float(t_eval[-1])), y0, method=method, t_eval=t_eval, rtol=rtol,
-                    atol=1e-14 * n0, jac=fp.jac, events=events)
+    sol = solve_ivp(fp.rhs, (0.0, float(t_eval[-1])), y0, method=method, t_eval=None if until_stop else t_eval,
+                    rtol=rtol, atol=1e-14 * n0, jac=fp.jac, events=events, dense_output=bool(until_stop))
     if sol.status < 0:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
-    t, y = sol.t, sol.y
-    stopped = "end"
-    if sol.status == 1:                              # the loss limit: keep its state as the last time
-        t = np.r_[t, sol.t_events[0][0]]
-        y = np.column_stack([y, sol.y_events[0][0]])
-        stopped = "loss limit"
+    stopped = "loss limit" if sol.status == 1 else "end"
+    if until_stop:
+        t = np.linspace(0.0, float(sol.t[-1]), until_stop)
+        y = sol.sol(t)
+        if stopped == "loss limit":                  # the event's own state at the last time
+            y[:, -1] = sol.y_events[0][0]
+    else:
+        t, y = sol.t, sol.y
+        if stopped == "loss limit":                  # keep the event's state as the last time
+            t = np.r_[t, sol.t_events[0][0]]
+            y = np.column_stack([y, sol.y_events[0][0]])
     return SectionalSolution(t=t, x=fp.x, N=np.maximum(y[:M].T, 0.0), lost=y[M], n0=n0, stopped=stopped)
 
 
