@@ -5,7 +5,7 @@
 the mass reached the grid's top, the model's end) and a dotted vertical line at the finite grid's gel
 time; the sizes beyond the data (the largest aggregate the alpha table and the radius law were built
 on) shaded, with a line at that size; the Monte Carlo of the same kernel as points where given.
-(b) the mass distribution x^2 N(x) / (N_0 d ln x) at each curve's last time, the same sizes shaded.
+(b) the mass distribution x N(x) / (N_0 d ln x) (the fraction of the mass per unit of ln x) at each curve's last time, the same sizes shaded.
 :func:`summary`: the JSON record of a run (also the CSV's sidecar of the command line): radius_law
 (r1_over_a = 1), size_grid, mass_retained and extrapolated per curve, gel times, the curves.
 """
@@ -102,20 +102,20 @@ def growth_figure(path: str, params, law: pk.RadiusLaw, curves: dict, meta: Opti
                 monte_carlo=monte_carlo or {})
     data_max = [c.extrapolated.get("data_largest_size") for c in curves.values()]
     data_max = min([v for v in data_max if v], default=None)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 6.2))
     top = max(float(np.max(c.sol.mass_mean_size)) for c in curves.values())
     peak = 1.0
     for k, (lab, c) in enumerate(curves.items()):
         col = f"C{k}"
         s = c.sol
-        ax.plot(g * s.t, s.mean_size, color=col, label=f"{lab}: number average")
-        ax.plot(g * s.t, s.mass_mean_size, color=col, ls="--", label="mass average")
+        ax.plot(g * s.t[1:], s.mean_size[1:], color=col, label=f"{lab}: number average")
+        ax.plot(g * s.t[1:], s.mass_mean_size[1:], color=col, ls="--", label="mass average")
         if s.stopped == "loss limit":
             ax.plot(g * s.t[-1], s.mass_mean_size[-1], "x", color=col)
         if math.isfinite(c.gel_time_s):
             ax.axvline(g * c.gel_time_s, color=col, ls=":", lw=1)
         dlnx = np.gradient(np.log(s.x))
-        dist = s.N[-1] * s.x ** 2 / (s.n0 * dlnx) if s.n0 > 0 else np.zeros_like(s.x)
+        dist = s.N[-1] * s.x / (s.n0 * dlnx) if s.n0 > 0 else np.zeros_like(s.x)
         peak = max(peak, float(dist.max()))
         bx.loglog(s.x, np.maximum(dist, 1e-12), color=col,
                   label=f"{lab}, gamma t = {g * s.t[-1]:.3g}")
@@ -132,16 +132,18 @@ def growth_figure(path: str, params, law: pk.RadiusLaw, curves: dict, meta: Opti
         bx.axvline(data_max, color="0.4", lw=0.8)
         bx.axvspan(data_max, float(next(iter(curves.values())).sol.x[-1]), color="0.85", zorder=0,
                    label="beyond the data (extrapolated kernel)")
+    ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"$\dot\gamma t$")
     ax.set_ylabel("mean size (primary spheres)")
     ax.set_title("(a) mean sizes", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
     bx.set_ylim(1e-6, 2 * peak)
+    bx.set_xlim(1, None)
     bx.set_xlabel("aggregate size x (primary spheres)")
-    bx.set_ylabel(r"$x^2 N(x) / (N_0\, d\ln x)$")
+    bx.set_ylabel(r"mass fraction per $\ln x$: $x N(x) / (N_0\, \Delta\ln x)$")
     bx.set_title("(b) mass distribution at the last time", fontsize=10)
-    bx.legend(fontsize=7, loc="lower left")
+    bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
