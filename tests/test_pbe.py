@@ -3,7 +3,6 @@ kernel's ODE against the Monte Carlo with the same kernel, mass conservation, th
 (R_1 = a exactly) and the kernel (postproc/pbe_kernel.py).  The sectional solver: tests/test_pbe_sectional.py."""
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import pytest
