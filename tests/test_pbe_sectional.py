@@ -141,7 +141,7 @@ def test_sectional_agrees_with_the_monte_carlo():
 def test_the_kernel_outside_the_data_is_named(tmp_path):
     p = pbe.GrowthParams(radius=A, shear_rate=GAMMA, times=40)
     alpha = pk.alpha_from_pairs([2, 5], [0.2, 0.1], n_max=5)
-    assert list(alpha.outside(np.array([1, 1, 2, 6]), np.array([2, 6, 10, 6]))) == [False, True, True, True]
+    assert list(alpha.outside(np.array([1, 1, 2, 6, 1]), np.array([2, 6, 10, 6, 1]))) == [False, True, True, True, True]
     assert float(alpha(1.0, 50.0)) == pytest.approx(0.1) and float(alpha(1.0, 1.0)) == pytest.approx(0.2)
     curves = pbe.run_growth(p, LAW, {"alpha = 1": None, "pairs": alpha}, gel_trend=())
     ex = curves["pairs"].extrapolated
