@@ -155,3 +155,24 @@ def test_the_kernel_outside_the_data_is_named(tmp_path):
     assert rec["extrapolated"]["pairs"]["alpha"]["data_largest_size"] == 5
     assert side["kernel"]["gelling"] and side["kernel"]["homogeneity"] == pytest.approx(3 * 0.594)
     assert math.isfinite(rec["gel_time"]["pairs"]["gamma_t"])
+
+
+def test_the_report_section_states_the_mass_balance(tmp_path):
+    """make paper's section 7 without an alpha table: alpha = 1 only, its mass balance, gel time and the radius
+    law's fit (n >= 2) in the table note; the figure and its record."""
+    import pandas as pd
+    from postproc import paper
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    n = np.array([1, 2, 3, 5, 8, 13])
+    pd.DataFrame({"n": n, "r_out_m": np.where(n == 1, A, A * 1.34 * n ** 0.594), "sa": 1 + 0.1 * n}).to_csv(
+        lib / "summary.csv", index=False)
+    c = paper.Collected()
+    paper.pbe_figure(paper.PaperInputs(out=str(tmp_path / "out"), library=str(lib), pbe_max_size=1e4), c, None)
+    assert c.status[-1]["status"] == "ran" and len(c.figures) == 1
+    table = c.tables[-1]
+    assert "fitted on sizes (2, 13) (n >= 2; R_out(1) = a exactly)" in table.note and "gels at once" in table.note
+    assert table.data["mass retained"].min() >= 0.999 - 1e-9 and "gel gamma t (this grid)" in table.data
+    rec = json.load(open(tmp_path / "out" / "figures" / "pbe_growth.png.json"))
+    assert list(rec["mass_retained"]) == ["alpha = 1"] and rec["mass_retained"]["alpha = 1"] >= 0.999 - 1e-9
+    assert rec["radius_law"]["r1_over_a"] == pytest.approx(1.0) and rec["monte_carlo"]["alpha = 1"]["runs"] == 4
