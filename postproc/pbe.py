@@ -50,7 +50,7 @@ from . import pbe_kernel as pk
 from . import pbe_sectional as ps
 
 __all__ = ["shear_kernel", "alpha_matrix", "PBESolution", "solve_pbe", "monte_carlo", "MonteCarloRun", "mean_size",
-           "time_to_mean_size", "GrowthParams", "Curve", "run_growth", "alpha_from_table", "monte_carlo_check",
+           "GrowthParams", "Curve", "run_growth", "alpha_from_table", "monte_carlo_check",
            "write_growth", "main"]
 
 
@@ -223,24 +223,12 @@ def monte_carlo(beta, n0: float, volume: float, t_eval, rng: np.random.Generator
     return MonteCarloRun(t=t_eval, N=out / volume, lost=lost_out / volume, events=events, volume=float(volume))
 
 
-# --------------------------------------------------------------------------- growth and its figure
+# --------------------------------------------------------------------------- mean size
 def mean_size(N: np.ndarray) -> np.ndarray:
     """Number-average size sum k N_k / sum N_k of the retained population, per time."""
     N = np.atleast_2d(N)
     k = np.arange(1, N.shape[1] + 1)
     return (N @ k) / N.sum(axis=1)
-
-
-def time_to_mean_size(t, size, target: float) -> float:
-    """First time the mean size reaches ``target`` (linear interpolation; inf if never)."""
-    t, size = np.asarray(t, float), np.asarray(size, float)
-    above = np.flatnonzero(size >= target)
-    if above.size == 0:
-        return math.inf
-    k = int(above[0])
-    if k == 0:
-        return float(t[0])
-    return float(t[k - 1] + (target - size[k - 1]) * (t[k] - t[k - 1]) / (size[k] - size[k - 1]))
 
 
 # --------------------------------------------------------------------------- the sectional growth run

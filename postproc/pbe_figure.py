@@ -36,14 +36,7 @@ def time_ratios(curves: dict, targets: Sequence[float]) -> dict:
     """How much later each curve reaches the number-average sizes ``targets`` than the first curve (None:
     not reached by one of them)."""
     def when(c, m):
-        s = c.sol.mean_size
-        above = np.flatnonzero(s >= m)
-        if above.size == 0:
-            return math.inf
-        k = int(above[0])
-        if k == 0:
-            return float(c.sol.t[0])
-        return float(np.interp(m, s[k - 1:k + 1], c.sol.t[k - 1:k + 1]))
+        return ps.time_to_mean_size(c.sol.t, c.sol.mean_size, m)
     labels = list(curves)
     ref = {m: when(curves[labels[0]], m) for m in targets}
     out = {}

@@ -50,7 +50,7 @@ from scipy.integrate import solve_ivp
 from scipy.special import gammaln
 
 __all__ = ["SizeGrid", "size_grid", "FixedPivot", "SectionalSolution", "solve_sectional", "gel_time_estimate",
-           "constant_kernel_solution", "sum_kernel_solution", "product_kernel_solution"]
+           "time_to_mean_size", "constant_kernel_solution", "sum_kernel_solution", "product_kernel_solution"]
 
 
 @dataclass(frozen=True)
@@ -222,6 +222,18 @@ def gel_time_estimate(x, beta, sol: SectionalSolution) -> float:
     dm2 = float(fp.rhs(0.0, y)[:fp.M] @ fp.x ** 2)
     m2 = float(sol.N[-1] @ fp.x ** 2)
     return float(sol.t[-1] + m2 / dm2) if dm2 > 0 else math.inf
+
+
+def time_to_mean_size(t, size, target: float) -> float:
+    """First time the mean size ``size`` (per time ``t``) reaches ``target`` (linear interpolation; inf if never)."""
+    t, size = np.asarray(t, float), np.asarray(size, float)
+    above = np.flatnonzero(size >= target)
+    if above.size == 0:
+        return math.inf
+    k = int(above[0])
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (target - size[k - 1]) * (t[k] - t[k - 1]) / (size[k] - size[k - 1]))
 
 
 def _sizes(k):

@@ -121,6 +121,8 @@ def test_shear_kernel_mass_balance_and_gel_time():
     # a constant alpha rescales time: everything 4 times later
     assert quarter.gel_time_s == pytest.approx(4 * one.gel_time_s, rel=1e-3)
     assert quarter.sol.t[-1] == pytest.approx(4 * one.sol.t[-1], rel=1e-3)
+    assert pfig.time_ratios(curves, (1.1, 1.2))["alpha = 0.25"] == {"1.1": pytest.approx(4, rel=1e-2),
+                                                                    "1.2": pytest.approx(4, rel=1e-2)}
 
 
 def test_sectional_agrees_with_the_monte_carlo():
