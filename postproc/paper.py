@@ -278,13 +278,14 @@ def _cost(table: pd.DataFrame, plan: pd.DataFrame) -> pd.DataFrame:
 # --------------------------------------------------------------------------- population balance
 def pbe_alpha(lib: pd.DataFrame, table: Optional[pd.DataFrame], corr=None):
     """The population balance's alpha model (``pbe.alpha_from_table``: the correlation at the library's mean
-    S.A. per size, else the table's particle-cluster pairs), or None without a usable table."""
+    S.A. per size, else the table's particle-cluster pairs) and a line on it; (None, why) without one."""
     if table is None or not len(table):
-        return None
+        return None, "no alpha table: alpha = 1 only"
     try:
-        return pbe.alpha_from_table(table, pk.sa_per_size(lib["n"], lib["sa"]), corr)
-    except ValueError:
-        return None
+        model = pbe.alpha_from_table(table, pk.sa_per_size(lib["n"], lib["sa"]), corr)
+    except ValueError as exc:
+        return None, f"no alpha model from the table ({exc}): alpha = 1 only"
+    return model, model.source
 
 
 def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) -> None:
@@ -307,7 +308,7 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
     params = pbe.GrowthParams(radius=radius, shear_rate=gamma, volume_fraction=PBE_VOLUME_FRACTION,
                               max_size=inp.pbe_max_size)
     law = pk.fit_radius_law(lib["n"], lib["r_out_m"], radius)
-    alpha = pbe_alpha(lib, table, c.numbers.get("correlation", (None, ""))[0])
+    alpha, how = pbe_alpha(lib, table, c.numbers.get("correlation", (None, ""))[0])
     alphas = {"alpha = 1": None}
     if alpha is not None:
         alphas[alpha.label] = alpha
@@ -318,7 +319,6 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
     side = pfig.growth_figure(png, params, law, curves, monte_carlo=mc,
                               meta={"libraries": [inp.library] + ([inp.supplement] if sup else []),
                                     "scale": inp.scale})
-    how = alpha.source if alpha is not None else "no alpha table: alpha = 1 only"
     c.figures.append(Figure(png, f"{pfig.CAPTION} (phi = {PBE_VOLUME_FRACTION:g}; alpha = 1 and {how})"))
     c.numbers["pbe"] = side["time_ratio_to_reference"]
     rows = []
