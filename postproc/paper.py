@@ -329,7 +329,8 @@ def pbe_figure(inp: PaperInputs, c: Collected, table: Optional[pd.DataFrame]) ->
                      **{f"time to mean size {m}": v for m, v in side["time_ratio_to_reference"][lab].items()},
                      "mass beyond the data at the end": max(v.get("mass_fraction_beyond_at_end", 0.0)
                                                            for v in ex.values() if isinstance(v, dict)),
-                     "collision rate with alpha outside the data": ex["alpha"].get("collision_rate_fraction_outside_at_end")})
+                     "collision rate with alpha outside the data":
+                         ex["alpha"].get("collision_rate_fraction_outside_at_end", "none (no alpha data)")})
     gel = {lab: ", ".join(f"{k}: {v:.4g}" for k, v in g["gamma_t_by_max_size"].items()) for lab, g in side["gel_time"].items()}
     c.tables.append(Table("Population balance: mass balance, gel time, time to a mean size relative to alpha = 1",
                           pd.DataFrame(rows),
