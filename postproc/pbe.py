@@ -426,14 +426,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _radius_law(args, radius: float, table) -> pk.RadiusLaw:
+def _radius_law(args, radius: float, lib, table) -> pk.RadiusLaw:
     if args.radius_law is not None:
         parts = args.radius_law.split(",")
         if len(parts) != 2:
             raise InputError(f"--radius-law: expected PREFACTOR,EXPONENT, got {args.radius_law!r}")
         return pk.RadiusLaw(radius, float(parts[0]), float(parts[1]))
-    if args.library is not None:
-        return pk.fit_radius_law(args.lib["n"], args.lib["r_out_m"], radius)
+    if lib is not None:
+        return pk.fit_radius_law(lib["n"], lib["r_out_m"], radius)
     if table is not None:
         return pk.fit_radius_law(np.r_[table["n_i"], table["n_j"]], np.r_[table["r_out_i_m"], table["r_out_j_m"]], radius)
     raise InputError("no radius law: give --library DIR or --radius-law PREFACTOR,EXPONENT with a constant --alpha")
@@ -442,13 +442,16 @@ def _radius_law(args, radius: float, table) -> pk.RadiusLaw:
 def _read_inputs(args):
     import pandas as pd
     params = dataclass_from_args(GrowthParams, args)
-    args.lib = None
+    lib = None
     if args.library is not None:
         summary = os.path.join(args.library, "summary.csv")
         if not os.path.isfile(summary):
             raise InputError(f"--library {args.library}: no summary.csv there")
-        args.lib = pd.read_csv(summary)
-        if not {"n", "r_out_m", "sa"} <= set(args.lib.columns) or len(args.lib) == 0:
+        try:
+            lib = pd.read_csv(summary)
+        except (pd.errors.EmptyDataError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+            raise InputError(f"{summary}: not a library summary ({' '.join(str(exc).split())})") from None
+        if not {"n", "r_out_m", "sa"} <= set(lib.columns) or len(lib) == 0:
             raise InputError(f"{summary}: needs rows with columns n, r_out_m, sa")
     table = None
     if args.alpha_table is not None:
@@ -460,11 +463,11 @@ def _read_inputs(args):
             raise InputError(f"{args.alpha_table}: not an alpha table ({' '.join(str(exc).split())})") from None
         if len(table) == 0:
             raise InputError(f"{args.alpha_table}: no rows (a header only)")
-    law = _radius_law(args, params.radius, table)
+    law = _radius_law(args, params.radius, lib, table)
     if table is None:
         alpha = pk.constant_alpha(args.alpha)
     else:
-        sa = pk.sa_per_size(args.lib["n"], args.lib["sa"]) if args.lib is not None else None
+        sa = pk.sa_per_size(lib["n"], lib["sa"]) if lib is not None else None
         alpha = alpha_from_table(table, sa)
     return params, law, alpha
 

@@ -40,6 +40,10 @@ def make_files(d):
     _table().drop(columns=["alpha"]).to_csv(os.path.join(d, "no_alpha.csv"), index=False)
     open(os.path.join(d, "empty.csv"), "w").close()
     os.makedirs(os.path.join(d, "lib"), exist_ok=True)
+    os.makedirs(os.path.join(d, "emptylib"), exist_ok=True)
+    open(os.path.join(d, "emptylib", "summary.csv"), "w").close()
+    os.makedirs(os.path.join(d, "oddlib"), exist_ok=True)
+    pd.DataFrame({"n": [2, 3]}).to_csv(os.path.join(d, "oddlib", "summary.csv"), index=False)
     os.makedirs(os.path.join(d, "folder.csv"), exist_ok=True)
 
 
@@ -58,6 +62,10 @@ BAD_INPUTS = [
      "RadiusLaw: exponent must be finite and > 0, got -0.5"),
     ("a library folder without summary.csv", ["--alpha", "0.3", "--library", "lib", "--out", "p.csv"],
      "--library lib: no summary.csv there"),
+    ("a library whose summary.csv is empty", ["--alpha", "0.3", "--library", "emptylib", "--out", "p.csv"],
+     "summary.csv: not a library summary"),
+    ("a library summary without R_out", ["--alpha", "0.3", "--library", "oddlib", "--out", "p.csv"],
+     "summary.csv: needs rows with columns n, r_out_m, sa"),
     ("an alpha table that does not exist", ["--alpha-table", "missing.csv", "--out", "p.csv"],
      "--alpha-table missing.csv: no such file"),
     ("an empty alpha table", ["--alpha-table", "empty.csv", "--out", "p.csv"], "empty.csv: not an alpha table"),
