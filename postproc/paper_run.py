@@ -8,7 +8,10 @@ through; the same scripts and options as the make targets of each step):
    ``postproc.efficiency`` of it (as ``make demo``) -> WORK/demo/;
 2. the rotation runs (Figs 7-8): ``yade_scripts/rotation.py`` -> WORK/rotation/;
 3. the plan of the campaigns (``yade_scripts/paper_plan.py``) -> WORK/plan/ (plan.csv, the pair tables
-   grid_pairs.txt, adaptive_pairs.txt, check_pairs.txt, maps.txt, setup_pair.txt);
+   grid_pairs.txt, adaptive_pairs.txt, check_pairs.txt, maps.txt, setup_pair.txt, sphere_pairs.txt);
+3b. the plan's pairs of two single spheres (sphere_pairs.txt: the monomer-monomer pair) by limiting
+   trajectories: ``yade_scripts/sphere_alpha.py`` -> WORK/sphere_alpha/<pair_id>.csv (one row: alpha, err,
+   alpha_lo, alpha_hi, ...; engines.studies.sphere_alpha.ALPHA_COLUMNS) and <pair_id>.boundary.csv, with sidecars;
 4. the grid campaigns: ``collision_map.py --table WORK/plan/grid_pairs.txt`` -> WORK/campaign/ (exit
    status 3, some encounter ended in 'error', does not stop the paper: the CSV is written and the
    table counts them);
@@ -62,6 +65,7 @@ YADEPY = "/usr/lib/x86_64-linux-gnu/yade-double/py"
 SECTIONS = ("all", "plan", "campaigns", "check")
 CAMPAIGN_SCRIPT = "yade_scripts/collision_map.py"
 ADAPTIVE_SCRIPT = "yade_scripts/adaptive_map.py"
+SPHERE_SCRIPT = "yade_scripts/sphere_alpha.py"
 #: collision_map.py's exit status when some encounter ended in 'error' (the CSV is written)
 SOME_ERRORS = 3
 #: the exit status of a run stopped by each signal (the shell's convention: 128 + signal number)
@@ -205,6 +209,23 @@ def _adaptive(p: PaperRun, r: Runner, table: str, out_dir: str) -> int:
     return 0
 
 
+def _sphere_alpha(p: PaperRun, r: Runner) -> int:
+    """The plan's pairs of two single spheres by limiting trajectories -> WORK/sphere_alpha/<pair_id>.csv (one
+    row: alpha, err, ...) and <pair_id>.boundary.csv, each with its sidecar (a finished one is not rerun)."""
+    table, d = os.path.join(p.plan, "sphere_pairs.txt"), os.path.join(p.work, "sphere_alpha")
+    rows = [(0, "I", "J", ["--pair-id", "PAIR"])] if r.dry_run and not os.path.exists(table) else pair_rows(table)
+    if rows:
+        r.mkdir(d)
+    for _, i, j, opts in rows:
+        pid = opts[opts.index("--pair-id") + 1] if "--pair-id" in opts else f"{i}__{j}"
+        rc = r.run([p.python, SPHERE_SCRIPT, "--i", i, "--j", j, *opts, "--quiet",
+                    "--alpha-out", os.path.join(d, pid + ".csv"), "--out", os.path.join(d, pid + ".boundary.csv"),
+                    *p.paper_args])
+        if rc:
+            return rc
+    return 0
+
+
 def _campaigns(p: PaperRun, r: Runner) -> int:
     grid = os.path.join(p.plan, "grid_pairs.txt")
     if (r.dry_run and not os.path.exists(grid)) or pair_rows(grid):
@@ -275,7 +296,8 @@ def run_section(section: str, p: PaperRun, r: Runner, started: Optional[int] = N
     started = int(time.time()) if started is None else started
     return (_demo(p, r) or r.run([p.python, "yade_scripts/rotation.py", "--library", p.library, "--out",
                                   os.path.join(p.work, "rotation"), "--scale", p.scale, "--jobs", str(p.rotation_jobs)])
-            or _plan(p, r) or _campaigns(p, r) or _setup_figure(p, r) or _alpha_table_and_report(p, r, started))
+            or _plan(p, r) or _sphere_alpha(p, r) or _campaigns(p, r) or _setup_figure(p, r)
+            or _alpha_table_and_report(p, r, started))
 
 
 def record_invocation(work: str, start: int, status: int) -> None:

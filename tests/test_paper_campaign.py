@@ -196,6 +196,8 @@ def test_write_plan_tables(tmp_path):
     assert tok[tok.index("--reps") + 1] == "4"
     ad = cm.read_table(paths["adaptive"])
     assert [(r[1], r[2]) for r in ad] == [("monomer", "monomer")] and "--est-target-half-width" in ad[0][3]
+    assert [(r[1], r[2], r[3]) for r in cm.read_table(paths["sphere"])] == [("monomer", "monomer",
+                                                                             ["--pair-id", "monomer__monomer"])]
     maps = open(paths["maps"]).read().split()
     root = str(tmp_path / "paper")
     assert maps[0] == os.path.join(root, "adaptive", "monomer__monomer.csv")

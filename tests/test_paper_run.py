@@ -103,6 +103,7 @@ def _plan_folder(work, adaptive=True, grid=True):
         "rod:3 doublet --pair-id r__d --est-target-half-width 0.02"] if adaptive else [])) + "\n")
     (plan / "check_pairs.txt").write_text("i j options\nrod:4 monomer --pair-id r4 --est-max-encounters 8\n")
     (plan / "setup_pair.txt").write_text("'data/my lib/agg 1.csv' rod:3\n")
+    (plan / "sphere_pairs.txt").write_text("i j options\nmonomer monomer --pair-id mm\n")
     (plan / "maps.txt").write_text(f"{work}/campaign/mm.csv\n{work}/adaptive/m__a.csv\n")
 
 
@@ -131,8 +132,12 @@ def test_run_with_a_stub_runs_every_step_in_order(tmp_path):
     calls = _logged(log)
     assert [c[0] if not c[0] == "-m" else c[1] for c in calls] == [
         "yade_scripts/collision_map.py", "postproc.figures", "postproc.efficiency", "yade_scripts/rotation.py",
-        "yade_scripts/paper_plan.py", "yade_scripts/collision_map.py", "yade_scripts/adaptive_map.py",
-        "yade_scripts/adaptive_map.py", "postproc.setup_figure", "postproc.alpha_table", "postproc.paper"]
+        "yade_scripts/paper_plan.py", "yade_scripts/sphere_alpha.py", "yade_scripts/collision_map.py",
+        "yade_scripts/adaptive_map.py", "yade_scripts/adaptive_map.py", "postproc.setup_figure", "postproc.alpha_table",
+        "postproc.paper"]
+    assert calls.pop(5) == ["yade_scripts/sphere_alpha.py", "--i", "monomer", "--j", "monomer", "--pair-id", "mm",
+                            "--quiet", "--alpha-out", f"{work}/sphere_alpha/mm.csv", "--out",
+                            f"{work}/sphere_alpha/mm.boundary.csv", "--max-steps", "9"]
     assert calls[5] == ["yade_scripts/collision_map.py", "--executor", "local", "--jobs", "3", "--table",
                         f"{work}/plan/grid_pairs.txt", "--out-dir", f"{work}/campaign", "--max-steps", "9"]
     # the adaptive rows as read_table reads them: quotes removed, comments dropped, options kept in order

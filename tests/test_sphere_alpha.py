@@ -34,6 +34,7 @@ BAD_INPUTS = [
     ("limiting-trajectory alpha with the start plane downstream", [SCRIPT, "--upstream", "-2"],
      "upstream must be > 0"),
     ("limiting-trajectory alpha into a folder", [SCRIPT, "--out", "{tmp}"], "is a folder, not a file"),
+    ("limiting-trajectory alpha of a doublet", [SCRIPT, "--i", "doublet"], "needs two single spheres"),
 ]
 
 
@@ -169,11 +170,18 @@ def coarse(tmp_path_factory):
     spec = importlib.util.spec_from_file_location("sphere_alpha_script", os.path.join(ROOT, SCRIPT))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    buf = io.StringIO()
+    argv = ["--rel-tol", "1e-2", "--azimuths", "2", "--quiet", "--out", out, "--alpha-out", out + ".alpha.csv"]
+    buf, again = io.StringIO(), io.StringIO()
     with redirect_stdout(buf):
-        assert mod.main(["--rel-tol", "1e-2", "--azimuths", "2", "--quiet", "--out", out]) == 0
+        assert mod.main(argv) == 0
+    with redirect_stdout(again):                 # finished with the same parameters: no encounter again
+        assert mod.main(argv) == 0
+    assert "finished before" in again.getvalue() and again.getvalue().split("  (")[0] == buf.getvalue().split("\n")[0]
     with open(out + ".json") as fh:
         side = json.load(fh)
+    one = pd.read_csv(out + ".alpha.csv", float_precision="round_trip")
+    assert list(one.columns) == list(sa.ALPHA_COLUMNS) and len(one) == 1
+    assert one["alpha"].iloc[0] == side["alpha"] and one["err"].iloc[0] == side["err"]
     return pd.read_csv(out), side, buf.getvalue()
 
 

@@ -37,8 +37,15 @@ def build_parser() -> argparse.ArgumentParser:
     add_dataclass_options(p, SphereAlphaParams, only=("rel_tol", "azimuths", "max_azimuths"),
                           group=p.add_argument_group("resolution (engines.studies.sphere_alpha.SphereAlphaParams)"))
     add_stop_options(p)
+    g = p.add_argument_group("pair")
+    g.add_argument("--i", default="monomer", help="sphere i: monomer, or an aggregate CSV of one sphere")
+    g.add_argument("--j", default="monomer", help="sphere j (as --i)")
+    g.add_argument("--pair-id", default="monomer__monomer", help="name of the pair in the alpha CSV")
     o = p.add_argument_group("output")
     o.add_argument("--out", default=None, help="boundary CSV (one row per azimuth) + JSON sidecar")
+    o.add_argument("--alpha-out", default=None,
+                   help="one-row alpha CSV (pair_id, alpha, err, alpha_lo, alpha_hi, ...) + JSON sidecar; a rerun "
+                        "with the same parameters and both outputs finished only prints the result")
     o.add_argument("--quiet", action="store_true", help="no progress line per refinement round")
     add_run_options(p)
     return p
@@ -46,21 +53,37 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _main(argv) -> int:
     args = build_parser().parse_args(yade_argv(argv))
+    from engines.aggregates import resolve_aggregate
+    from engines.errors import InputError
     from engines.outputs import check_writable, write_csv_rows, write_sidecar
-    from engines.studies.sphere_alpha import BOUNDARY_COLUMNS, sidecar, sphere_alpha
+    from engines.studies import sphere_alpha as sa
 
     with input_errors():
         cfg = config_from_args(args)
         upstream, stop = stop_from_args(args)
         params = dataclass_from_args(SphereAlphaParams, args, upstream=upstream, stop=stop, config=cfg)
-    check_writable(args.out, "--out")
-    res = sphere_alpha(params, progress=None if args.quiet else (lambda m: print(m, flush=True)))
+        sizes = [resolve_aggregate(s, cfg.radius).n for s in (args.i, args.j)]
+    if sizes != [1, 1]:
+        raise InputError(f"the limiting-trajectory alpha needs two single spheres, got {sizes[0]} and {sizes[1]} "
+                         "spheres (collision_map.py or adaptive_map.py map any pair)")
+    outs = [(f, cols) for f, cols in ((args.out, sa.BOUNDARY_COLUMNS), (args.alpha_out, sa.ALPHA_COLUMNS)) if f]
+    for f, name in ((args.out, "--out"), (args.alpha_out, "--alpha-out")):
+        check_writable(f, name)
+    rec = sa.record(params, args.i, args.j)
+    done = [sa.finished(f, rec) for f, _ in outs]
+    if outs and all(done):
+        print(f"alpha = {done[0]['alpha']:.6f} +/- {done[0]['err']:.2g}  (finished before: {outs[0][0]})")
+        return 0
+    res = sa.sphere_alpha(params, progress=None if args.quiet else (lambda m: print(m, flush=True)))
     print(f"alpha = {res.alpha:.6f} +/- {res.err:.2g}")
     print(f"  {res.summary()}")
-    if args.out:
-        write_csv_rows(args.out, BOUNDARY_COLUMNS, res.boundary)
-        write_sidecar(args.out, sidecar(params, res))
-        print(f"CSV: {args.out} (+ .json sidecar)")
+    side = sa.sidecar(params, res, args.pair_id, args.i, args.j)
+    rows = {sa.BOUNDARY_COLUMNS: res.boundary, sa.ALPHA_COLUMNS: [sa.alpha_row(params, res, args.pair_id, args.i,
+                                                                               args.j)]}
+    for f, cols in outs:
+        write_csv_rows(f, cols, rows[cols])
+        write_sidecar(f, dict(side, columns=list(cols)))
+        print(f"CSV: {f} (+ .json sidecar)")
     return 0
 
 

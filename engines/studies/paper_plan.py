@@ -400,12 +400,15 @@ def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, no
     """In out_dir: plan.csv (+ sidecar), grid_pairs.txt, adaptive_pairs.txt (pair tables), maps.txt (the
     map CSVs the campaigns write below maps_root, default out_dir's parent, one per line),
     setup_pair.txt ("i j" of the first cluster-cluster pair, for the set-up picture) and
-    check_pairs.txt (:func:`check_pairs`, adaptive_map.py rows of make paper-check); returns the paths."""
+    check_pairs.txt (:func:`check_pairs`, adaptive_map.py rows of make paper-check) and sphere_pairs.txt (the
+    pairs of two single spheres: their alpha by limiting trajectories, yade_scripts/sphere_alpha.py, beside
+    their map); returns the paths."""
     os.makedirs(out_dir, exist_ok=True)
     maps_root = maps_root if maps_root is not None else os.path.dirname(os.path.abspath(out_dir))
     paths = {k: os.path.join(out_dir, f) for k, f in (("plan", "plan.csv"), ("grid", "grid_pairs.txt"),
                                                       ("adaptive", "adaptive_pairs.txt"), ("maps", "maps.txt"),
-                                                      ("setup", "setup_pair.txt"), ("check", "check_pairs.txt"))}
+                                                      ("setup", "setup_pair.txt"), ("check", "check_pairs.txt"),
+                                                      ("sphere", "sphere_pairs.txt"))}
     write_frame(paths["plan"], plan[list(PLAN_COLUMNS)])
     for est in ("grid", "adaptive"):
         lines = ["i j options"] + [_table_line(r, p) for _, r in plan[plan["estimator"] == est].iterrows()]
@@ -413,6 +416,9 @@ def write_plan(out_dir: str, plan: pd.DataFrame, p: PlanParams, library: str, no
     atomic_write_text(paths["maps"], "".join(map_csv(maps_root, r) + "\n" for _, r in plan.iterrows()))
     atomic_write_text(paths["check"], "\n".join(["i j options"] + [_check_line(r, p) for _, r in
                                                                    check_pairs(plan).iterrows()]) + "\n")
+    spheres = plan[(plan["n_i"] == 1) & (plan["n_j"] == 1)]       # limiting trajectories (sphere_alpha.py)
+    atomic_write_text(paths["sphere"], "\n".join(["i j options"] + [" ".join(shlex.quote(str(t)) for t in (
+        r["i"], r["j"], "--pair-id", r["pair_id"])) for _, r in spheres.iterrows()]) + "\n")
     cc = plan[plan["section"] == "cluster-cluster"]
     first = cc.iloc[0] if len(cc) else (plan.iloc[-1] if len(plan) else None)
     atomic_write_text(paths["setup"], "" if first is None else f"{shlex.quote(first['i'])} {shlex.quote(first['j'])}\n")

@@ -48,12 +48,14 @@ import numpy as np
 from .. import __version__
 from ..aggregates.morphology import outer_radius
 from ..config import RunConfig, dataclass_record, model_record
+from ..outputs import json_default
 from ..dynamics import advance, encounter_system
 from ..dynamics.rk import positions_at, truncated
 from ..encounter import EncounterMonitor, EncounterOutcome, EncounterSetup, StartPlacement, StopCriteria
 
 __all__ = ["SphereAlphaParams", "SphereAlphaResult", "BOUNDARY_COLUMNS", "pure_encounter", "limiting_alpha",
-           "sphere_alpha", "product_quadrature", "segment_weights", "METHOD"]
+           "sphere_alpha", "product_quadrature", "segment_weights", "METHOD", "ALPHA_COLUMNS", "record",
+           "alpha_row", "finished", "sidecar"]
 
 #: columns of the boundary CSV: one row per azimuth node
 BOUNDARY_COLUMNS = ("k", "phi", "rho_lo", "rho_hi", "rho", "x0", "y0", "rho_edge", "level", "encounters",
@@ -397,17 +399,58 @@ def sphere_alpha(p: SphereAlphaParams, progress: Optional[Callable] = None,
     return limiting_alpha(classify or _classifier(p), p.rel_tol, p.azimuths, p.max_azimuths, progress)
 
 
-def sidecar(p: SphereAlphaParams, res: SphereAlphaResult) -> dict:
-    """The boundary CSV's sidecar: the parameters (exact record), the model, the method and the result."""
-    cfg = p.config.to_dict()
+#: columns of the one-row alpha CSV (what the paper's report reads)
+ALPHA_COLUMNS = ("pair_id", "i", "j", "alpha", "err", "alpha_lo", "alpha_hi", "quad_err", "rel_err", "rel_tol",
+                 "converged", "azimuths", "encounters", "undecided", "wall_s", "vdw_cutoff_m", "method")
+
+
+def record(p: SphereAlphaParams, i: str = "monomer", j: str = "monomer") -> dict:
+    """Every parameter that determines the result (exact record): a rerun with an equal record is a no-op."""
+    return {"version": __version__, "i": i, "j": j,
+            "parameters": {k: v for k, v in dataclass_record(p).items() if k != "config"},
+            "config": p.config.to_dict()}
+
+
+def alpha_row(p: SphereAlphaParams, res: SphereAlphaResult, pair_id: str, i: str = "monomer",
+              j: str = "monomer") -> dict:
+    """The one row of the alpha CSV (:data:`ALPHA_COLUMNS`)."""
+    return {"pair_id": pair_id, "i": i, "j": j, "alpha": res.alpha, "err": res.err, "alpha_lo": res.alpha_lo,
+            "alpha_hi": res.alpha_hi, "quad_err": res.quad_err,
+            "rel_err": res.err / res.alpha if res.alpha > 0 else math.inf, "rel_tol": p.rel_tol,
+            "converged": bool(res.converged), "azimuths": res.azimuths, "encounters": res.encounters,
+            "undecided": res.undecided, "wall_s": res.wall_s, "vdw_cutoff_m": p.config.colloids.vdw_cutoff,
+            "method": "limiting trajectories"}
+
+
+def finished(path: Optional[str], rec: dict) -> Optional[dict]:
+    """The sidecar of ``path`` where it holds a finished result of the same record (else None)."""
+    import json
+    import os
+    if not path or not (os.path.exists(path) and os.path.exists(path + ".json")):
+        return None
+    try:
+        with open(path + ".json") as fh:
+            side = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    same = side.get("record") == json.loads(json.dumps(rec, default=json_default))
+    return side if same and side.get("status") == "complete" else None
+
+
+def sidecar(p: SphereAlphaParams, res: SphereAlphaResult, pair_id: str = "monomer__monomer", i: str = "monomer",
+            j: str = "monomer") -> dict:
+    """The sidecar of the boundary and alpha CSVs: the record (every parameter, exactly), the model, the
+    method and the result."""
+    rec = record(p, i, j)
+    cfg = rec["config"]
     return {"what": "limiting-trajectory alpha of two monomers (engines/studies/sphere_alpha.py)",
-            "version": __version__, "script": "sphere_alpha.py", "pair_id": "monomer__monomer",
-            "i": "monomer", "j": "monomer",
-            "parameters": {k: v for k, v in dataclass_record(p).items() if k != "config"}, "config": cfg,
+            "version": __version__, "script": "sphere_alpha.py", "status": "complete", "pair_id": pair_id,
+            "i": i, "j": j, "record": rec, "parameters": rec["parameters"], "config": cfg,
             "model": model_record(cfg, ENCOUNTER_MODE), "method": METHOD,
             "symmetry": "x0 -> -x0 (mirror) and (y, z) -> (-y, -z) (exchange of i and j): the quadrant",
             "alpha": res.alpha, "err": res.err, "alpha_lo": res.alpha_lo, "alpha_hi": res.alpha_hi,
             "quad_err": res.quad_err, "rel_err": res.err / res.alpha if res.alpha > 0 else None,
             "converged": res.converged, "azimuths": res.azimuths, "encounters": res.encounters,
-            "undecided": res.undecided, "wall_s": res.wall_s, "columns": list(BOUNDARY_COLUMNS),
+            "undecided": res.undecided, "wall_s": res.wall_s,
+            "boundary_columns": list(BOUNDARY_COLUMNS), "alpha_columns": list(ALPHA_COLUMNS),
             "units": "x0, y0, rho in units of R_out,i + R_out,j (= 2a); phi in rad from the x axis"}
