@@ -94,8 +94,9 @@ def test_circle_is_cheap_and_nodes_are_bracketed():
     classify, true = _region(REGIONS["circle"])
     res = sa.limiting_alpha(classify, rel_tol=1e-3)
     assert res.azimuths == 8 and res.encounters <= 60          # a circle: one refinement round suffices
-    for r in res.boundary:
-        assert r["rho_lo"] <= 0.648 <= r["rho_hi"] and r["rho_hi"] - r["rho_lo"] <= 1e-3 * 0.648 / 3 + 1e-12
+    for r in res.boundary:           # each bracket within its share of the bound (weight sin(phi) in alpha)
+        width = sa.BRACKET_SHARE * 1e-3 * 0.648 / 1.5 / max(math.sin(r["phi"]), 1 / sa.SMALL_PHI_LOOSEN)
+        assert r["rho_lo"] <= 0.648 <= r["rho_hi"] and r["rho_hi"] - r["rho_lo"] <= width * (1 + 1e-3)
 
 
 def test_undecided_starts_keep_their_bracket():

@@ -121,11 +121,13 @@ class SphereAlphaResult:
     wall_s: float = 0.0
     converged: bool = False
     azimuths: int = 0
+    cpu_s: float = 0.0
 
     def summary(self) -> str:
         return (f"alpha = {self.alpha:.6f} +/- {self.err:.2g} (relative {self.err / max(self.alpha, 1e-300):.2g}; "
                 f"bracket [{self.alpha_lo:.6f}, {self.alpha_hi:.6f}], quadrature {self.quad_err:.2g}; "
-                f"{self.azimuths} azimuths, {self.encounters} encounters, {self.wall_s:.1f} s"
+                f"{self.azimuths} azimuths, {self.encounters} encounters, {self.wall_s:.1f} s wall, "
+                f"{self.cpu_s:.1f} s CPU"
                 + ("" if self.converged else "; NOT converged to the target") + ")")
 
 
@@ -223,6 +225,15 @@ def _cell_error(a: float, m: float, b: float, ga: Optional[float], gm: float, gb
 #: the half-width (units of R_out,i + R_out,j) of a bracket guessed from one neighbour only (widened by
 #: doubling where the guess is off)
 FIRST_DELTA = 0.002
+#: a predicted bracket's half-width in units of the quadratic prediction's distance from the linear one
+DELTA_FACTOR = 0.5
+#: the share of the error bound given to the brackets (each node's bracket: BRACKET_SHARE rel_tol rho / 1.5 wide,
+#: i.e. alpha's bracket half-width ~ BRACKET_SHARE rel_tol alpha); the rest is the quadrature's
+BRACKET_SHARE = 0.3
+#: a node's bracket may be wider by 1 / sin(phi), at most this factor (its weight in alpha is ~ sin(phi))
+SMALL_PHI_LOOSEN = 4.0
+#: a refinement round splits the cells of largest error until the others sum to SPLIT_TARGET of the allowance
+SPLIT_TARGET = 0.8
 
 
 def _edge(phi: float) -> float:
@@ -302,7 +313,7 @@ def _predict(nodes: dict, phi: float):
     p2, r2 = near[2].phi, near[2].mid
     quad = (r0 * (phi - p1) * (phi - p2) / ((p0 - p1) * (p0 - p2)) + r1 * (phi - p0) * (phi - p2) / ((p1 - p0) * (p1 - p2))
             + r2 * (phi - p0) * (phi - p1) / ((p2 - p0) * (p2 - p1)))
-    return quad, 2.0 * abs(quad - lin)
+    return quad, DELTA_FACTOR * abs(quad - lin)
 
 
 def limiting_alpha(classify: Callable, rel_tol: float = 1e-3, azimuths: int = 4, max_azimuths: int = 64,
@@ -315,14 +326,14 @@ def limiting_alpha(classify: Callable, rel_tol: float = 1e-3, azimuths: int = 4,
     still to refine (at first all), and a cell's quadrature error is |coarse - fine| for its midpoint; the
     cells with the largest errors are split until their sum is within the target (local refinement: a
     kink of the boundary, e.g. where it reaches the square's edge, refines only its neighbourhood)."""
-    t0 = time.perf_counter()
-    tol_rel = rel_tol / 3.0
+    t0, c0 = time.perf_counter(), time.process_time()
+    tol_rel = BRACKET_SHARE * rel_tol / 1.5
     nodes: dict = {}
     n0 = int(azimuths)
 
     def resolve(phi: float, guess: float, delta: Optional[float], level: int) -> None:
         nd = _Node(phi, level)
-        tol = tol_rel * max(guess, 1e-3)
+        tol = tol_rel * max(guess, 1e-3) / max(math.sin(phi), 1.0 / SMALL_PHI_LOOSEN)   # weight sin(phi) in alpha
         _resolve(nd, classify, guess, FIRST_DELTA if delta is None else max(delta, 0.5 * tol), tol)
         nodes[phi] = nd
 
@@ -363,7 +374,7 @@ def limiting_alpha(classify: Callable, rel_tol: float = 1e-3, azimuths: int = 4,
         allowed = max(rel_tol * q - 0.5 * (q_hi - q_lo), 0.0)
         pending, rest = [], quad_err
         for cell, e in sorted(leaves.items(), key=lambda kv: -kv[1]):
-            if rest <= 0.5 * allowed or len(nodes) + 2 * len(pending) + 2 > max_azimuths:
+            if rest <= SPLIT_TARGET * allowed or len(nodes) + 2 * len(pending) + 2 > max_azimuths:
                 break
             a, b = cell
             m = 0.5 * (a + b)
@@ -375,7 +386,8 @@ def limiting_alpha(classify: Callable, rel_tol: float = 1e-3, azimuths: int = 4,
     rows = [dict(nodes[p].row(), k=i + 1) for i, p in enumerate(phis)]
     return SphereAlphaResult(alpha=q, err=err, alpha_lo=q_lo, alpha_hi=q_hi, quad_err=quad_err, boundary=rows,
                              encounters=enc, undecided=sum(nd.undecided for nd in nodes.values()),
-                             wall_s=time.perf_counter() - t0, converged=bool(converged), azimuths=len(nodes))
+                             wall_s=time.perf_counter() - t0, converged=bool(converged), azimuths=len(nodes),
+                             cpu_s=time.process_time() - c0)
 
 
 # ---------------------------------------------------------------------------
@@ -401,7 +413,7 @@ def sphere_alpha(p: SphereAlphaParams, progress: Optional[Callable] = None,
 
 #: columns of the one-row alpha CSV (what the paper's report reads)
 ALPHA_COLUMNS = ("pair_id", "i", "j", "alpha", "err", "alpha_lo", "alpha_hi", "quad_err", "rel_err", "rel_tol",
-                 "converged", "azimuths", "encounters", "undecided", "wall_s", "vdw_cutoff_m", "method")
+                 "converged", "azimuths", "encounters", "undecided", "wall_s", "cpu_s", "vdw_cutoff_m", "method")
 
 
 def record(p: SphereAlphaParams, i: str = "monomer", j: str = "monomer") -> dict:
@@ -418,7 +430,7 @@ def alpha_row(p: SphereAlphaParams, res: SphereAlphaResult, pair_id: str, i: str
             "alpha_hi": res.alpha_hi, "quad_err": res.quad_err,
             "rel_err": res.err / res.alpha if res.alpha > 0 else math.inf, "rel_tol": p.rel_tol,
             "converged": bool(res.converged), "azimuths": res.azimuths, "encounters": res.encounters,
-            "undecided": res.undecided, "wall_s": res.wall_s, "vdw_cutoff_m": p.config.colloids.vdw_cutoff,
+            "undecided": res.undecided, "wall_s": res.wall_s, "cpu_s": res.cpu_s, "vdw_cutoff_m": p.config.colloids.vdw_cutoff,
             "method": "limiting trajectories"}
 
 
@@ -451,6 +463,6 @@ def sidecar(p: SphereAlphaParams, res: SphereAlphaResult, pair_id: str = "monome
             "alpha": res.alpha, "err": res.err, "alpha_lo": res.alpha_lo, "alpha_hi": res.alpha_hi,
             "quad_err": res.quad_err, "rel_err": res.err / res.alpha if res.alpha > 0 else None,
             "converged": res.converged, "azimuths": res.azimuths, "encounters": res.encounters,
-            "undecided": res.undecided, "wall_s": res.wall_s,
+            "undecided": res.undecided, "wall_s": res.wall_s, "cpu_s": res.cpu_s,
             "boundary_columns": list(BOUNDARY_COLUMNS), "alpha_columns": list(ALPHA_COLUMNS),
             "units": "x0, y0, rho in units of R_out,i + R_out,j (= 2a); phi in rad from the x axis"}
