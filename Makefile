@@ -24,8 +24,9 @@ OUT     ?= out
 help: ## this list: every target with one line (tools/make_help.py)
 	@$(PY) tools/make_help.py $(MAKEFILE_LIST)
 
-setup: ## install the Debian packages the project needs (idempotent; root for apt-get)
+setup: ## install the Debian packages the project needs (idempotent; root for apt-get), build the kernel caches
 	@bash tools/setup.sh
+	@$(RUN) tools/build_kernel_caches.py
 
 test: setup ## the test suite (pytest; a few minutes)
 	$(RUN) -m pytest -q

@@ -212,3 +212,22 @@ def test_boundary_agrees_with_the_committed_grid_map(coarse):
     alpha_grid = 3 * float((grid["y0"] * inside).sum()) / n ** 2
     alpha_boundary = 3 * float((grid["y0"] * (rho < star)).sum()) / n ** 2
     assert alpha_boundary == pytest.approx(alpha_grid, abs=3 * 0.6 / n ** 2)   # at most a node either way
+
+
+def test_setup_builds_the_cache_of_every_compiled_kernel():
+    """tools/build_kernel_caches.py (make setup) names every kernel wrapped by engines.jit.lazy_njit."""
+    import importlib.util
+    import re
+    spec = importlib.util.spec_from_file_location("build_kernel_caches", os.path.join(ROOT, "tools",
+                                                                                      "build_kernel_caches.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    found = set()
+    for dirpath, _, files in os.walk(os.path.join(ROOT, "engines")):
+        for f in files:
+            if f.endswith(".py") and f != "jit.py":
+                path = os.path.join(dirpath, f)
+                with open(path) as fh:
+                    for name in re.findall(r"lazy_njit\((\w+)", fh.read()):
+                        found.add((os.path.relpath(path, ROOT), name))
+    assert found and found == set(mod.KERNELS)

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
-import pandas as pd
 from yade import O
 
 from scipy.spatial.transform import Rotation
@@ -28,6 +27,9 @@ from ..resources import require_memory
 from . import engine as yade_engine
 from .scene import build_free_scene, build_rigid_scene
 from .vtk import VtkOptions, vtk_frames
+
+if TYPE_CHECKING:        # pandas is imported where a table is made (a one-off encounter's start pays no 0.25 s)
+    import pandas as pd
 
 __all__ = ["run_encounter", "EncounterRun", "run_shear_single", "ShearRun", "MODES",
            "SHEAR_COLUMNS", "FLEXIBLE_COLUMNS"]
@@ -55,6 +57,7 @@ class EncounterRun:
         JSON sidecar of ``meta`` plus the outer radii)."""
         meta = dict(meta, r_out_i_m=self.r_out_i, r_out_j_m=self.r_out_j)
         if out:
+            import pandas as pd
             write_frame(out, pd.DataFrame([self.outcome.as_row()]))
             write_sidecar(out, meta)
         if trajectory:
@@ -132,6 +135,8 @@ def run_encounter(agg_i: Aggregate, agg_j: Aggregate, setup: EncounterSetup, cfg
         outcome=out, steps=engine.steps, t_end_s=float(O.time), strain_end=float(O.time * cfg.shear_rate),
         min_gap_m=float(mon.min_gap), max_y_dev=mon.max_y_dev(), wall_s=time.perf_counter() - t0,
         evaluations=engine.evaluations, end=mon.end)
+    if rows is not None:
+        import pandas as pd
     traj = None if rows is None else pd.DataFrame(rows, columns=list(TRAJECTORY_COLUMNS))
     final = None
     if return_positions:
@@ -229,6 +234,7 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
         rows.append((t, float(om[0]), float(om[1]), float(om[2]), float(n1[0]), float(n1[1]), float(n1[2]))
                     + extra)
     frames.close(mode=mode, strain=strain)
+    import pandas as pd
     table = pd.DataFrame(rows, columns=list(SHEAR_COLUMNS + m.columns))
     return ShearRun(table, engine.steps, engine.evaluations, time.perf_counter() - t0, morphology(agg.centres, a),
                     cfg.shear_rate)
