@@ -231,3 +231,22 @@ def test_setup_builds_the_cache_of_every_compiled_kernel():
                     for name in re.findall(r"lazy_njit\((\w+)", fh.read()):
                         found.add((os.path.relpath(path, ROOT), name))
     assert found and found == set(mod.KERNELS)
+
+
+def test_lubrication_table_kept_between_processes_is_the_computed_one(tmp_path, monkeypatch):
+    """The spline coefficients read from the cache file are those computed, bit for bit; a file that cannot be
+    read is computed again (and written again)."""
+    from engines.hydrodynamics import lubrication as lub
+    path = str(tmp_path / "t.npy")
+    monkeypatch.setattr(lub, "_cache_path", lambda level: path)
+    made = lub.CorrectionTable("FT")
+    assert os.path.exists(path)
+    read = lub.CorrectionTable("FT")
+    assert np.array_equal(read.c, made._coefficients()) and read.c.flags["C_CONTIGUOUS"]
+    with open(path, "wb") as fh:
+        fh.write(b"not an array")
+    again = lub.CorrectionTable("FT")
+    assert np.array_equal(again.c, read.c) and np.array_equal(np.load(path), read.c)
+    assert lub._cache_path("FT") == path
+    monkeypatch.undo()
+    assert lub._cache_path("FT") != lub._cache_path("FTS")

@@ -5,7 +5,8 @@ module (``__pycache__/*.nbi``, ``*.nbc``); without this step the first encounter
 checkout compiles every kernel it meets (several seconds each, once per checkout).  Here each kernel
 is called once through the code that uses it, with the argument types of the runs (float64 and int64
 arrays): two monomers and a doublet with a monomer in the rigid stepper, and the far-field grand
-mobility at every level.  Returns in well under a second (numba not imported) where every kernel's
+mobility at every level (which also stores the lubrication spline table of each level,
+engines.hydrodynamics.lubrication: 0.27 s a process otherwise).  Returns in well under a second (numba not imported) where every kernel's
 cache is newer than its source file; numba missing: nothing to build (the numpy paths run).
 """
 from __future__ import annotations

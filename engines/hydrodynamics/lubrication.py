@@ -159,16 +159,24 @@ class CorrectionTable:
     """
 
     def __init__(self, level: str):
-        from scipy.interpolate import CubicSpline
-
         self.level = level
         self.t = np.linspace(np.log(XI_LO), np.log(XI_HI), _NT)
-        xi = np.exp(self.t)
-        delta, inf = _pair_scalars_direct(2.0 + xi, level)
-        f = xi[:, None] * np.hstack([delta, inf])
-        c = CubicSpline(self.t, f, axis=0, bc_type="not-a-knot").c  # (4, NT-1, 44)
+        path = _cache_path(level)
+        try:
+            c = np.load(path, allow_pickle=False)
+        except (OSError, ValueError):
+            c = self._coefficients()
+            _save_quietly(path, c)
         self.c = np.ascontiguousarray(c)
         self.h = self.t[1] - self.t[0]
+
+    def _coefficients(self) -> np.ndarray:
+        from scipy.interpolate import CubicSpline
+
+        xi = np.exp(self.t)
+        delta, inf = _pair_scalars_direct(2.0 + xi, self.level)
+        f = xi[:, None] * np.hstack([delta, inf])
+        return CubicSpline(self.t, f, axis=0, bc_type="not-a-knot").c  # (4, NT-1, 44)
 
     def evaluate(self, s: np.ndarray, cols: slice) -> np.ndarray:
         xi = np.asarray(s, dtype=float) - 2.0
@@ -186,6 +194,40 @@ class CorrectionTable:
     def farfield(self, s: np.ndarray) -> np.ndarray:
         """(P, 22) scalars of R2B_inf (the inverse RPY pair mobility)."""
         return self.evaluate(s, slice(22, 44))
+
+
+def _cache_path(level: str) -> str:
+    """Where a level's spline coefficients are kept between processes (0.27 s to compute, 10 ms to load): beside
+    this module, keyed by everything they depend on (the sources and the two-sphere data they are made from, the
+    table's range, numpy's and scipy's versions, OpenBLAS's kernels), so a stale file is never read; the numbers
+    are those computed (np.save is exact)."""
+    import hashlib
+    import os
+
+    import scipy
+
+    from ..blas import openblas_core
+    here = os.path.dirname(os.path.abspath(__file__))
+    h = hashlib.sha256(repr((level, XI_LO, XI_HI, _NT, np.__version__, scipy.__version__, openblas_core())).encode())
+    for name in ("lubrication.py", "two_sphere.py", "farfield.py", "levels.py", "basis.py",
+                 os.path.join("data", "two_sphere_table.npz")):
+        with open(os.path.join(here, name), "rb") as fh:
+            h.update(fh.read())
+    return os.path.join(here, "__pycache__", f"correction_table.{level}.{h.hexdigest()[:20]}.npy")
+
+
+def _save_quietly(path: str, c: np.ndarray) -> None:
+    """Save atomically; a checkout that cannot be written computes the table in every process instead."""
+    import os
+    import tempfile
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".npy")
+        with os.fdopen(fd, "wb") as fh:
+            np.save(fh, c, allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 _TABLES: dict = {}
