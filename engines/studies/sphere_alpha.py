@@ -118,10 +118,10 @@ class SphereAlphaResult:
     boundary: List[dict] = field(default_factory=list)
     encounters: int = 0
     undecided: int = 0
-    wall_s: float = 0.0
     converged: bool = False
     azimuths: int = 0
-    cpu_s: float = 0.0
+    wall_s: float = field(default=0.0, metadata={"unit": "s"})
+    cpu_s: float = field(default=0.0, metadata={"unit": "s"})
 
     def summary(self) -> str:
         return (f"alpha = {self.alpha:.6f} +/- {self.err:.2g} (relative {self.err / max(self.alpha, 1e-300):.2g}; "
