@@ -4,8 +4,8 @@ Reads (every input optional: a section that did not run is reported as "not run"
 
 * the demo (``DEMO/monomer__monomer.csv``, ``DEMO/figures/``): Figs 3-4, the monomer alpha and the
   Fig 4b fit of x0 = 0 runs (``*_deflection.csv.json``);
-* the rotation runs (``rotation_summary.json`` of ``make rotation``): Figs 7-8, Jeffery periods and
-  the fraction of the orbit within 20 degrees of the flow;
+* the rotation runs (``rotation_summary.json`` of ``make rotation``): Figs 7-8 (panels a-c), the
+  periods and the paper's descriptors per orbit (postproc.rotation.orbit_stats) beside Jeffery's spheroid;
 * the set-up picture (PNGs of ``make setup-figure``): Fig 2;
 * the campaign plan (``plan/plan.csv``), the alpha table (``alpha_table.csv`` of
   ``postproc.alpha_table``) and the collision-map CSVs: Figs 5, 6, 9 (``postproc.paper_figures``),
@@ -29,6 +29,7 @@ import json
 import math
 import os
 import platform
+import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -115,6 +116,41 @@ def _demo(inp: PaperInputs, c: Collected) -> None:
                                          f"({r.grid_n} x {r.grid_n} grid)")
 
 
+def _spread_cell(m: dict, q: str) -> str:
+    sp = m.get(q)
+    if not isinstance(sp, dict) or not sp.get("n") or sp.get("lo") is None:
+        return "–"
+    return f"{sp['lo']:.3g}–{sp['hi']:.3g}" if sp["hi"] != sp["lo"] else f"{sp['lo']:.3g}"
+
+
+#: the rotation table's per-orbit columns: (header, per-orbit quantity of postproc.rotation.orbit_stats)
+_ROTATION_COLUMNS = (("mean omega", "omega_mean"), ("omega min", "omega_min"), ("omega max", "omega_max"),
+                     ("time slow (omega < 0.5)", "slow_fraction"), ("max abs n1_z", "n1z_max"),
+                     ("abs n1_z while slow", "n1z_slow"), ("within 20 deg", "frac_within_20deg"),
+                     ("max abs n1_x (out of plane)", "n1x_max"))
+
+
+def _rotation_rows(a: dict) -> list:
+    rows = []
+    for mode, m in sorted((a.get("modes") or {}).items()):
+        sp = m.get("omega_mean") if isinstance(m.get("omega_mean"), dict) else {}
+        row = {"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"), "mode": mode,
+               "period (strain)": m.get("jeffery_period_strain"),
+               "orbits analysed": f"{sp.get('n', 0)} {m.get('orbit_unit', 'orbit')}"}
+        row.update({h: _spread_cell(m, q) for h, q in _ROTATION_COLUMNS})
+        rows.append(row)
+    m = next(iter((a.get("modes") or {}).values()), {})
+    if m.get("jeffery_theory_omega_mean") is not None:
+        jeff = {"mean omega": m["jeffery_theory_omega_mean"], "omega min": m["jeffery_theory_omega_min"],
+                "omega max": m["jeffery_theory_omega_max"], "time slow (omega < 0.5)": m["jeffery_theory_slow_fraction"],
+                "within 20 deg": m.get("jeffery_theory_frac_within_20deg")}
+        rows.append(dict({"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"),
+                          "mode": f"Jeffery r = {m.get('aspect_ratio', float('nan')):.2f}",
+                          "period (strain)": m.get("jeffery_theory_period_strain"), "orbits analysed": "theory"},
+                         **{k: f"{v:.3g}" for k, v in jeff.items() if v is not None}))
+    return rows
+
+
 def _rotation(inp: PaperInputs, c: Collected) -> None:
     path = inp.path("rotation", os.path.join("rotation", "rotation_summary.json"))
     if not os.path.exists(path):
@@ -124,16 +160,16 @@ def _rotation(inp: PaperInputs, c: Collected) -> None:
         rot = json.load(fh)
     rows = []
     for a in rot.get("aggregates", []):
-        for mode, m in sorted((a.get("modes") or {}).items()):
-            rows.append({"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"), "mode": mode,
-                         "Jeffery period (strain)": m.get("jeffery_period_strain"),
-                         "fraction within 20 deg of the flow": m.get("frac_within_20deg"), "orbits": m.get("orbits")})
+        rows.extend(_rotation_rows(a))
         for f in a.get("figures", []):
             png = f if os.path.isabs(f) else os.path.join(os.path.dirname(path), f)
-            c.figures.append(Figure(png, text.ROTATION_CAPTION.format(label=a.get("label"), n=a.get("n"),
-                                                                      sa=a.get("sa"))))
+            hit = re.match(r"fig(\d)([abc])_", os.path.basename(f))
+            cap = (text.ROTATION_CAPTION[hit.group(2)].format(no=hit.group(1), label=a.get("label"), n=a.get("n"),
+                                                               sa=float(a.get("sa") or float("nan")))
+                   if hit else f"Figs 7-8: {a.get('label')} aggregate: {os.path.basename(f)}")
+            c.figures.append(Figure(png, cap))
     c.tables.append(Table("Rotation in shear (Figs 7-8)", pd.DataFrame(rows),
-                          note=f"From {path} (scale {rot.get('scale')}, wall {rot.get('wall_s')} s)."))
+                          note=text.ROTATION_TABLE_NOTE.format(path=path, scale=rot.get("scale"))))
     c.numbers["rotation"] = rot
     c.section("3 rotation (Figs 7-8)", True, path)
 

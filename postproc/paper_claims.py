@@ -1,8 +1,9 @@
 """The paper's claims beside our numbers, for ``out/paper/report.md`` (postproc/paper.py collects the numbers).
 
 Claims (``postproc.report.Claim``): the deflection exponent (paper y0^-2.7), alpha falling with
-the mass ratio (Fig 5), the deflection growing with it (Fig 6), elongated aggregates aligned with
-the flow for longer (Figs 7-8), alpha falling with SA_j (Fig 9, per central) and with the
+the mass ratio (Fig 5), the deflection growing with it (Fig 6), Figs 7-8 in the paper's own
+descriptors per orbit (the range of omega_x/(gamma/2), the time it stays slow, n1 aligned with the
+flow in the slow phase, its mean against gamma/2; the paper's mode, flexible, first), alpha falling with SA_j (Fig 9, per central) and with the
 anisotropy of i (rod-like vs round central), and the correlation's signs.  Where the numbers
 disagree, the claim carries the reason we can give from the data (the fit window and local slope,
 the scale, the library's realisation).
@@ -13,7 +14,8 @@ from typing import List
 
 from .report import Claim, verdict
 
-__all__ = ["PAPER_EXPONENT", "trend_claim", "claims", "alignment_claim"]
+__all__ = ["PAPER_EXPONENT", "PAPER_MODE", "trend_claim", "claims", "rotation_claims", "difference_claim",
+           "aligned_when_slow_claim", "mean_omega_claim"]
 
 PAPER_EXPONENT = -2.7
 
@@ -62,9 +64,7 @@ def claims(numbers: dict, scale: str, library_note: str = "") -> List[Claim]:
                             "figures/fig6_deflection_vs_mass_ratio.png.json",
                             coarse + "the mean over missed runs mixes start points: with R_out growing the grid "
                                      "(in units of R_i + R_j) moves outwards " + library_note))
-    rot = n.get("rotation")
-    out.append(alignment_claim(rot))
-    out.append(alignment_claim(rot, "flexible"))
+    out.extend(rotation_claims(n.get("rotation")))
     for role, t in sorted((n.get("fig9") or {}).items()):
         out.append(trend_claim(f"fig9-{role}", f"alpha falls with S.A._j (Fig 9), central i {role}: slope in S.A._j",
                                 "negative", t, "figures/fig9_alpha_vs_sa_j.png.json",
@@ -90,22 +90,114 @@ def claims(numbers: dict, scale: str, library_note: str = "") -> List[Claim]:
     return out
 
 
-def alignment_claim(rot, mode: str = "rigid") -> Claim:
-    """Figs 7-8: rod-like minus round fraction of the orbit within 20 deg of the flow, in one mode (rigid:
-    key fig7-8-alignment; flexible: fig7-8-alignment-flexible, the paper's bonded aggregates)."""
-    key = "fig7-8-alignment" + ("" if mode == "rigid" else f"-{mode}")
-    st = ("an elongated aggregate spends more of its Jeffery orbit aligned with the flow "
-          f"(Figs 7-8): fraction within 20 deg, rod-like minus round, {mode} mode")
+#: the paper's mode: its aggregates are spheres held by bonds and springs, free to deform (our flexible mode)
+PAPER_MODE = "flexible"
+ROTATION_SOURCE = "rotation/rotation_summary.json"
+
+
+def _orbit_spread(rot, label: str, mode: str, quantity: str):
+    """The per-orbit spread {mean, lo, hi, n} of ``quantity`` for one aggregate and mode, its orbit unit
+    and the aggregate's record (None, None, None when the summary lacks them)."""
+    for a in (rot or {}).get("aggregates", []):
+        if a.get("label") == label:
+            m = (a.get("modes") or {}).get(mode) or {}
+            sp = m.get(quantity)
+            if isinstance(sp, dict) and sp.get("n"):
+                return sp, m.get("orbit_unit", "orbit"), a
+            return None, None, a
+    return None, None, None
+
+
+def _mode_words(mode: str) -> str:
+    return f"{mode} mode" + (" (the paper's: bonded spheres)" if mode == PAPER_MODE else " (a rigid clump)")
+
+
+def _key(base: str, mode: str) -> str:
+    return base if mode == PAPER_MODE else f"{base}-{mode}"
+
+
+def _fmt(sp: dict, unit: str) -> str:
+    return f"{sp['lo']:.3g}-{sp['hi']:.3g} over {sp['n']} {unit}{'s' if sp['n'] != 1 else ''}"
+
+
+def difference_claim(rot, mode: str, quantity: str, base: str, statement: str) -> Claim:
+    """Rod-like minus round of a per-orbit descriptor (postproc.rotation.orbit_stats), one mode: ours the
+    difference of the orbit means, the interval from the orbit-to-orbit ranges [lo_rod - hi_round,
+    hi_rod - lo_round] (deterministic runs: what varies is the orbit, never a point interval)."""
+    key, st = _key(base, mode), f"{statement}, rod-like minus round, {_mode_words(mode)}"
     if not rot:
         return Claim(key, st, kind="positive", reason="not run (make rotation)")
-    frac = {a.get("label"): ((a.get("modes") or {}).get(mode) or {}).get("frac_within_20deg")
-            for a in rot.get("aggregates", [])}
-    if frac.get("rod-like") is None or frac.get("round") is None:
-        return Claim(key, st, kind="positive",
-                     reason=f"the rotation summary lacks a rod-like or a round aggregate in {mode} mode")
-    d = float(frac["rod-like"]) - float(frac["round"])
-    return Claim(key, st, kind="positive", ours=d, low=d, high=d,
-                 reason=("deterministic runs (no sampling interval): " + (
-                     "" if d > 0 else "our rod-like aggregate is not more aligned than the round one; its S.A. "
-                                      "and shape differ from the paper's")),
-                 source="rotation/rotation_summary.json")
+    rod, unit, _ = _orbit_spread(rot, "rod-like", mode, quantity)
+    rnd, unit_r, _ = _orbit_spread(rot, "round", mode, quantity)
+    if rod is None or rnd is None:
+        return Claim(key, st, kind="positive", reason=f"the rotation summary has no complete orbit of a rod-like "
+                                                      f"and a round aggregate in {mode} mode (make rotation)",
+                     source=ROTATION_SOURCE)
+    d = rod["mean"] - rnd["mean"]
+    return Claim(key, st, kind="positive", ours=d, low=rod["lo"] - rnd["hi"], high=rod["hi"] - rnd["lo"],
+                 reason=f"per complete {unit}: rod-like {_fmt(rod, unit)}, round {_fmt(rnd, unit_r)}; the interval "
+                        f"spans the orbit-to-orbit ranges (deterministic runs)", source=ROTATION_SOURCE)
+
+
+def aligned_when_slow_claim(rot, mode: str) -> Claim:
+    """Fig 7b: the rod-like aggregate's slow phase is its maximum alignment with the flow: mean |n1_z| while
+    omega_x / (gamma/2) < 0.5 minus its mean over the orbit, per orbit (interval: the orbits' range)."""
+    key = _key("fig7-aligned-when-slow", mode)
+    st = ("the rod's slow phase is its maximum alignment with the flow (Fig 7b): mean |n1_z| while "
+          f"omega_x/(gamma/2) < 0.5 minus its mean over the orbit, rod-like, {_mode_words(mode)}")
+    if not rot:
+        return Claim(key, st, kind="positive", reason="not run (make rotation)")
+    sp, unit, _ = _orbit_spread(rot, "rod-like", mode, "aligned_when_slow")
+    if sp is None:
+        return Claim(key, st, kind="positive", reason=f"no complete orbit of the rod-like aggregate with a slow "
+                                                      f"phase in {mode} mode", source=ROTATION_SOURCE)
+    slow, _, _ = _orbit_spread(rot, "rod-like", mode, "n1z_slow")
+    whole, _, _ = _orbit_spread(rot, "rod-like", mode, "n1z_mean")
+    return Claim(key, st, kind="positive", ours=sp["mean"], low=sp["lo"], high=sp["hi"],
+                 reason=f"per complete {unit}: |n1_z| while slow {_fmt(slow, unit)}, over the whole {unit} "
+                        f"{whole['lo']:.3g}-{whole['hi']:.3g}; the interval is the orbits' range (deterministic run)",
+                 source=ROTATION_SOURCE)
+
+
+def mean_omega_claim(rot, mode: str) -> Claim:
+    """'omega_x fluctuates around gamma/2' (Figs 7a, 8a) for the rod-like aggregate: the mean of
+    omega_x / (gamma/2) per orbit against the paper's 1 (interval: the orbits' range).  Jeffery's
+    spheroid of the same aspect ratio r turns at 2r/(r^2 + 1) on average (Jeffery 1922): below 1 for
+    any r != 1, so the statement holds for round aggregates only."""
+    key = _key("fig7-8-mean-omega", mode)
+    st = ("omega_x fluctuates around gamma/2 (Figs 7a, 8a): mean omega_x/(gamma/2) per orbit, rod-like, "
+          f"{_mode_words(mode)}")
+    if not rot:
+        return Claim(key, st, paper_value=1.0, reason="not run (make rotation)")
+    sp, unit, a = _orbit_spread(rot, "rod-like", mode, "omega_mean")
+    if sp is None:
+        return Claim(key, st, paper_value=1.0, reason=f"no complete orbit of the rod-like aggregate in {mode} mode",
+                     source=ROTATION_SOURCE)
+    m = (a.get("modes") or {}).get(mode) or {}
+    jeff, r = m.get("jeffery_theory_omega_mean"), a.get("aspect_ratio")
+    rnd, _, _ = _orbit_spread(rot, "round", mode, "omega_mean")
+    why = (f"per complete {unit}: {_fmt(sp, unit)}"
+           + (f"; the round aggregate {rnd['lo']:.3g}-{rnd['hi']:.3g}" if rnd else "")
+           + (f"; Jeffery's spheroid of the same aspect ratio (r = {r:.2f}) gives 2r/(r^2+1) = {jeff:.3g} "
+              "(Jeffery 1922)" if jeff is not None and r is not None else "")
+           + ": an elongated aggregate turns slower than gamma/2 on average; the statement holds for round "
+             "aggregates, not for elongated ones")
+    return Claim(key, st, paper_value=1.0, ours=sp["mean"], low=sp["lo"], high=sp["hi"], reason=why,
+                 source=ROTATION_SOURCE)
+
+
+def rotation_claims(rot) -> List[Claim]:
+    """The claims of Figs 7-8 in like quantities: what the paper compares (the range of omega_x/(gamma/2),
+    the time it stays slow, the alignment of n1 with the flow in the slow phase, its mean), per orbit,
+    in the paper's mode (flexible) first, then rigid."""
+    out = []
+    for mode in (PAPER_MODE, "rigid"):
+        out.append(difference_claim(rot, mode, "omega_range", "fig7-8-omega-range",
+                                    "the rod's omega_x fluctuates with a much larger amplitude than the round "
+                                    "one's (Figs 7a, 8a): range max - min of omega_x/(gamma/2) per orbit"))
+        out.append(difference_claim(rot, mode, "slow_fraction", "fig7-8-slow-time",
+                                    "the rod's rotation stays slow for a long time (Fig 7a): time fraction "
+                                    "with omega_x/(gamma/2) < 0.5 per orbit"))
+        out.append(aligned_when_slow_claim(rot, mode))
+        out.append(mean_omega_claim(rot, mode))
+    return out

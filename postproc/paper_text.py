@@ -15,8 +15,24 @@ INTRO = ("Frungieri & Vanni's aggregate results reproduced with this code: each 
 DEMO_CAPTIONS = (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
                  ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
                  ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and local slope"))
-ROTATION_CAPTION = ("Figs 7-8: {label} aggregate ({n} spheres, S.A. {sa}): omega_x/(gamma/2) and n1_z over the "
-                    "orbits")
+#: the rotation figures' captions by panel (Fig 7: the rod-like aggregate, Fig 8: the round one;
+#: postproc.rotation_figures names them fig<no><panel>_...png)
+ROTATION_CAPTION = {
+    "a": ("Fig {no}a: {label} aggregate ({n} spheres, S.A. {sa:.2f}): omega_x/(gamma/2) against the strain, rigid and "
+          "flexible (the paper's mode) overlaid; dotted: a sphere's omega_x = gamma/2; dash-dotted: the slow threshold "
+          "0.5; dashed: Jeffery's spheroid of the same aspect ratio from the same start"),
+    "b": ("Fig {no}b: {label} aggregate ({n} spheres, S.A. {sa:.2f}): n1_z, the flow component of the longest "
+          "principal axis, against the strain, rigid and flexible; shaded: within 20 deg of the flow; dashed: "
+          "Jeffery's spheroid"),
+    "c": ("Fig {no}c: the {label} aggregate ({n} spheres, S.A. {sa:.2f}) as its runs start: n1 (dashed) in the shear "
+          "plane at the start angle to the flow z; x vorticity, y gradient, lengths in units of a"),
+}
+ROTATION_TABLE_NOTE = ("Per complete orbit (n1_z zero crossings one orbit apart; half orbits when a run holds no "
+                       "complete orbit): lo-hi is the range over the orbits, not a sampling interval (deterministic "
+                       "runs). omega = omega_x/(gamma/2); slow: omega < 0.5; the Jeffery rows: the spheroid of the "
+                       "same aspect ratio in the shear plane (Jeffery 1922), mean 2r/(r^2+1). The paper's aggregates "
+                       "are bonded spheres: the flexible mode. From {path} (scale {scale}).")
+__all__ += ["ROTATION_TABLE_NOTE"]
 SETUP_CAPTION = "Fig 2: the encounter set-up of a pair (start plane, grid, aggregates)"
 FIG5_CAPTION = ("Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass ratio, 95 % intervals, colour "
                 "S.A._i (morphology scatter), weighted trend in ln(mass ratio)")

@@ -32,26 +32,31 @@ import os
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from engines.outputs import atomic_write_text, json_default, write_csv_rows, write_sidecar  # noqa: E402
-from engines.studies.rotation import equivalent_aspect_ratio  # noqa: E402
+from engines.outputs import atomic_write_text, json_default, write_csv_rows, write_sidecar
+from engines.aggregates.morphology import morphology
+from engines.studies.rotation import equivalent_aspect_ratio
 
 __all__ = ["zero_crossings", "PeriodEstimate", "measure_period", "fraction_within", "jeffery_period",
-           "jeffery_fraction", "jeffery_orbit", "equivalent_aspect_ratio", "analyse_run", "rotation_figures",
-           "write_summary", "SUMMARY_COLUMNS", "ALIGN_DEG"]
+           "jeffery_fraction", "jeffery_orbit", "jeffery_omega", "equivalent_aspect_ratio", "orbit_windows",
+           "orbit_stats", "spread", "analyse_run", "rotation_figures", "write_summary", "reanalyse", "main",
+           "SUMMARY_COLUMNS", "ALIGN_DEG", "SLOW", "ORBIT_QUANTITIES"]
 
 #: the angle to the flow direction within which n1 counts as aligned (the paper's 20 degrees)
 ALIGN_DEG = 20.0
+#: omega_x / (gamma/2) below which the rotation counts as slow (the rod's long slow phase, Fig 7a)
+SLOW = 0.5
+#: the per-orbit descriptors of :func:`orbit_stats` (Figs 7-8: what the paper compares)
+ORBIT_QUANTITIES = ("omega_mean", "omega_min", "omega_max", "omega_range", "slow_fraction", "n1z_max",
+                    "n1z_mean", "n1z_slow", "aligned_when_slow", "frac_within_20deg", "n1x_max")
 #: columns of rotation_summary.csv (one row per aggregate and mode)
 SUMMARY_COLUMNS = ("label", "file", "n", "sa", "mode", "strain", "jeffery_period_strain", "period_sd_strain",
                    "period_method", "orbits", "orbits_measured", "frac_within_20deg", "fraction_window",
                    "aspect_ratio", "jeffery_theory_period_strain", "jeffery_theory_frac_within_20deg",
-                   "steps", "wall_s", "table")
+                   "steps", "wall_s", "table", "orbit_unit", "orbits_analysed", "omega_mean_record")
+#: + per-orbit descriptor q of ORBIT_QUANTITIES: q (mean over the orbits), q_lo, q_hi (their range)
+SUMMARY_COLUMNS = SUMMARY_COLUMNS + tuple(f"{q}{e}" for q in ORBIT_QUANTITIES for e in ("", "_lo", "_hi"))
 
 
 # --------------------------------------------------------------------------- signal analysis
@@ -201,76 +206,128 @@ def _aspect(r) -> float:
     return r
 
 
+# --------------------------------------------------------------------------- per orbit
+def orbit_windows(x, n1z, hysteresis: float = 0.2):
+    """The complete orbits of a record: ([(x_a, x_b), ...], unit).
+
+    An orbit runs from one n1_z zero crossing (:func:`zero_crossings`) to the next in the same
+    direction (the direction with more crossings); unit "orbit".  A record with no complete orbit
+    but a complete half orbit (two successive crossings: omega_x repeats every half orbit, and
+    each half holds one aligned phase) gives its half orbits, unit "half orbit"; none: ([], "none").
+    """
+    where, direction = zero_crossings(x, n1z, hysteresis)
+    if where.size >= 2:
+        best = max((1, -1), key=lambda d: int(np.sum(direction == d)))
+        c = where[direction == best]
+        if c.size >= 2:
+            return [(float(a), float(b)) for a, b in zip(c[:-1], c[1:])], "orbit"
+        return [(float(a), float(b)) for a, b in zip(where[:-1], where[1:])], "half orbit"
+    return [], "none"
+
+
+def orbit_stats(x, omega_ratio, n1z, n1x, windows, slow: float = SLOW, deg: float = ALIGN_DEG,
+                samples: int = 20001) -> dict:
+    """The paper's descriptors of Figs 7-8, one value per window (lists, in the order of ``windows``).
+
+    x: strain; omega_ratio: omega_x / (gamma/2); n1z, n1x: n1's flow and vorticity components.
+    Time-weighted (linear interpolation onto ``samples`` uniform points of each window):
+    omega_mean, omega_min, omega_max, omega_range (max - min: the fluctuation's amplitude, Figs 7a/8a);
+    slow_fraction (time with omega_x / (gamma/2) < ``slow``: how long the rotation stays slow);
+    n1z_max (max |n1_z|: the best alignment with the flow), n1z_mean, n1z_slow (mean |n1_z| while
+    slow; NaN if never slow), aligned_when_slow (n1z_slow - n1z_mean: > 0 when the slow phase is
+    the aligned one, Fig 7b); frac_within_20deg (|n1_z| >= cos 20 deg); n1x_max (max |n1_x|: how
+    far n1 has left the shear plane).
+    """
+    x = np.asarray(x, dtype=float)
+    cols = [np.asarray(v, dtype=float) for v in (omega_ratio, n1z, n1x)]
+    keep = np.isfinite(x) & np.all([np.isfinite(v) for v in cols], axis=0)
+    x, (w, z, nx) = x[keep], [v[keep] for v in cols]
+    out = {k: [] for k in ORBIT_QUANTITIES}
+    for a, b in windows:
+        xs = np.linspace(a, b, samples)
+        ws, zs, xx = np.interp(xs, x, w), np.abs(np.interp(xs, x, z)), np.abs(np.interp(xs, x, nx))
+        is_slow = ws < slow
+        z_slow = float(zs[is_slow].mean()) if is_slow.any() else float("nan")
+        for k, v in (("omega_mean", ws.mean()), ("omega_min", ws.min()), ("omega_max", ws.max()),
+                     ("omega_range", ws.max() - ws.min()), ("slow_fraction", is_slow.mean()),
+                     ("n1z_max", zs.max()), ("n1z_mean", zs.mean()), ("n1z_slow", z_slow),
+                     ("aligned_when_slow", z_slow - zs.mean()),
+                     ("frac_within_20deg", np.mean(zs >= np.cos(np.radians(deg)))), ("n1x_max", xx.max())):
+            out[k].append(float(v))
+    return out
+
+
+def spread(values) -> dict:
+    """{mean, lo, hi, n} of per-orbit values (lo, hi: their range; NaN ignored; empty: NaN, n 0).
+    A deterministic run has no sampling interval: what varies is the orbit, so its range is the interval."""
+    v = np.asarray([u for u in values if u is not None and np.isfinite(u)], dtype=float)
+    if v.size == 0:
+        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0}
+    return {"mean": float(v.mean()), "lo": float(v.min()), "hi": float(v.max()), "n": int(v.size)}
+
+
+def jeffery_omega(r: float, slow: float = SLOW) -> dict:
+    """Jeffery's spheroid (aspect ratio r) tumbling in the shear plane, omega_x / (gamma/2) over its
+    orbit (Jeffery 1922, Proc. R. Soc. Lond. A 102, 161-179; :func:`jeffery_orbit`): mean 2r/(r^2 + 1)
+    (the orbit's 2 pi over its period), min 2/(r^2 + 1) (axis along the flow), max 2r^2/(r^2 + 1)
+    (along the gradient), and the time fraction below ``slow`` (quadrature over one period)."""
+    r = _aspect(r)
+    g = np.linspace(0.0, jeffery_period(r), 200001)
+    om = jeffery_orbit(g, r)[1]
+    return {"omega_mean": 2 * r / (r * r + 1), "omega_min": 2 / (r * r + 1), "omega_max": 2 * r * r / (r * r + 1),
+            "slow_fraction": float(np.mean(om < slow))}
+
+
 # --------------------------------------------------------------------------- one run
 def analyse_run(table, rate: float, aspect_ratio: float, deg: float = ALIGN_DEG) -> dict:
     """Period (strain units), aligned fraction and orbit count of one shear run's table (a DataFrame
-    with t_s, omega_x, n1_z), beside Jeffery's spheroid of ``aspect_ratio``."""
+    with t_s, omega_x, n1_x, n1_z), beside Jeffery's spheroid of ``aspect_ratio``; and the paper's
+    descriptors per complete orbit (:func:`orbit_stats`: ``per_orbit`` {quantity: [one per orbit]},
+    ``orbit_unit``, ``orbit_windows``; ``<quantity>`` {mean, lo, hi, n}: :func:`spread`), with
+    ``omega_mean_record`` (mean omega_x / (gamma/2) over the whole record, time-weighted)."""
     g = table["t_s"].to_numpy(dtype=float) * rate
     n1z = table["n1_z"].to_numpy(dtype=float)
-    est = measure_period(g, n1z, table["omega_x"].to_numpy(dtype=float))
+    om = table["omega_x"].to_numpy(dtype=float) / (rate / 2)
+    est = measure_period(g, n1z, om)
     window = est.window
     if window is None:
         label = "whole record (no complete half orbit measured)"
     else:
         label = "complete orbits measured" if est.n_periods else "complete half orbits measured"
     strain = float(g[-1]) if g.size else 0.0
-    return {
+    windows, unit = orbit_windows(g, n1z)
+    per = orbit_stats(g, om, n1z, table["n1_x"].to_numpy(dtype=float), windows, deg=deg)
+    jeff = jeffery_omega(aspect_ratio)
+    res = {
         "jeffery_period_strain": est.period, "period_sd_strain": est.sd, "period_method": est.method,
         "orbits": strain / est.period if np.isfinite(est.period) and est.period > 0 else float("nan"),
         "orbits_measured": est.n_periods, "frac_within_20deg": fraction_within(g, n1z, window, deg),
         "fraction_window": label, "strain": strain, "aspect_ratio": aspect_ratio,
         "jeffery_theory_period_strain": jeffery_period(aspect_ratio),
         "jeffery_theory_frac_within_20deg": jeffery_fraction(aspect_ratio, deg),
+        "omega_mean_record": (float(np.sum(0.5 * (om[1:] + om[:-1]) * np.diff(g)) / (g[-1] - g[0]))
+                              if g.size > 1 else float("nan")),
+        "orbit_unit": unit, "orbit_windows": windows, "per_orbit": per, "slow_threshold": SLOW,
     }
+    res.update({k: spread(v) for k, v in per.items()})
+    res.update({f"jeffery_theory_{k}": v for k, v in jeff.items()})
+    return res
 
 
 # --------------------------------------------------------------------------- figures
-def _save(fig, png: str, params: dict) -> str:
-    os.makedirs(os.path.dirname(os.path.abspath(png)), exist_ok=True)
-    fig.savefig(png, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    write_sidecar(png, params)
-    return png
-
-
-_STYLE = {"rigid": dict(color="C0", lw=1.4), "flexible": dict(color="C3", lw=1.0, alpha=0.85)}
-
-
-def rotation_figures(agg: dict, tables: dict, rate: float, out_dir: str, meta: dict,
-                     theta0: float = 0.0, note: str = "") -> list:
-    """Fig 7 (omega_x / (gamma/2) against strain) and Fig 8 (n1_z against strain) of one aggregate,
-    every mode in ``tables`` ({mode: DataFrame}) overlaid, Jeffery's equivalent spheroid dashed
-    (started at the aggregate's initial angle theta0 to the flow, radians).  ``agg``: label, file,
-    n, sa, aspect_ratio.  Returns the two PNG paths (JSON sidecars beside them)."""
-    r = agg["aspect_ratio"]
-    g_max = max(float(t["t_s"].iloc[-1]) * rate for t in tables.values())
-    gj = np.linspace(0.0, g_max, 2000)
-    nz_j, om_j = jeffery_orbit(gj, r, theta0)
-    title = f"{agg['label']}: N = {agg['n']}, S.A. = {agg['sa']:.2f}" + (f" ({note})" if note else "")
-    written = []
-    for fig_no, column, ylabel, jeff in ((7, "omega_x", r"$\omega_x / (\dot\gamma/2)$", om_j),
-                                         (8, "n1_z", r"$n_{1,z}$", nz_j)):
-        fig, ax = plt.subplots(figsize=(6.4, 3.4))
-        for mode, t in tables.items():
-            y = t[column].to_numpy(dtype=float)
-            if column == "omega_x":
-                y = y / (rate / 2)
-            ax.plot(t["t_s"].to_numpy(dtype=float) * rate, y, label=mode, **_STYLE.get(mode, {}))
-        if column == "n1_z":
-            first = next(iter(tables.values()))["n1_z"].to_numpy(dtype=float)
-            jeff = jeff * (np.sign(first[0]) * np.sign(np.cos(theta0)) or 1.0)   # n1 is an axis: match the sign
-            ax.axhspan(np.cos(np.radians(ALIGN_DEG)), 1.0, color="0.9", zorder=0)
-            ax.axhspan(-1.0, -np.cos(np.radians(ALIGN_DEG)), color="0.9", zorder=0,
-                       label=f"within {ALIGN_DEG:g} deg of the flow")
-        ax.plot(gj, jeff, "k--", lw=0.8, label=f"Jeffery spheroid r = {r:.2f}")
-        ax.set_xlabel(r"strain $\dot\gamma t$")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"Fig {fig_no}. {title}", fontsize=9)
-        ax.legend(fontsize=7, loc="best")
-        png = os.path.join(out_dir, f"fig{fig_no}_{column}_{agg['label']}.png")
-        written.append(_save(fig, png, dict(meta, figure=f"Fig {fig_no}: {column} against strain",
-                                            aggregate=agg, theta0_rad=theta0, modes=list(tables))))
-    return written
+def rotation_figures(agg: dict, tables: dict, rate: float, out_dir: str, meta: dict, theta0: float = 0.0,
+                     note: str = "", start=None) -> list:
+    """The aggregate's paper figure (Fig 7: rod-like, Fig 8: round; postproc.rotation_figures): panels
+    a (omega_x / (gamma/2)) and b (n1_z) against strain, every mode of ``tables`` overlaid, Jeffery's
+    spheroid from the start angle theta0 (radians); and, with ``start`` = (centres (N, 3) m, radius
+    m) of the aggregate as its runs start, panel c (its picture).  Returns the PNG paths."""
+    from . import rotation_figures as rf
+    pngs = rf.rotation_figures(agg, tables, rate, out_dir, meta, jeffery_orbit, theta0, note, ALIGN_DEG, SLOW)
+    if start is not None:
+        centres, radius = start
+        n1 = morphology(centres, radius).n1 if len(centres) > 1 else None
+        pngs.append(rf.aggregate_picture(agg, centres, radius, out_dir, meta, n1))
+    return pngs
 
 
 # --------------------------------------------------------------------------- outputs
@@ -284,12 +341,22 @@ def write_summary(out_dir: str, aggregates: Sequence[dict], scale: str, wall_s: 
     payload = {"aggregates": list(aggregates), "scale": scale, "wall_s": float(wall_s)}
     atomic_write_text(path, json.dumps(_no_nan(payload), indent=2, default=json_default) + "\n")
     write_sidecar(path, meta)
-    rows = [dict(label=a["label"], file=a["file"], n=a["n"], sa=a["sa"], mode=m, **v)
+    rows = [dict(label=a["label"], file=a["file"], n=a["n"], sa=a["sa"], mode=m, **_flat(v))
             for a in aggregates for m, v in a["modes"].items()]
     csv = os.path.join(out_dir, "rotation_summary.csv")
     write_csv_rows(csv, SUMMARY_COLUMNS, rows)
     write_sidecar(csv, meta)
     return path
+
+
+def _flat(mode: dict) -> dict:
+    """A mode's summary as one CSV row: each per-orbit spread as q, q_lo, q_hi."""
+    row = {k: v for k, v in mode.items() if not isinstance(v, (dict, list))}
+    for q in ORBIT_QUANTITIES:
+        sp = mode.get(q) if isinstance(mode.get(q), dict) else {}
+        row.update({q: sp.get("mean"), f"{q}_lo": sp.get("lo"), f"{q}_hi": sp.get("hi")})
+    row["orbits_analysed"] = len(mode.get("orbit_windows") or [])
+    return row
 
 
 def _no_nan(o):
@@ -301,3 +368,85 @@ def _no_nan(o):
     if isinstance(o, (float, np.floating)):
         return float(o) if np.isfinite(o) else None
     return o
+
+
+# --------------------------------------------------------------------------- analysis again, from the tables
+def reanalyse(out_dir: str) -> str:
+    """The analysis of a finished rotation study (``OUT`` of yade_scripts/rotation.py) again from its
+    tables, nothing run: each aggregate's modes, figures (panels a-c) and rotation_summary.json/.csv
+    rewritten by this code.  The aggregates, their tables, the shear rate and the start orientation are
+    read from the summary and the tables' sidecars; the aggregate files from the summary's paths
+    (relative to the current folder, as written).  Returns the summary's path; ValueError (one line)
+    for a folder that is not a finished study."""
+    from scipy.spatial.transform import Rotation
+
+    import pandas as pd
+
+    from engines.aggregates import load_aggregate
+
+    path = os.path.join(out_dir, "rotation_summary.json")
+    if not os.path.isfile(path):
+        raise ValueError(f"{path!r} does not exist: not a finished rotation study (make rotation)")
+    with open(path, encoding="utf-8") as fh:
+        old = json.load(fh)
+    with open(path + ".json", encoding="utf-8") as fh:
+        meta = json.load(fh)
+    records = []
+    for a in old["aggregates"]:
+        tables, sides, modes = {}, {}, {}
+        for mode, m in a["modes"].items():
+            tab = os.path.join(out_dir, m["table"])
+            tables[mode] = pd.read_csv(tab)
+            with open(tab + ".json", encoding="utf-8") as fh:
+                sides[mode] = json.load(fh)
+        rate = float(next(iter(sides.values()))["task"]["config"]["shear_rate"])
+        r = float(a["aspect_ratio"])
+        for mode, m in a["modes"].items():
+            modes[mode] = dict(analyse_run(tables[mode], rate, r), steps=m["steps"], wall_s=m["wall_s"], table=m["table"])
+        agg = load_aggregate(a["file"])
+        quat = next(iter(sides.values()))["task"]["quat"]
+        start = Rotation.from_quat(quat).apply(np.asarray(agg.centres) - np.asarray(agg.centres).mean(axis=0))
+        info = {k: a[k] for k in ("label", "file", "n", "sa", "aspect_ratio")}
+        scale = meta.get("scale") or {}
+        note = "" if scale.get("name", "full") == "full" else (
+            f"{scale['name']}: rigid {scale['rigid_orbits']:g} orbits, flexible {scale['flexible_orbits']:g}")
+        pngs = rotation_figures(info, tables, rate, out_dir, meta, float(np.radians(scale.get("tilt_deg", 70.0))),
+                                note, start=(start, agg.radius))
+        for f in a.get("figures", []):                      # the figures this code no longer writes
+            old_png = os.path.join(out_dir, f)
+            if os.path.abspath(old_png) not in {os.path.abspath(p) for p in pngs}:
+                for stale in (old_png, old_png + ".json"):
+                    if os.path.exists(stale):
+                        os.unlink(stale)
+        records.append(dict(info, modes=modes, figures=[os.path.relpath(p, out_dir) for p in pngs],
+                            jeffery=dict(a.get("jeffery") or {}, **jeffery_omega(r))))
+    return write_summary(out_dir, records, old["scale"], float(old["wall_s"]),
+                         dict(meta, reanalysed_by="postproc.rotation (from the tables, nothing rerun)"))
+
+
+def _main(argv) -> int:
+    import argparse
+
+    from engines.cli import input_errors
+
+    p = argparse.ArgumentParser(prog="postproc.rotation", description=reanalyse.__doc__)
+    p.add_argument("folder", help="the output folder of a finished rotation study (its rotation_summary.json)")
+    args = p.parse_args(argv)
+    with input_errors():
+        try:
+            print(f"summary: {reanalyse(args.folder)}")
+        except (OSError, KeyError) as exc:
+            raise ValueError(f"{args.folder!r} is not a finished rotation study: {exc!r}") from None
+    return 0
+
+
+def main(argv=None) -> int:
+    """``python3 -m postproc.rotation OUT``: :func:`reanalyse` (exit 2 with one line for a bad folder)."""
+    import sys
+
+    from engines.cli import run_script
+    return run_script("postproc.rotation", _main, sys.argv[1:] if argv is None else argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

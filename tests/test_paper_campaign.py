@@ -21,7 +21,6 @@ from engines.studies import collision_map as cm
 from engines.studies import paper_plan as pp
 from postproc import alpha_table as at
 from postproc import paper as paper
-from postproc import paper_claims
 from postproc import paper_figures as pf
 import synthetic as syn
 
@@ -389,7 +388,7 @@ def test_report_with_and_without_rotation(tmp_path):
     assert "(SCALE=quick" in text.splitlines()[0]
     assert "| 3 rotation (Figs 7-8) | not run |" in text and "| 8 set-up picture (Fig 2) | not run |" in text
     assert "| 4-5 campaigns (Figs 5, 6, 9) | ran |" in text and "| 1 demo (Figs 3-4) | not run |" in text
-    for key in ("fig4b-exponent", "fig5-mass-ratio", "fig6-deflection", "fig7-8-alignment"):
+    for key in ("fig4b-exponent", "fig5-mass-ratio", "fig6-deflection", "fig7-8-omega-range"):
         assert f"**{key}**" in text
     assert "not run (make rotation)" in text
     for f in ("fig5_alpha_vs_mass_ratio.png", "fig6_deflection_vs_mass_ratio.png", "fig9_alpha_vs_sa_j.png",
@@ -407,14 +406,8 @@ def test_report_with_and_without_rotation(tmp_path):
     claim = next(ln for ln in text.splitlines() if "**fig4b-exponent**" in ln)
     assert "| -2.7 | -2.29 | [-2.447, -2.133] | **disagree** |" in claim and "at y0 = 4.9: -2.80" in claim
     assert "within 0.3 of our far-field local slope" in claim
-    claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment**" in ln)
-    assert "| 0.4 | [0.4, 0.4] | **agree** |" in claim
-    claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment-flexible**" in ln)
-    assert "lacks a rod-like or a round aggregate in flexible mode" in claim      # the round one ran rigid only
-    rot = json.loads(json.dumps(ROTATION))
-    rot["aggregates"][1]["modes"]["flexible"] = {"frac_within_20deg": 0.75}
-    c = paper_claims.alignment_claim(rot, "flexible")                 # flexible bonds can reverse the order
-    assert c.key == "fig7-8-alignment-flexible" and c.ours == pytest.approx(0.68 - 0.75)
+    claim = next(ln for ln in text.splitlines() if "**fig7-8-omega-range**" in ln)    # the Figs 7-8 claims:
+    assert "no complete orbit of a rod-like and a round aggregate in flexible mode" in claim   # tests/test_rotation_claims.py
 
 
 def test_correlation_without_the_pairs_it_cannot_take():

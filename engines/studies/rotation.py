@@ -26,8 +26,8 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
   series stay their own files: four runs of different lengths are not one table, and the
   analysis reads each whole;
 * :func:`run_rotation`: the whole study of ``yade_scripts/rotation.py`` (``make rotation``): the
-  aggregates, the tasks, the runs, then the analysis (period, aligned fraction, figures,
-  rotation_summary.json/.csv), which is postproc.rotation's: the caller passes it in
+  aggregates, the tasks, the runs, then the analysis (period, the per-orbit descriptors, the
+  figures 7a-c and 8a-c, rotation_summary.json/.csv), which is postproc.rotation's: the caller passes it in
   (:class:`RotationAnalysis`), so this library module never imports postproc.
 """
 from __future__ import annotations
@@ -326,7 +326,8 @@ def study_aggregates(library: str, given: dict, radius: float) -> list:
         if abs(agg.radius - radius) > 1e-6 * radius:
             raise ValueError(f"{a['file']!r}: primary radius {agg.radius:g} m differs from the run's {radius:g} m")
         m = morphology(agg.centres, agg.radius)
-        aggs.append(dict(a, n=agg.n, sa=m.shape_anisotropy, morphology=m))
+        aggs.append(dict(a, n=agg.n, sa=m.shape_anisotropy, morphology=m, centres=np.asarray(agg.centres),
+                         radius=agg.radius))
     return aggs
 
 
@@ -336,7 +337,7 @@ class RotationAnalysis(Protocol):
     def analyse_run(self, table: pd.DataFrame, rate: float, aspect_ratio: float) -> dict: ...
 
     def rotation_figures(self, agg: dict, tables: dict, rate: float, out_dir: str, meta: dict,
-                         theta0: float = 0.0, note: str = "") -> list: ...
+                         theta0: float = 0.0, note: str = "", start=None) -> list: ...
 
     def jeffery_period(self, r: float) -> float: ...
 
@@ -396,16 +397,21 @@ def run_rotation(spec: RotationSpec, analysis: RotationAnalysis) -> int:
             modes[t.mode] = dict(res_t, steps=int(rows[t.key]["steps"]), wall_s=float(rows[t.key]["wall_s"]),
                                  table=os.path.relpath(t.out, spec.out))
         info = {"label": a["label"], "file": a["file"], "n": a["n"], "sa": a["sa"], "aspect_ratio": r}
+        quat = mine[0].quat
+        start = Rotation.from_quat(quat).apply(a["centres"] - a["centres"].mean(axis=0))   # as the runs start
         pngs = analysis.rotation_figures(info, tables, cfg.shear_rate, spec.out, meta,
-                                         theta0=float(np.radians(scale.tilt_deg)), note=scale.note())
+                                         theta0=float(np.radians(scale.tilt_deg)), note=scale.note(),
+                                         start=(start, a["radius"]))
         records.append(dict(info, modes=modes, figures=[os.path.relpath(p, spec.out) for p in pngs],
                             jeffery={"aspect_ratio": r, "period_strain": analysis.jeffery_period(r),
                                      "frac_within_20deg": analysis.jeffery_fraction(r)}))
         for mode, v in modes.items():
+            om, slow = v.get("omega_range") or {}, v.get("slow_fraction") or {}
             print(f"{a['label']} ({a['n']} spheres, S.A. {a['sa']:.2f}) {mode}: period {v['jeffery_period_strain']:.3g} "
-                  f"strain ({v['period_method']}), within 20 deg {v['frac_within_20deg']:.3f}, "
-                  f"{v['orbits']:.2f} orbits; Jeffery r = {r:.2f}: {v['jeffery_theory_period_strain']:.3g}, "
-                  f"{v['jeffery_theory_frac_within_20deg']:.3f}")
+                  f"strain ({v['period_method']}), {v['orbits']:.2f} orbits; per {v.get('orbit_unit')} "
+                  f"({om.get('n', 0)}): omega_x/(gamma/2) range {om.get('lo', float('nan')):.3g}-"
+                  f"{om.get('hi', float('nan')):.3g}, time below 0.5 {slow.get('lo', float('nan')):.3g}-"
+                  f"{slow.get('hi', float('nan')):.3g}; Jeffery r = {r:.2f}: {v['jeffery_theory_period_strain']:.3g}")
     path = analysis.write_summary(spec.out, records, scale.name, time.perf_counter() - t0, meta)
     print(f"summary: {path}")
     return 0
