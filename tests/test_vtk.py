@@ -1,5 +1,6 @@
 """VTK output for ParaView: YADE's VTKRecorder frames and a .pvd time index of
 encounter and shear runs; the files exist, parse, and hold one point per sphere."""
+import json
 import os
 import xml.etree.ElementTree as ET
 
@@ -19,6 +20,12 @@ BAD_INPUTS = [
      "--vtk-every must be >= 1"),
     ("--vtk folder that cannot be written", ["yade_scripts/shear_single.py", "--vtk", "/proc/vtk"],
      "--vtk '/proc/vtk' cannot be written"),
+    ("--vtk-every-strain without --vtk", ["yade_scripts/shear_single.py", "--vtk-every-strain", "0.05"],
+     "--vtk-every-strain needs --vtk DIR"),
+    ("--vtk-every-strain not positive", ["yade_scripts/shear_single.py", "--vtk", "{tmp}/v", "--vtk-every-strain",
+                                         "0"], "--vtk-every-strain must be finite and > 0"),
+    ("--vtk-every-strain with --vtk-every", ["yade_scripts/shear_single.py", "--vtk", "{tmp}/v", "--vtk-every", "5",
+                                             "--vtk-every-strain", "0.05"], "not both"),
 ]
 
 
@@ -38,6 +45,12 @@ def read_pvd(path):
     assert root.get("type") == "Collection"
     return [(float(d.get("timestep")), os.path.join(os.path.dirname(path), d.get("file")))
             for d in root.find("Collection")]
+
+
+def _axis_angle(pts):
+    """The angle of a straight rod's axis (first to last sphere) from the flow z towards -y, radians."""
+    d = pts[-1] - pts[0]
+    return float(np.arctan2(-d[1], d[2]))
 
 
 def check_frames(folder, n_spheres, radius):
@@ -80,3 +93,53 @@ def test_encounter_vtk_frames(tmp_path):
     frames = check_frames(folder, 3, cfg.radius)
     assert len(frames) == run.outcome.steps + 1
     assert frames[-1][0] == pytest.approx(run.outcome.t_end_s)
+
+
+def test_shear_frames_at_a_strain_interval(tmp_path):
+    """--vtk-every-strain: a frame at every k * 0.05 of strain up to the run's strain, from the steps' dense
+    output: the count and spacing exact, and the rod where a run with steps 40 x smaller (a frame at every
+    step, YADE's recorder) puts it at that time."""
+    import dataclasses
+    cfg = RunConfig()
+    rate = cfg.shear_rate
+    rod = builtin_aggregate("rod:3", cfg.radius)
+    quat = (0.0, 0.0, 0.7071067811865476, 0.7071067811865476)       # the rod along the gradient y: turning fast
+    folder = str(tmp_path / "strain")
+    run = yade_runs.run_shear_single(rod, cfg, 2.0, orientation=quat,
+                                     vtk=VtkOptions(folder, interval_s=0.05 / rate, meta={"test": "strain"}))
+    assert run.steps < 41                                            # fewer steps than frames: interpolated
+    frames = check_frames(folder, 3, cfg.radius)
+    times = np.array([t for t, _ in frames])
+    assert len(frames) == 41 and np.allclose(times * rate, 0.05 * np.arange(41), rtol=0, atol=1e-12)
+    meta = json.loads(open(os.path.join(folder, "frame.pvd.json")).read())
+    assert meta["vtk_frames"] == 41 and meta["vtk_interval_s"] == pytest.approx(0.05 / rate)
+    angles = np.unwrap([_axis_angle(read_vtu(f)[0]) for _, f in frames])
+    for _, f in frames:                                              # rigid: the rod keeps its length and centre
+        pts = read_vtu(f)[0]
+        assert np.linalg.norm(pts[-1] - pts[0]) == pytest.approx(4 * cfg.radius, rel=1e-6)
+        assert np.allclose(pts.mean(axis=0), 0.0, atol=1e-6 * cfg.radius)
+    fine_cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, max_strain_step=0.01))
+    fine = str(tmp_path / "fine")
+    yade_runs.run_shear_single(rod, fine_cfg, 2.0, orientation=quat, vtk=VtkOptions(fine, every=1))
+    ref = read_pvd(os.path.join(fine, "frame.pvd"))
+    ref_t = np.array([t for t, _ in ref])
+    ref_angle = np.unwrap([_axis_angle(read_vtu(f)[0]) for _, f in ref])
+    # dense output: 1e-5 rad here; the steps' constant velocities instead (what YADE moves by) are 7e-3 off
+    assert np.abs(angles - np.interp(times, ref_t, ref_angle)).max() < 1e-4
+
+
+def test_flexible_frames_at_a_strain_interval(tmp_path):
+    cfg = RunConfig()
+    folder = str(tmp_path / "flex")
+    yade_runs.run_shear_single(builtin_aggregate("rod:3", cfg.radius), cfg, 0.02, mode="flexible",
+                               vtk=VtkOptions(folder, interval_s=0.005 / cfg.shear_rate))
+    frames = check_frames(folder, 3, cfg.radius)
+    assert len(frames) == 5
+    assert (read_vtu(frames[-1][1])[1]["clumpId"] == -1).all()      # free spheres: no clump
+
+
+def test_interval_options_refused():
+    with pytest.raises(ValueError, match="interval_s must be finite and > 0"):
+        VtkOptions("x", interval_s=0.0)
+    with pytest.raises(ValueError, match="not both"):
+        VtkOptions("x", every=5, interval_s=1.0)

@@ -12,7 +12,9 @@ n1_y, n1_z (unit vector along the longest principal semi-axis, eqs 12-14; NaN
 for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
 n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
 --vtk DIR [--vtk-every N]: VTK frames for ParaView (YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu,
-time index DIR/frame.pvd).
+time index DIR/frame.pvd); --vtk DIR --vtk-every-strain S instead: a frame at every strain k S up to
+--strain, from the steps' dense output (DIR/frame-strain.<k>.vtu, same layout: an animation that does
+not jump with the adaptive step).
 Inputs and the output path are checked before the run; the output is written atomically.
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
@@ -43,6 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="time-series CSV (+ JSON sidecar)")
     add_run_options(p, flow=True)
     add_vtk_options(p)
+    p.add_argument("--vtk-every-strain", type=float, default=None, metavar="S",
+                   help="with --vtk: a frame every S of strain (gamma t) instead of every N steps")
     return p
 
 
@@ -60,11 +64,19 @@ def _main(argv) -> int:
         agg = resolve_aggregate(args.agg, cfg.radius)
     check_writable(args.out, "--out")
     vtk = vtk_from_args(args)
+    every_strain = args.vtk_every_strain
+    if every_strain is not None:
+        if vtk is None:
+            raise InputError("--vtk-every-strain needs --vtk DIR")
+        if not (0 < every_strain < float("inf")):
+            raise InputError(f"--vtk-every-strain must be finite and > 0, got {every_strain}")
+        if args.vtk_every != 1:
+            raise InputError("give --vtk-every (steps) or --vtk-every-strain (strain), not both")
     meta = {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
-            "config": cfg.to_dict()}
+            "config": cfg.to_dict(), "vtk_every_strain": every_strain}
     if vtk:
         from engines.yade.vtk import VtkOptions
-        vtk = VtkOptions(*vtk, meta=meta)
+        vtk = VtkOptions(*vtk, meta=meta, interval_s=None if every_strain is None else every_strain / cfg.shear_rate)
     run = run_shear_single(agg, cfg, args.strain, mode=args.mode, orientation=quat, vtk=vtk)
     print(f"{args.agg} ({args.mode}): {run.summary()}")
     if vtk:

@@ -191,7 +191,8 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     JKR bonds and Becker-Briesen springs, formed at the start wherever spheres
     touch (FlexibleStepper).  orientation: a quaternion (x, y, z, w) applied to the
     aggregate about its centre of mass first (None: as given); vtk: VTK frames for ParaView
-    (engines.yade.vtk).  Rows are recorded at
+    (engines.yade.vtk; every N steps, or with ``interval_s`` at a fixed time interval up to the
+    strain's end, from the steps' dense output).  Rows are recorded at
     every step's start state; omega is the aggregate's angular velocity (rad/s), n1 its
     longest principal semi-axis direction (eq 14), sign kept continuous in time.
     A solve that needs more memory than available is refused first (engines.resources.MemoryLimitError).
@@ -214,15 +215,16 @@ def run_shear_single(agg: Aggregate, cfg: RunConfig, strain: float, mode: str = 
     O.dt = cfg.control.dt
     rows = []
     n1_prev = None
-    frames = vtk_frames(vtk)
     t_end = strain / cfg.shear_rate
+    frames = vtk_frames(vtk, scene, t_end)
     while engine.steps < max_steps:
         x = scene.positions()
         t = float(O.time)
         if t >= t_end * (1 - 1e-12):
             break
+        mark = frames.mark(engine)          # frames at a time interval: the step's start (engines.yade.vtk)
         yade_engine.step()
-        frames.step(engine.steps)
+        frames.step(engine.steps, mark)
         om, extra = m.record(x, engine.last.start, a)
         n1 = morphology(x, a, reference_axis=n1_prev).n1 if agg.n > 1 else np.full(3, np.nan)
         n1_prev = n1 if agg.n > 1 else None
