@@ -126,7 +126,7 @@ def _spread_cell(m: dict, q: str) -> str:
 #: the rotation table's per-orbit columns: (header, per-orbit quantity of postproc.rotation.orbit_stats)
 _ROTATION_COLUMNS = (("mean omega", "omega_mean"), ("omega min", "omega_min"), ("omega max", "omega_max"),
                      ("time slow (omega < 0.5)", "slow_fraction"), ("max abs n1_z", "n1z_max"),
-                     ("abs n1_z while slow", "n1z_slow"), ("within 20 deg", "frac_within_20deg"),
+                     ("abs n1_z while slow", "n1z_slow"), ("within 20 deg", "within_20deg"),
                      ("max abs n1_x (out of plane)", "n1x_max"))
 
 

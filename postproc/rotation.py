@@ -49,7 +49,7 @@ ALIGN_DEG = 20.0
 SLOW = 0.5
 #: the per-orbit descriptors of :func:`orbit_stats` (Figs 7-8: what the paper compares)
 ORBIT_QUANTITIES = ("omega_mean", "omega_min", "omega_max", "omega_range", "slow_fraction", "n1z_max",
-                    "n1z_mean", "n1z_slow", "aligned_when_slow", "frac_within_20deg", "n1x_max")
+                    "n1z_mean", "n1z_slow", "aligned_when_slow", "within_20deg", "n1x_max")
 #: columns of rotation_summary.csv (one row per aggregate and mode)
 SUMMARY_COLUMNS = ("label", "file", "n", "sa", "mode", "strain", "jeffery_period_strain", "period_sd_strain",
                    "period_method", "orbits", "orbits_measured", "frac_within_20deg", "fraction_window",
@@ -235,7 +235,7 @@ def orbit_stats(x, omega_ratio, n1z, n1x, windows, slow: float = SLOW, deg: floa
     slow_fraction (time with omega_x / (gamma/2) < ``slow``: how long the rotation stays slow);
     n1z_max (max |n1_z|: the best alignment with the flow), n1z_mean, n1z_slow (mean |n1_z| while
     slow; NaN if never slow), aligned_when_slow (n1z_slow - n1z_mean: > 0 when the slow phase is
-    the aligned one, Fig 7b); frac_within_20deg (|n1_z| >= cos 20 deg); n1x_max (max |n1_x|: how
+    the aligned one, Fig 7b); within_20deg (|n1_z| >= cos 20 deg); n1x_max (max |n1_x|: how
     far n1 has left the shear plane).
     """
     x = np.asarray(x, dtype=float)
@@ -252,7 +252,7 @@ def orbit_stats(x, omega_ratio, n1z, n1x, windows, slow: float = SLOW, deg: floa
                      ("omega_range", ws.max() - ws.min()), ("slow_fraction", is_slow.mean()),
                      ("n1z_max", zs.max()), ("n1z_mean", zs.mean()), ("n1z_slow", z_slow),
                      ("aligned_when_slow", z_slow - zs.mean()),
-                     ("frac_within_20deg", np.mean(zs >= np.cos(np.radians(deg)))), ("n1x_max", xx.max())):
+                     ("within_20deg", np.mean(zs >= np.cos(np.radians(deg)))), ("n1x_max", xx.max())):
             out[k].append(float(v))
     return out
 

@@ -58,7 +58,7 @@ def test_jeffery_limit(r):
     T = rot.jeffery_period(r)
     g = np.linspace(0.0, 3.4 * T, 40001)
     n1z, om = rot.jeffery_orbit(g, r, theta0=np.radians(80))
-    table = pd.DataFrame({"t_s": g / 10.0, "omega_x": om * 5.0, "n1_z": n1z})
+    table = pd.DataFrame({"t_s": g / 10.0, "omega_x": om * 5.0, "n1_z": n1z, "n1_x": 0.0 * g})
     res = rot.analyse_run(table, rate=10.0, aspect_ratio=r)
     assert res["jeffery_period_strain"] == pytest.approx(T, rel=1e-4)
     assert res["orbits_measured"] == 3 and res["orbits"] == pytest.approx(3.4, rel=1e-3)
@@ -66,6 +66,12 @@ def test_jeffery_limit(r):
     assert res["jeffery_theory_frac_within_20deg"] == pytest.approx(2 * np.arctan(r * np.tan(np.radians(20))) / np.pi)
     win = (g >= 0.0) & (g <= 3 * T)
     assert om[win].mean() == pytest.approx(2 * r / (r * r + 1), rel=1e-3)
+    # per complete orbit, the paper's descriptors are Jeffery's (postproc.rotation.jeffery_omega), every orbit
+    assert res["orbit_unit"] == "orbit" and res["omega_mean"]["n"] == 3
+    for q in ("omega_mean", "omega_min", "omega_max", "slow_fraction"):
+        assert res[q]["lo"] == pytest.approx(res[f"jeffery_theory_{q}"], abs=2e-3)
+        assert res[q]["hi"] == pytest.approx(res[f"jeffery_theory_{q}"], abs=2e-3)
+    assert res["n1z_max"]["lo"] == pytest.approx(1.0, abs=1e-4) and res["n1x_max"]["hi"] == 0.0
     if r == 1.0:
         assert T == pytest.approx(4 * np.pi) and rot.jeffery_fraction(r) == pytest.approx(20 / 90)
         assert np.allclose(om, 1.0)
@@ -178,6 +184,8 @@ BAD_INPUTS = [
     ("rotation.py: --orbits not two numbers", ["yade_scripts/rotation.py", "--rod", "x.csv", "--round", "y.csv",
                                                "--orbits", "3"], "--orbits: give two numbers"),
     ("rotation.py: --jobs 0", ["yade_scripts/rotation.py", "--jobs", "0"], "--jobs must be >= 1"),
+    ("rotation re-analysis of a folder without a study", ["-m", "postproc.rotation", "{tmp}"],
+     "not a finished rotation study"),
     ("setup figure: bodies start in contact", ["-m", "postproc.setup_figure", "--x0", "0", "--y0", "0",
                                                "--upstream", "0.1", "--out", "{tmp}/f.png"],
      "the bodies start in contact or overlapping"),
