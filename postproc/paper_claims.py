@@ -112,6 +112,17 @@ def _mode_words(mode: str) -> str:
     return f"{mode} mode" + (" (the paper's: bonded spheres)" if mode == PAPER_MODE else " (a rigid clump)")
 
 
+def _orbit_claim(key, st, ours, low, high, n: int, unit: str, reason: str, **kw) -> Claim:
+    """A Figs 7-8 claim from per-orbit values: the interval their range, or, from fewer than two complete
+    orbits (half orbits), none: one orbit shows no orbit-to-orbit spread, and a point interval would
+    pass a deterministic run's single orbit for the quantity (the verdict is then 'cannot tell')."""
+    if n < 2:
+        return Claim(key, st, ours=ours, reason=f"only {n} complete {unit}: no orbit-to-orbit spread, so no interval "
+                                                f"(the full scale runs three orbits per mode); {reason}",
+                     source=ROTATION_SOURCE, **kw)
+    return Claim(key, st, ours=ours, low=low, high=high, reason=reason, source=ROTATION_SOURCE, **kw)
+
+
 def _key(base: str, mode: str) -> str:
     return base if mode == PAPER_MODE else f"{base}-{mode}"
 
@@ -134,9 +145,9 @@ def difference_claim(rot, mode: str, quantity: str, base: str, statement: str) -
                                                       f"and a round aggregate in {mode} mode (make rotation)",
                      source=ROTATION_SOURCE)
     d = rod["mean"] - rnd["mean"]
-    return Claim(key, st, kind="positive", ours=d, low=rod["lo"] - rnd["hi"], high=rod["hi"] - rnd["lo"],
-                 reason=f"per complete {unit}: rod-like {_fmt(rod, unit)}, round {_fmt(rnd, unit_r)}; the interval "
-                        f"spans the orbit-to-orbit ranges (deterministic runs)", source=ROTATION_SOURCE)
+    return _orbit_claim(key, st, d, rod["lo"] - rnd["hi"], rod["hi"] - rnd["lo"], min(rod["n"], rnd["n"]), unit,
+                        f"per complete {unit}: rod-like {_fmt(rod, unit)}, round {_fmt(rnd, unit_r)}; the interval "
+                        f"spans the orbit-to-orbit ranges (deterministic runs)", kind="positive")
 
 
 def aligned_when_slow_claim(rot, mode: str) -> Claim:
@@ -153,10 +164,10 @@ def aligned_when_slow_claim(rot, mode: str) -> Claim:
                                                       f"phase in {mode} mode", source=ROTATION_SOURCE)
     slow, _, _ = _orbit_spread(rot, "rod-like", mode, "n1z_slow")
     whole, _, _ = _orbit_spread(rot, "rod-like", mode, "n1z_mean")
-    return Claim(key, st, kind="positive", ours=sp["mean"], low=sp["lo"], high=sp["hi"],
-                 reason=f"per complete {unit}: |n1_z| while slow {_fmt(slow, unit)}, over the whole {unit} "
+    return _orbit_claim(key, st, sp["mean"], sp["lo"], sp["hi"], sp["n"], unit,
+                        f"per complete {unit}: |n1_z| while slow {_fmt(slow, unit)}, over the whole {unit} "
                         f"{whole['lo']:.3g}-{whole['hi']:.3g}; the interval is the orbits' range (deterministic run)",
-                 source=ROTATION_SOURCE)
+                        kind="positive")
 
 
 def mean_omega_claim(rot, mode: str) -> Claim:
@@ -182,8 +193,7 @@ def mean_omega_claim(rot, mode: str) -> Claim:
               "(Jeffery 1922)" if jeff is not None and r is not None else "")
            + ": an elongated aggregate turns slower than gamma/2 on average; the statement holds for round "
              "aggregates, not for elongated ones")
-    return Claim(key, st, paper_value=1.0, ours=sp["mean"], low=sp["lo"], high=sp["hi"], reason=why,
-                 source=ROTATION_SOURCE)
+    return _orbit_claim(key, st, sp["mean"], sp["lo"], sp["hi"], sp["n"], unit, why, paper_value=1.0)
 
 
 def rotation_claims(rot) -> List[Claim]:

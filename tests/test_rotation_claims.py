@@ -62,10 +62,10 @@ def test_descriptors_vary_orbit_to_orbit():
                               "hi": pytest.approx(np.nan, nan_ok=True), "n": 0}
 
 
-def _summary(tmp_path, modes=("flexible", "rigid"), r_rod=4.0, r_round=1.2):
+def _summary(tmp_path, modes=("flexible", "rigid"), r_rod=4.0, r_round=1.2, orbits=3.4):
     aggs = []
     for label, n, sa, r in (("rod-like", 12, 3.3, r_rod), ("round", 6, 1.5, r_round)):
-        ms = {m: rot.analyse_run(_table(r, drift=0.05), RATE, r) for m in modes}
+        ms = {m: rot.analyse_run(_table(r, orbits=orbits, drift=0.05), RATE, r) for m in modes}
         aggs.append({"label": label, "file": f"{label}.csv", "n": n, "sa": sa, "aspect_ratio": r, "modes": ms,
                      "figures": []})
     return json.loads(open(rot.write_summary(str(tmp_path), aggs, "quick", 1.0, {"t": 1})).read())
@@ -96,6 +96,9 @@ def test_claims_without_the_data(tmp_path):
     old = {"aggregates": [{"label": "rod-like", "modes": {"flexible": {"frac_within_20deg": 0.3}}},
                           {"label": "round", "modes": {"flexible": {"frac_within_20deg": 0.3}}}]}
     assert all(verdict(c) == "cannot tell" for c in pc.rotation_claims(old))   # a summary without per-orbit data
+    half = pc.rotation_claims(_summary(tmp_path / "half", orbits=0.6))   # one half orbit (quick scale's flexible)
+    assert all(c.low is None and verdict(c) == "cannot tell" and "no orbit-to-orbit spread" in c.reason for c in half)
+    assert all(c.ours is not None and "half orbit" in c.reason for c in half)
 
 
 def test_figures_named_after_the_paper(tmp_path):
