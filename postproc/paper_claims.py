@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import List
 
-from .report import Claim, verdict
+from .report import Basis, Claim, verdict
 
 __all__ = ["PAPER_EXPONENT", "PAPER_MODE", "trend_claim", "claims", "rotation_claims", "difference_claim",
            "aligned_when_slow_claim", "mean_omega_claim"]
@@ -93,6 +93,9 @@ def claims(numbers: dict, scale: str, library_note: str = "") -> List[Claim]:
 #: the paper's mode: its aggregates are spheres held by bonds and springs, free to deform (our flexible mode)
 PAPER_MODE = "flexible"
 ROTATION_SOURCE = "rotation/rotation_summary.json"
+#: the set-up of the paper's Figs 7-8 (and of ours in each mode): like with like in the flexible mode only
+ROTATION_SETUP = {"flexible": "a rod-like 12-sphere and a round 6-sphere aggregate of bonded spheres in simple shear",
+                  "rigid": "a rod-like 12-sphere and a round 6-sphere aggregate as rigid clumps in simple shear"}
 
 
 def _orbit_spread(rot, label: str, mode: str, quantity: str):
@@ -112,15 +115,26 @@ def _mode_words(mode: str) -> str:
     return f"{mode} mode" + (" (the paper's: bonded spheres)" if mode == PAPER_MODE else " (a rigid clump)")
 
 
-def _orbit_claim(key, st, ours, low, high, n: int, unit: str, reason: str, **kw) -> Claim:
+def _orbit_claim(key, st, ours, low, high, n: int, unit: str, reason: str, mode: str, definition: str,
+                 **kw) -> Claim:
     """A Figs 7-8 claim from per-orbit values: the interval their range, or, from fewer than two complete
     orbits (half orbits), none: one orbit shows no orbit-to-orbit spread, and a point interval would
-    pass a deterministic run's single orbit for the quantity (the verdict is then 'cannot tell')."""
+    pass a deterministic run's single orbit for the quantity (the verdict is then 'cannot tell').
+    Its bases (postproc.report.Basis): the paper's quantity ``definition`` over complete orbits, the
+    paper's set-up (bonded spheres) beside the mode's: the rigid mode is another set-up, so its claims
+    state 'cannot tell' (shown beside the paper's mode, no verdict)."""
+    paper = Basis(definition, "complete orbits", ROTATION_SETUP[PAPER_MODE])
+    ours_b = Basis(definition, "complete orbits", ROTATION_SETUP.get(mode, mode))
+    if mode != PAPER_MODE:
+        kw["verdict"] = "cannot tell"
+        reason = (f"the paper's aggregates are bonded spheres (our flexible mode): the {mode} clump is another "
+                  f"set-up, shown beside it without a verdict; " + reason)
     if n < 2:
         return Claim(key, st, ours=ours, reason=f"only {n} complete {unit}: no orbit-to-orbit spread, so no interval "
                                                 f"(the full scale runs three orbits per mode); {reason}",
-                     source=ROTATION_SOURCE, **kw)
-    return Claim(key, st, ours=ours, low=low, high=high, reason=reason, source=ROTATION_SOURCE, **kw)
+                     source=ROTATION_SOURCE, paper_basis=paper, our_basis=ours_b, **kw)
+    return Claim(key, st, ours=ours, low=low, high=high, reason=reason, source=ROTATION_SOURCE, paper_basis=paper,
+                 our_basis=ours_b, **kw)
 
 
 def _key(base: str, mode: str) -> str:
@@ -147,7 +161,8 @@ def difference_claim(rot, mode: str, quantity: str, base: str, statement: str) -
     d = rod["mean"] - rnd["mean"]
     return _orbit_claim(key, st, d, rod["lo"] - rnd["hi"], rod["hi"] - rnd["lo"], min(rod["n"], rnd["n"]), unit,
                         f"per complete {unit}: rod-like {_fmt(rod, unit)}, round {_fmt(rnd, unit_r)}; the interval "
-                        f"spans the orbit-to-orbit ranges (deterministic runs)", kind="positive")
+                        f"spans the orbit-to-orbit ranges (deterministic runs)", mode, statement.split(": ")[-1]
+                        + ", rod-like minus round", kind="positive")
 
 
 def aligned_when_slow_claim(rot, mode: str) -> Claim:
@@ -167,6 +182,7 @@ def aligned_when_slow_claim(rot, mode: str) -> Claim:
     return _orbit_claim(key, st, sp["mean"], sp["lo"], sp["hi"], sp["n"], unit,
                         f"per complete {unit}: |n1_z| while slow {_fmt(slow, unit)}, over the whole {unit} "
                         f"{whole['lo']:.3g}-{whole['hi']:.3g}; the interval is the orbits' range (deterministic run)",
+                        mode, "mean |n1_z| while omega_x/(gamma/2) < 0.5 minus its orbit mean, rod-like",
                         kind="positive")
 
 
@@ -193,7 +209,8 @@ def mean_omega_claim(rot, mode: str) -> Claim:
               "(Jeffery 1922)" if jeff is not None and r is not None else "")
            + ": an elongated aggregate turns slower than gamma/2 on average; the statement holds for round "
              "aggregates, not for elongated ones")
-    return _orbit_claim(key, st, sp["mean"], sp["lo"], sp["hi"], sp["n"], unit, why, paper_value=1.0)
+    return _orbit_claim(key, st, sp["mean"], sp["lo"], sp["hi"], sp["n"], unit, why, mode,
+                        "mean omega_x/(gamma/2) per orbit, rod-like", paper_value=1.0)
 
 
 def rotation_claims(rot) -> List[Claim]:

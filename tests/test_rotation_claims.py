@@ -11,7 +11,7 @@ from engines.aggregates import builtin_aggregate, save_aggregate
 from engines.outputs import write_sidecar
 from postproc import paper_claims as pc
 from postproc import rotation as rot
-from postproc.report import verdict
+from postproc.report import build_report, unlike, verdict
 
 RATE = 10.0
 
@@ -85,7 +85,14 @@ def test_claims_compare_like_quantities(tmp_path):
     m = claims["fig7-8-mean-omega"]
     assert m.paper_value == 1.0 and verdict(m) == "disagree"
     assert m.high < 1.0 and "2r/(r^2+1) = 0.471" in m.reason and "not for elongated ones" in m.reason
-    assert "(a rigid clump)" in claims["fig7-8-omega-range-rigid"].statement
+    for key, c in claims.items():       # like with like in the paper's mode; the rigid clump is another set-up
+        assert (unlike(c.paper_basis, c.our_basis) == []) == (not key.endswith("-rigid")), key
+    rigid = claims["fig7-8-omega-range-rigid"]
+    assert "(a rigid clump)" in rigid.statement and rigid.verdict == "cannot tell" and "another set-up" in rigid.reason
+    side = json.loads(open(build_report(str(tmp_path / "r.md"), "t", list(claims.values())) + ".json").read())
+    got = {c["key"]: c["verdict"] for c in side["claims"]}          # the report builder takes them as they are
+    assert got["fig7-8-omega-range"] == "agree" and got["fig7-8-mean-omega"] == "disagree"
+    assert {v for k, v in got.items() if k.endswith("-rigid")} == {"cannot tell"}
 
 
 def test_claims_without_the_data(tmp_path):
