@@ -3,7 +3,8 @@
 #   make rotation [ROT_LIB=data/aggregates] [ROT_OUT=$(OUT)/rotation] [ROT_SCALE=quick|full] [ROT_JOBS=2] [ARGS=...]
 #        the library's rod-like 12-sphere (S.A. nearest 3.3) and round 6-sphere (S.A. nearest 1.5)
 #        aggregates (ARGS="--rod FILE --round FILE" to choose), rigid and flexible, in simple shear:
-#        ROT_OUT/fig7_omega_x_<label>.png, fig8_n1_z_<label>.png, rotation_summary.json/.csv,
+#        ROT_OUT/fig7a_omega_x_rod-like.png, fig7b_n1_z_rod-like.png, fig7c_rod-like.png (Fig 8: the round one),
+#        rotation_summary.json/.csv (per-orbit descriptors; again from the tables: python3 -m postproc.rotation ROT_OUT),
 #        tables/<label>_<mode>.csv (+ .json sidecars); quick: 3 rigid orbits, 0.6 flexible (one half orbit; minutes);
 #        full: 3 orbits each (about 12 min flexible per aggregate on one core); resumable (ROT_OUT/rotation_runs.csv.journal)
 #   make setup-figure I=<aggregate i> J=<aggregate j> [X0=0.25] [Y0=0.5] [SETUP_OUT=$(OUT)/figures/setup_<i>__<j>.png] [ARGS=...]

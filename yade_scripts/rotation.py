@@ -8,11 +8,15 @@ From the library (summary.csv) the 12-sphere aggregate with S.A. nearest 3.3 ('r
 runs in simple shear as a rigid clump and as bonded free spheres (JKR + tangential springs) for
 the orbits of --scale (engines.studies.rotation.SCALES: full = 3 orbits in both modes, quick = 3
 rigid and 0.6 flexible, i.e. one half orbit, labelled), started with its longest axis in the shear plane 70 deg from the
-flow.  Writes OUT/tables/<label>_<mode>.csv (time series, as shear_single.py), OUT/fig7_omega_x_<label>.png
-and OUT/fig8_n1_z_<label>.png (rigid and flexible overlaid, Jeffery's equivalent spheroid
-dashed), OUT/rotation_summary.json and .csv (per aggregate and mode: the period in strain units
-and how it was measured, the fraction of the orbit within 20 deg of the flow, the orbits, beside
-Jeffery's theory), each with a JSON sidecar, and OUT/rotation_runs.csv (one row per run, + sidecar).
+flow.  Writes OUT/tables/<label>_<mode>.csv (time series, as shear_single.py), the paper's figures
+(Fig 7 the rod-like aggregate, Fig 8 the round one): OUT/fig7a_omega_x_rod-like.png (omega_x/(gamma/2),
+rigid and flexible overlaid, Jeffery's equivalent spheroid dashed, a sphere's 1 dotted),
+OUT/fig7b_n1_z_rod-like.png (n1_z), OUT/fig7c_rod-like.png (the aggregate as it starts), fig8a-c
+likewise; OUT/rotation_summary.json and .csv (per aggregate and mode: the period in strain units and
+how it was measured, per complete orbit the range of omega_x/(gamma/2), its mean, the time below 0.5,
+the alignment of n1 with the flow, beside Jeffery's theory), each with a JSON sidecar, and
+OUT/rotation_runs.csv (one row per run, + sidecar).  python3 -m postproc.rotation OUT redoes the
+analysis from the tables (nothing run).
 The runs go to --jobs local processes through the campaign runner: its journal
 OUT/rotation_runs.csv.journal lets a killed run resume (finished runs whose table is there are
 not rerun; a failed run is rerun).  Method: engines/studies/rotation.py.
