@@ -120,7 +120,8 @@ def _spread_cell(m: dict, q: str) -> str:
     sp = m.get(q)
     if not isinstance(sp, dict) or not sp.get("n") or sp.get("lo") is None:
         return "–"
-    return f"{sp['lo']:.3g}–{sp['hi']:.3g}" if sp["hi"] != sp["lo"] else f"{sp['lo']:.3g}"
+    lo, hi = f"{sp['lo']:.3g}", f"{sp['hi']:.3g}"
+    return lo if lo == hi else f"{lo}–{hi}"
 
 
 #: the rotation table's per-orbit columns: (header, per-orbit quantity of postproc.rotation.orbit_stats)
@@ -136,18 +137,21 @@ def _rotation_rows(a: dict) -> list:
         sp = m.get("omega_mean") if isinstance(m.get("omega_mean"), dict) else {}
         row = {"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"), "mode": mode,
                "period (strain)": m.get("jeffery_period_strain"),
-               "orbits analysed": f"{sp.get('n', 0)} {m.get('orbit_unit', 'orbit')}"}
+               "orbits analysed": f"{sp.get('n', 0)} {m.get('orbit_unit', 'orbit')}" + ("s" if sp.get("n") != 1 else "")}
         row.update({h: _spread_cell(m, q) for h, q in _ROTATION_COLUMNS})
         rows.append(row)
     m = next(iter((a.get("modes") or {}).values()), {})
     if m.get("jeffery_theory_omega_mean") is not None:
         jeff = {"mean omega": m["jeffery_theory_omega_mean"], "omega min": m["jeffery_theory_omega_min"],
                 "omega max": m["jeffery_theory_omega_max"], "time slow (omega < 0.5)": m["jeffery_theory_slow_fraction"],
-                "within 20 deg": m.get("jeffery_theory_frac_within_20deg")}
-        rows.append(dict({"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"),
-                          "mode": f"Jeffery r = {m.get('aspect_ratio', float('nan')):.2f}",
-                          "period (strain)": m.get("jeffery_theory_period_strain"), "orbits analysed": "theory"},
-                         **{k: f"{v:.3g}" for k, v in jeff.items() if v is not None}))
+                "within 20 deg": m.get("jeffery_theory_frac_within_20deg"), "max abs n1_z": 1.0,
+                "max abs n1_x (out of plane)": 0.0}
+        row = {"aggregate": a.get("label"), "n": a.get("n"), "S.A.": a.get("sa"),
+               "mode": f"Jeffery r = {m.get('aspect_ratio', float('nan')):.2f}",
+               "period (strain)": m.get("jeffery_theory_period_strain"), "orbits analysed": "theory"}
+        row.update({h: "–" for h, _ in _ROTATION_COLUMNS})
+        row.update({k: f"{v:.3g}" for k, v in jeff.items() if v is not None})
+        rows.append(row)
     return rows
 
 

@@ -127,8 +127,7 @@ def _orbit_claim(key, st, ours, low, high, n: int, unit: str, reason: str, mode:
     ours_b = Basis(definition, "complete orbits", ROTATION_SETUP.get(mode, mode))
     if mode != PAPER_MODE:
         kw["verdict"] = "cannot tell"
-        reason = (f"the paper's aggregates are bonded spheres (our flexible mode): the {mode} clump is another "
-                  f"set-up, shown beside it without a verdict; " + reason)
+        reason = "another set-up than the paper's bonded spheres (our flexible mode), no verdict; " + reason
     if n < 2:
         return Claim(key, st, ours=ours, reason=f"only {n} complete {unit}: no orbit-to-orbit spread, so no interval "
                                                 f"(the full scale runs three orbits per mode); {reason}",
