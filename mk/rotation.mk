@@ -5,7 +5,7 @@
 #        aggregates (ARGS="--rod FILE --round FILE" to choose), rigid and flexible, in simple shear:
 #        ROT_OUT/fig7a_omega_x_rod-like.png, fig7b_n1_z_rod-like.png, fig7c_rod-like.png (Fig 8: the round one),
 #        rotation_summary.json/.csv (per-orbit descriptors; again from the tables: python3 -m postproc.rotation ROT_OUT),
-#        tables/<label>_<mode>.csv (+ .json sidecars); quick: 3 rigid orbits, 0.6 flexible (one half orbit; minutes);
+#        tables/<label>_<mode>.csv (+ .json sidecars); quick: 3 rigid orbits, 1.1 flexible (2-3 half orbits; minutes);
 #        full: 3 orbits each (about 12 min flexible per aggregate on one core); resumable (ROT_OUT/rotation_runs.csv.journal)
 #   make setup-figure I=<aggregate i> J=<aggregate j> [X0=0.25] [Y0=0.5] [SETUP_OUT=$(OUT)/figures/setup_<i>__<j>.png] [ARGS=...]
 #        the paper's Fig 2: both aggregates at their start, the shear flow, the capture disc and

@@ -130,7 +130,7 @@ def _orbit_claim(key, st, ours, low, high, n: int, unit: str, reason: str, mode:
         reason = "another set-up than the paper's bonded spheres (our flexible mode), no verdict; " + reason
     if n < 2:
         return Claim(key, st, ours=ours, reason=f"only {n} complete {unit}: no orbit-to-orbit spread, so no interval "
-                                                f"(the full scale runs three orbits per mode); {reason}",
+                                                f"(the quick scale runs two or more half orbits per mode, the full scale three orbits); {reason}",
                      source=ROTATION_SOURCE, paper_basis=paper, our_basis=ours_b, **kw)
     return Claim(key, st, ours=ours, low=low, high=high, reason=reason, source=ROTATION_SOURCE, paper_basis=paper,
                  our_basis=ours_b, **kw)

@@ -211,15 +211,16 @@ def orbit_windows(x, n1z, hysteresis: float = 0.2):
     """The complete orbits of a record: ([(x_a, x_b), ...], unit).
 
     An orbit runs from one n1_z zero crossing (:func:`zero_crossings`) to the next in the same
-    direction (the direction with more crossings); unit "orbit".  A record with no complete orbit
-    but a complete half orbit (two successive crossings: omega_x repeats every half orbit, and
-    each half holds one aligned phase) gives its half orbits, unit "half orbit"; none: ([], "none").
+    direction (the direction with more crossings); unit "orbit", when the record holds two or more.
+    Otherwise its complete half orbits (successive crossings: omega_x repeats every half orbit,
+    and each half holds one aligned phase), unit "half orbit", so that a short record still shows
+    a spread where it has two; none: ([], "none").
     """
     where, direction = zero_crossings(x, n1z, hysteresis)
     if where.size >= 2:
         best = max((1, -1), key=lambda d: int(np.sum(direction == d)))
         c = where[direction == best]
-        if c.size >= 2:
+        if c.size >= 3:
             return [(float(a), float(b)) for a, b in zip(c[:-1], c[1:])], "orbit"
         return [(float(a), float(b)) for a, b in zip(where[:-1], where[1:])], "half orbit"
     return [], "none"

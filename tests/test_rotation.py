@@ -156,7 +156,7 @@ def test_tasks_strain_and_reuse(tmp_path):
     r = study.equivalent_aspect_ratio(m.semi_axes)
     by_mode = {t.mode: t for t in tasks}
     assert by_mode["rigid"].strain == pytest.approx(3.0 * 1.15 * rot.jeffery_period(r), rel=1e-6)
-    assert by_mode["flexible"].strain == pytest.approx(0.6 * 1.15 * rot.jeffery_period(r), rel=1e-6)
+    assert by_mode["flexible"].strain == pytest.approx(1.1 * 1.15 * rot.jeffery_period(r), rel=1e-6)
     assert by_mode["rigid"].cfg.control.max_strain_step == 0.1 and by_mode["flexible"].cfg == cfg
     t = by_mode["rigid"]
     assert not study.done(t)

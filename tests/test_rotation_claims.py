@@ -48,6 +48,8 @@ def test_orbit_windows_and_half_orbits():
     assert unit == "orbit" and len(wins) == 2 and all(b - a == pytest.approx(1.0, abs=1e-3) for a, b in wins)
     wins, unit = rot.orbit_windows(x[x < 0.9], np.cos(2 * np.pi * x[x < 0.9] + 0.3))     # one crossing each way
     assert unit == "half orbit" and len(wins) == 1 and wins[0][1] - wins[0][0] == pytest.approx(0.5, abs=1e-3)
+    wins, unit = rot.orbit_windows(x[x < 1.5], np.cos(2 * np.pi * x[x < 1.5] + 0.3))     # one complete orbit
+    assert unit == "half orbit" and len(wins) == 2                 # its two halves: a spread
     assert rot.orbit_windows(x[:100], np.ones(100)) == ([], "none")
 
 

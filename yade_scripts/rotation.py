@@ -7,7 +7,7 @@ From the library (summary.csv) the 12-sphere aggregate with S.A. nearest 3.3 ('r
 6-sphere one with S.A. nearest 1.5 ('round'); --rod FILE / --round FILE override the picks.  Each
 runs in simple shear as a rigid clump and as bonded free spheres (JKR + tangential springs) for
 the orbits of --scale (engines.studies.rotation.SCALES: full = 3 orbits in both modes, quick = 3
-rigid and 0.6 flexible, i.e. one half orbit, labelled), started with its longest axis in the shear plane 70 deg from the
+rigid and 1.1 flexible, i.e. two or three half orbits, labelled), started with its longest axis in the shear plane 70 deg from the
 flow.  Writes OUT/tables/<label>_<mode>.csv (time series, as shear_single.py), the paper's figures
 (Fig 7 the rod-like aggregate, Fig 8 the round one): OUT/fig7a_omega_x_rod-like.png (omega_x/(gamma/2),
 rigid and flexible overlaid, Jeffery's equivalent spheroid dashed, a sphere's 1 dotted),

@@ -7,7 +7,7 @@ Pure at import (the task function imports the YADE adapter in the worker, on fir
   the aggregate of that size whose S.A. is nearest (a file given by the user overrides it:
   :func:`study_aggregates`);
 * :class:`RotationScale`: how many Jeffery orbits each mode runs (``SCALES``: ``full`` three
-  orbits in both modes; ``quick`` three rigid, 0.6 flexible: one half orbit), with a margin on the equivalent
+  orbits in both modes; ``quick`` three rigid, 1.1 flexible: two or three half orbits), with a margin on the equivalent
   spheroid's period (the measured period may be longer); :func:`rotation_scale` (a scale by name,
   its orbits optionally overridden);
 * :func:`start_quaternion`: the start orientation, longest axis n1 in the shear plane at
@@ -103,9 +103,10 @@ class RotationScale:
 SCALES = {
     "full": RotationScale("full", rigid_orbits=3.0, flexible_orbits=3.0),
     # the flexible runs cost about 9 s per unit strain on one core (bond springs bound the step):
-    # 0.6 orbit (one complete half orbit from the start at 70 deg) keeps `make rotation
-    # ROT_SCALE=quick` to a few minutes on 2 cores
-    "quick": RotationScale("quick", rigid_orbits=3.0, flexible_orbits=0.6),
+    # 1.1 orbits (from the start at 70 deg: two or three complete half orbits, so the per-orbit
+    # descriptors have a spread; one half orbit would give none) keep `make rotation
+    # ROT_SCALE=quick` to about 5 min on 2 idle cores
+    "quick": RotationScale("quick", rigid_orbits=3.0, flexible_orbits=1.1),
 }
 
 
