@@ -51,7 +51,9 @@ a point).
 What is read, and refused (one line naming the file): postproc/campaign_file.py (:func:`load_campaign`;
 its names are importable from here too).
 
-Command line: ``python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined
+Command line (any design: a map whose sidecar says ``"design": "adaptive"`` or ``"qmc"`` prints its
+design's estimate, ``postproc.estimator.design_estimate``, in the same layout, ``alpha = X`` then
+``interval = [lo, hi]``): ``python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined
 exclude|miss|hit] [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]
 [--allow-partial] [--allow-duplicates]``; a file that cannot be read: one line, exit status 2.
 No ``yade`` import: pure numpy/pandas.
@@ -69,6 +71,7 @@ import numpy as np
 import pandas as pd
 
 from engines.cli import run_script
+from engines.errors import InputError
 from engines.outputs import atomic_write_text, json_default
 from engines.studies.map_format import OUTCOMES, node_position
 
@@ -79,7 +82,7 @@ __all__ = [
     "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "CampaignFileError", "EfficiencyResult",
     "grid_caveats", "sidecar_caveats",
     "load_campaign", "expand_paths", "node_weights", "alpha_from_weights",
-    "collision_efficiency", "format_result", "add_campaign_arguments", "cli_campaigns",
+    "collision_efficiency", "format_result", "format_design_result", "add_campaign_arguments", "cli_campaigns",
     "PARTIAL_LABEL", "main",
 ]
 
@@ -396,19 +399,68 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def format_design_result(r, design: str, caveats: Sequence[str] = ()) -> str:
+    """Lines of a sampling design's estimate (adaptive: ``EstimatorResult``, qmc: ``QmcResult``), in
+    the grid's layout: ``alpha = X`` then ``interval = [lo, hi]``."""
+    pct = f"{100 * r.level:g} %"
+    if design == "qmc":
+        what = (f"qmc: {'t over' if r.interval == 't' else r.interval + ','} {len(r.n_per_replicate)} "
+                f"scrambled Sobol' replicates, {pct}")
+    else:
+        what = f"adaptive: stratified, Jeffreys with the effective sample size, {pct}, {r.n_strata} strata"
+    lines = [f"alpha = {r.alpha:.4f}" + (PARTIAL_LABEL if caveats else ""),
+             f"  interval = [{r.ci_low:.4f}, {r.ci_high:.4f}] ({what})",
+             f"  undetermined = {r.counts.get('undetermined', 0)} (policy '{r.undetermined}'; "
+             f"as miss..hit: [{r.bracket_low:.4f}, {r.bracket_high:.4f}])",
+             "  outcomes: " + ", ".join(f"{k}={v}" for k, v in r.counts.items() if v or k != "error")
+             + f" (n_runs={r.n_encounters}, design {design})"]
+    lines += ["  " + n for n in r.notes if n.startswith(("WARNING", "ASSUMPTION"))]
+    lines += ["  CAVEAT: " + c for c in caveats]
+    return "\n".join(lines)
+
+
+def _sidecar_of(path: str) -> Optional[dict]:
+    """The sidecar of ``path`` if it reads as a JSON object (else None: the grid reader says why)."""
+    try:
+        with open(str(path) + ".json", encoding="utf-8") as fh:
+            meta = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
+def _one(args, path: str):
+    """(printed lines, JSON record) of one map, whatever its design (``postproc.estimator.map_design``)."""
+    from .estimator import design_estimate, map_design
+
+    meta = _sidecar_of(path)
+    try:
+        design = map_design(meta)
+        if design != "grid":
+            r, caveats = design_estimate(path, meta, args.undetermined, args.allow_partial)
+            return format_design_result(r, design, caveats), dict(r.to_dict(), design=design, source=path,
+                                                                   caveats=list(caveats))
+        c = load_campaign(path, args.allow_partial, args.allow_duplicates)
+    except (ValueError, OSError, KeyError) as exc:       # CampaignFileError is a ValueError
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(msg if str(path) in msg else f"{path}: {msg}") from None
+    r = collision_efficiency(c, undetermined=args.undetermined, n_boot=args.n_boot, seed=args.seed, level=args.level)
+    return format_result(r), dict(r.to_dict(), design="grid")
+
+
 def _main(argv) -> int:
-    args, _, camps = cli_campaigns(build_parser(), argv)
-    results = []
-    for k, c in enumerate(camps):
-        r = collision_efficiency(c, undetermined=args.undetermined,
-                                 n_boot=args.n_boot, seed=args.seed, level=args.level)
+    args = build_parser().parse_args(argv)
+    files = expand_paths(args.files)
+    if not files:
+        raise InputError(f"no campaign files match {' '.join(args.files)!r}")
+    done = [_one(args, f) for f in files]          # every file read before anything is printed
+    for k, (f, (text, _)) in enumerate(zip(files, done)):
         if k:
             print()
-        print(c.path)
-        print(format_result(r))
-        results.append(r.to_dict())
+        print(f)
+        print(text)
     if args.json:
-        atomic_write_text(args.json, json.dumps(results, indent=2, default=json_default))
+        atomic_write_text(args.json, json.dumps([d for _, d in done], indent=2, default=json_default))
     return 0
 
 

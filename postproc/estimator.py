@@ -1,7 +1,13 @@
 """Readers of the adaptive estimator's outputs and of what a grid map says about any such design.
 
+* :func:`map_design`: the design of a map from its sidecar ("grid", "adaptive", "qmc"; a sidecar
+  without the key, of a map written before it: "grid" when its grid_n > 0, else "adaptive");
 * :func:`estimate_from_files`: the estimate of a finished adaptive map (its CSV and the strata in
   its sidecar), recomputed with any undetermined policy;
+* :func:`qmc_from_files`: the estimate of a finished quasi-random map (``engines.studies.qmc_map``)
+  from its rows, with any undetermined policy;
+* :func:`design_estimate`: either, for a map CSV whose sidecar says so, after the checks that it is
+  complete and the CSV its sidecar describes (``postproc.campaign_file.sidecar_caveats``);
 * :func:`sampling_floor`: the fewest encounters any start-point-stratified estimator with random
   orientations needs for a grid map's interval width.
 
@@ -22,25 +28,78 @@ import pandas as pd
 from scipy.stats import norm
 
 from engines.studies.estimator import EstimatorResult, estimate, strata_from_records
+from engines.studies.qmc import QmcResult, qmc_estimate
 
-__all__ = ["estimate_from_files", "SamplingFloor", "sampling_floor"]
+__all__ = ["DESIGNS", "map_design", "estimate_from_files", "qmc_from_files", "design_estimate", "SamplingFloor",
+           "sampling_floor"]
+
+#: the designs of a collision map (``engines.studies.designs.DESIGNS``)
+DESIGNS = ("grid", "adaptive", "qmc")
+
+
+def map_design(meta: Optional[dict]) -> str:
+    """The design of a map whose sidecar is ``meta``: its ``design`` key; a sidecar without it (a map
+    written before the key): "grid" when it records grid_n > 0, "adaptive" when it has an estimator
+    record; no sidecar: "grid" (the grid reader refuses it with its own message)."""
+    meta = meta or {}
+    design = meta.get("design")
+    if design is None:
+        return "adaptive" if ("estimator" in meta and not meta.get("grid_n")) else "grid"
+    if design not in DESIGNS:
+        raise ValueError(f"unknown design {design!r} in the sidecar (expected one of {DESIGNS})")
+    return str(design)
+
+
+def _read_meta(path: str) -> dict:
+    side = str(path) + ".json"
+    if not os.path.exists(side):
+        raise ValueError(f"{path}: no sidecar {side} (a sampling design's map is read with its sidecar)")
+    with open(side) as fh:
+        return json.load(fh)
 
 
 def estimate_from_files(path: str, undetermined: Optional[str] = None) -> EstimatorResult:
     """The estimate of an adaptive map CSV (``engines.studies.adaptive_map``) from its rows and its
     sidecar's strata (``path + '.json'``); undetermined: the policy (default: the one it ran with)."""
-    side = str(path) + ".json"
-    if not os.path.exists(side):
-        raise ValueError(f"{path}: no sidecar {side} (the strata of an adaptive map live there)")
-    with open(side) as fh:
-        meta = json.load(fh)
+    meta = _read_meta(path)
     if "strata" not in meta or "estimator" not in meta:
-        raise ValueError(f"{side}: not a complete adaptive map (no strata/estimator record)")
+        raise ValueError(f"{path}.json: not a complete adaptive map (no strata/estimator record)")
     df = pd.read_csv(path, dtype={"outcome": str})
     p = meta["estimator"]
     return estimate(strata_from_records(meta["strata"]), df["x0"], df["y0"], df["outcome"],
                     level=float(p["level"]), undetermined=undetermined or p["undetermined"],
                     target_half_width=p.get("target_half_width"), prior=float(p["prior"]))
+
+
+def qmc_from_files(path: str, undetermined: Optional[str] = None) -> QmcResult:
+    """The estimate of a quasi-random map CSV from its rows (their ``replicate`` column) and its
+    sidecar's ``qmc`` record; undetermined: the policy (default: the one it ran with)."""
+    meta = _read_meta(path)
+    if "qmc" not in meta:
+        raise ValueError(f"{path}.json: not a qmc map (no qmc record)")
+    df = pd.read_csv(path, dtype={"outcome": str})
+    p = meta["qmc"]
+    return qmc_estimate(df["replicate"], df["outcome"], int(p["replicates"]), level=float(p["level"]),
+                        undetermined=undetermined or p["undetermined"], target_half_width=p.get("target_half_width"),
+                        n_stages=int(df["stage"].max()) + 1 if len(df) else 0)
+
+
+def design_estimate(path: str, meta: dict, undetermined: Optional[str] = None, allow_partial: bool = False):
+    """(estimate, caveats) of an adaptive or qmc map ``path`` with sidecar ``meta``: refused
+    (ValueError naming the file) when it is not complete or not the CSV its sidecar describes, unless
+    ``allow_partial`` (then the caveats say why)."""
+    from .campaign_file import sidecar_caveats
+
+    design = map_design(meta)
+    df = pd.read_csv(path, dtype={"outcome": str})
+    caveats = sidecar_caveats(path, df, meta)
+    if caveats and not allow_partial:
+        raise ValueError(f"{path}: " + "; ".join(caveats) + "; --allow-partial reads it anyway, labelled partial")
+    if design == "adaptive":
+        return estimate_from_files(path, undetermined), caveats
+    if design == "qmc":
+        return qmc_from_files(path, undetermined), caveats
+    raise ValueError(f"{path}: a grid map (postproc.efficiency reads it)")
 
 
 # --------------------------------------------------------------------------- the floor of any such design

@@ -8,6 +8,8 @@
 (plain python needs PYTHONPATH=<repo>:/usr/lib/x86_64-linux-gnu/yade-double/py and
 OMP_NUM_THREADS=1; as root mpiexec needs --allow-run-as-root, on few cores --oversubscribe.)
 Grid, orientations, columns, resume and the table format: engines/studies/collision_map.py.
+--design adaptive|qmc samples start points (and orientations) instead of the grid, to a target
+half-width (--est-target-half-width) or a budget (--est-max-encounters): docs/designs.md.
 Table mode: row options override the command line's; each pair goes to OUT-DIR/<pair_id>.csv;
 all rows are validated before any work starts; one worker pool serves all pairs.
 Exit status: 0 all encounters ran, 3 some ended in outcome 'error' (the CSV is still written),
@@ -27,14 +29,15 @@ from engines.campaign import CampaignError, CampaignOptions, Terminated, termina
 from engines.errors import InputError  # noqa: E402
 from engines.cli import (add_dataclass_options, add_run_options, add_stop_options,  # noqa: E402
                          config_from_args, dataclass_from_args, stop_from_args, yade_argv)
-from engines.studies import collision_map as cm  # noqa: E402
+from engines.studies import collision_map as cm, designs  # noqa: E402
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv=()) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="collision_map.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("pair and grid (engines.studies.collision_map.MapSpec)")
     add_dataclass_options(p, cm.MapSpec, only=("i", "j", "pair_id", "grid_n", "reps", "extra_y0", "seed"), group=g)
+    designs.add_design_options(p, argv)
     add_stop_options(p)
     o = p.add_argument_group("output")
     add_dataclass_options(p, cm.MapSpec, only=("out", "trajectories", "out_dir"), group=o)
@@ -65,6 +68,7 @@ def table_specs(parser, argv, args):
     rows, origins, seen = [], [], {}
     for lineno, i, j, tok in cm.read_table(args.table):
         origin = f"{args.table}:{lineno}"
+        designs.check_table_row(tok, origin)
         try:
             a = parser.parse_args(list(argv) + ["--i", i, "--j", j] + list(tok))
         except SystemExit:
@@ -84,14 +88,16 @@ def table_specs(parser, argv, args):
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
     argv = yade_argv(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         with terminate_as_interrupt():
             top = spec_from_args(args)
             rows, origins = table_specs(parser, argv, args) if args.table else ([top], None)
-            res = cm.run_maps([spec for spec, _ in rows], [opts for _, opts in rows], origins, pool_options=top[1])
+            design, params = designs.design_from_args(args)
+            res = designs.run_design_maps(design, params, [spec for spec, _ in rows], [opts for _, opts in rows],
+                                          origins, pool_options=top[1])
     except (InputError, CampaignError) as exc:
         print(f"collision_map.py: error: {exc}", file=sys.stderr)
         return 2

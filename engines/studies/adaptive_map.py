@@ -5,8 +5,8 @@ Pure at import (no ``yade``; the workers import it through ``EncounterJob``).
 
 * A map is a pair set-up (:func:`engines.studies.collision_map.prepare_setup`: aggregates, start
   placement, stop criteria, configuration, validated exactly as a grid map's) times the adaptive
-  design (:class:`AdaptiveDesign`).  Every row says ``grid_n = 0`` (not a grid:
-  ``postproc.efficiency`` refuses the file), ``ix, iy`` = the initial stratum (cell) the start
+  design (:class:`AdaptiveDesign`; the sidecar says ``"design": "adaptive"``).  Every row says
+  ``grid_n = 0`` (not a grid: ``postproc.efficiency`` reads the design's estimate), ``ix, iy`` = the initial stratum (cell) the start
   point was drawn in, ``rep = 0``; extra columns ``stage``, ``sample`` (the encounter's number),
   ``stratum`` (the stratum it was drawn in).
 * Each stage of the design is one :func:`engines.campaign.run_campaign` (``partial``) over *every*
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional
 
 from ..campaign import (CampaignError, CampaignOptions, ExecutorPool, campaign_sidecar, run_campaign,
                         write_finished_sidecar)
@@ -32,10 +32,10 @@ from ..errors import InputError
 from .collision_map import (EncounterJob, EncounterTask, MapSpec, PairSetup, PreparedPair, encounter_grid,
                             prepare_setup)
 from .estimator import ESTIMATOR_NAME, EstimatorParams, run_estimator, strata_records
-from .map_format import ADAPTIVE_COLUMNS
+from .map_format import ADAPTIVE_COLUMNS, ADAPTIVE_EXTRA_COLUMNS, COLUMNS
 
 __all__ = ["ADAPTIVE_COLUMNS", "AdaptiveTask", "AdaptiveJob", "AdaptiveDesign", "AdaptiveStage",
-           "EncounterRunner", "prepare_adaptive", "run_adaptive", "run_adaptive_map"]
+           "EncounterRunner", "adaptive_tasks", "prepare_adaptive", "run_adaptive", "run_adaptive_map"]
 
 
 @dataclass(frozen=True)
@@ -53,22 +53,24 @@ class AdaptiveTask(EncounterTask):
 
 @dataclass(frozen=True)
 class AdaptiveJob:
-    """The task function: the pair's EncounterJob, plus the design's columns."""
+    """The task function: the pair's EncounterJob, plus the design's columns (``extra``: task
+    attributes written after :data:`COLUMNS`; the adaptive design's by default)."""
 
     job: EncounterJob
+    extra: tuple = ADAPTIVE_EXTRA_COLUMNS
 
     @property
     def setup(self) -> PairSetup:
         return self.job.setup
 
-    def _design(self, task: AdaptiveTask, row: dict) -> dict:
-        row.update(stage=task.stage, sample=task.sample, stratum=task.stratum)
+    def _design(self, task, row: dict) -> dict:
+        row.update({c: getattr(task, c) for c in self.extra})
         return row
 
-    def __call__(self, task: AdaptiveTask) -> dict:
+    def __call__(self, task) -> dict:
         return self._design(task, self.job(task))
 
-    def error_row(self, task: AdaptiveTask, message: str) -> dict:
+    def error_row(self, task, message: str) -> dict:
         return self._design(task, self.job.error_row(task, message))
 
 
@@ -84,7 +86,7 @@ class AdaptiveDesign:
         # is checked as a grid map of one node would be
         setup.check(encounter_grid(1, 1, setup.seed))
         meta = dict(setup.record(), script="adaptive_map", estimator=dict(self.params.to_dict(), name=ESTIMATOR_NAME))
-        side = dict(setup.sidecar(), columns=list(ADAPTIVE_COLUMNS),
+        side = dict(setup.sidecar(), design="adaptive", columns=list(ADAPTIVE_COLUMNS),
                     grid="not a grid (grid_n = 0): start points x0, y0 in units of r_out_i_m + r_out_j_m drawn by "
                          "the estimator's strata (see 'strata'); ix, iy = the initial cell (strata x strata) of each",
                     orientations="quat (x, y, z, w) of i then j: uniform rotations from the estimator's generator "
@@ -94,12 +96,13 @@ class AdaptiveDesign:
 
 @dataclass(frozen=True)
 class AdaptiveStage(PreparedPair):
-    """The study of one stage: every encounter drawn so far (``job``: an :class:`AdaptiveJob`)."""
+    """The study of one stage: every encounter drawn so far (``job``: an :class:`AdaptiveJob`); the
+    columns after :data:`COLUMNS` are the tasks' own (the design's)."""
 
     columns: tuple = ADAPTIVE_COLUMNS
 
     def task_columns(self, task) -> dict:
-        return dict(super().task_columns(task), stage=task.stage, sample=task.sample, stratum=task.stratum)
+        return dict(super().task_columns(task), **{c: getattr(task, c) for c in self.columns[len(COLUMNS):]})
 
     def summary(self, result) -> dict:
         return {}
@@ -112,13 +115,24 @@ def prepare_adaptive(spec: MapSpec, params: EstimatorParams) -> PreparedPair:
     return AdaptiveDesign(params).study(prepare_setup(spec))
 
 
-class EncounterRunner:
-    """``run(batch) -> outcomes`` for :func:`engines.studies.estimator.run_estimator`: the batch's
-    encounters join every earlier one in one journalled campaign (finished ones are skipped)."""
+def adaptive_tasks(batch) -> list:
+    """The :class:`AdaptiveTask` of each encounter of an estimator's ``SampleBatch``."""
+    return [AdaptiveTask("adaptive", int(cx), int(cy), 0, float(x), float(y),
+                         tuple(float(v) for v in qi), tuple(float(v) for v in qj),
+                         stage=int(batch.stage), sample=int(s), stratum=str(st))
+            for s, x, y, qi, qj, st, cx, cy in zip(batch.sample, batch.x0, batch.y0, batch.quat_i,
+                                                   batch.quat_j, batch.stratum, batch.cell_ix, batch.cell_iy)]
 
-    def __init__(self, pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool):
-        self.pp, self.options, self.pool = pp, options, pool
-        self.fn = AdaptiveJob(pp.job)
+
+class EncounterRunner:
+    """``run(batch) -> outcomes`` for a staged design (:func:`engines.studies.estimator.run_estimator`,
+    ``engines.studies.qmc.run_qmc``): the batch's encounters (``tasks_of(batch)``, each with a
+    ``sample`` number) join every earlier one in one journalled campaign (finished ones are skipped)."""
+
+    def __init__(self, pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool,
+                 tasks_of: Callable = adaptive_tasks):
+        self.pp, self.options, self.pool, self.tasks_of = pp, options, pool, tasks_of
+        self.fn = AdaptiveJob(pp.job, tuple(pp.columns[len(COLUMNS):]))
         self.tasks: list = []
         self.results: list = []
 
@@ -126,14 +140,11 @@ class EncounterRunner:
         """The study of the encounters so far (``stage``: recorded in the running sidecar)."""
         side = self.pp.sidecar if stage is None else dict(self.pp.sidecar, stage=int(stage),
                                                             n_encounters=len(self.tasks))
-        return AdaptiveStage(self.fn, list(self.tasks), self.pp.meta, side, self.pp.out_csv, 1, setup=self.pp.setup)
+        return AdaptiveStage(self.fn, list(self.tasks), self.pp.meta, side, self.pp.out_csv, 1, setup=self.pp.setup,
+                             columns=self.pp.columns)
 
     def __call__(self, batch) -> list:
-        new = [AdaptiveTask("adaptive", int(cx), int(cy), 0, float(x), float(y),
-                            tuple(float(v) for v in qi), tuple(float(v) for v in qj),
-                            stage=int(batch.stage), sample=int(s), stratum=str(st))
-               for s, x, y, qi, qj, st, cx, cy in zip(batch.sample, batch.x0, batch.y0, batch.quat_i,
-                                                      batch.quat_j, batch.stratum, batch.cell_ix, batch.cell_iy)]
+        new = self.tasks_of(batch)
         self.tasks.extend(new)
         res = run_campaign(self.stage(batch.stage), dataclasses.replace(self.options, label=self.pp.job.pair_id),
                            self.pool, partial=True)
@@ -143,6 +154,17 @@ class EncounterRunner:
                                 f"({len(res.rows)}/{res.total} encounters); run again to resume")
         outcome = {int(r["sample"]): r["outcome"] for r in res.rows}
         return [outcome[t.sample] for t in new]
+
+    def finish(self, result, **extra) -> None:
+        """The finished sidecar (``extra``: the design's keys), unless the map was replayed from its CSV."""
+        if self.results and not all(r.from_csv for r in self.results):
+            study = self.stage()
+            ran = sum(r.ran for r in self.results)
+            last = self.results[-1]
+            write_finished_sidecar(study, last, campaign_sidecar(study, self.options, self.pool),
+                                   n_encounters=result.n_encounters, estimate=result.to_dict(), ran_this_session=ran,
+                                   skipped_from_journal=last.total - ran, n_errors=result.counts.get("error", 0),
+                                   **extra)
 
 
 def run_adaptive(pp: PreparedPair, params: EstimatorParams, options: CampaignOptions = CampaignOptions(),
@@ -156,14 +178,7 @@ def run_adaptive(pp: PreparedPair, params: EstimatorParams, options: CampaignOpt
     try:
         runner = EncounterRunner(pp, options, pool)
         result = run_estimator(runner, params)
-        if runner.results and not all(r.from_csv for r in runner.results):
-            study = runner.stage()
-            ran = sum(r.ran for r in runner.results)
-            last = runner.results[-1]
-            write_finished_sidecar(study, last, campaign_sidecar(study, options, pool),
-                                   n_encounters=result.n_encounters, strata=strata_records(result),
-                                   estimate=result.to_dict(), ran_this_session=ran,
-                                   skipped_from_journal=last.total - ran, n_errors=result.counts.get("error", 0))
+        runner.finish(result, strata=strata_records(result))
     finally:
         if own:
             pool.close()

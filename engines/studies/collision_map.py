@@ -381,7 +381,7 @@ class GridDesign:
         meta = dict(setup.record(), script="collision_map.py", grid_n=int(self.grid_n))
         sidecar = dict(setup.sidecar())
         sidecar.update({
-            "reps": reps, "extra_y0": list(self.extra_y0), "n_tasks": len(tasks),
+            "design": "grid", "reps": reps, "extra_y0": list(self.extra_y0), "n_tasks": len(tasks),
             "grid": "x0 = (ix + 0.5)/grid_n, y0 = (iy + 0.5)/grid_n in units of r_out_i_m + r_out_j_m; "
                     "z0 = -upstream (r_out_i_m + r_out_j_m); i's centre of mass at the origin",
             "extra_rows": "ix = -1 marks --extra-y0 runs (x0 = 0, iy = index in extra_y0): exclude from eq 11",

@@ -24,7 +24,10 @@ Bernoulli draw of p_h, so p_h^ = hits / decided samples is unbiased and
     p~_h = (k_h + 1/2) / (n_h + 1)
 
 (the shrunk p~ keeps a stratum whose samples all agree from claiming zero variance).  The
-interval is alpha^ -/+ z_{(1+level)/2} sqrt(Var^).
+interval (:func:`bounded_interval`) is the Jeffreys interval of the proportion alpha^ / W_max with
+the effective sample size p (1 - p) / Var^(p), times W_max = the flux share of the strata not
+retired: it never leaves [0, W_max] (the normal interval alpha^ -/+ z sd did at small budgets).
+It is widened to the bracket of the undecided runs (below).
 
 Stages:
 
@@ -57,12 +60,12 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
-from scipy.stats import norm
+from scipy.stats import beta as beta_dist
 
 from .map_format import OUTCOMES
 
 __all__ = ["EstimatorParams", "SampleBatch", "Strata", "EstimatorResult", "flux_weight", "initial_strata",
-           "run_estimator", "estimate", "outcome_codes", "strata_records", "strata_from_records", "ESTIMATOR_NAME",
+           "run_estimator", "estimate", "bounded_interval", "outcome_codes", "strata_records", "strata_from_records", "ESTIMATOR_NAME",
            "UNDETERMINED_POLICIES"]
 
 ESTIMATOR_NAME = "adaptive-stratified"
@@ -331,6 +334,27 @@ def _alpha_var(W, retired, n, k, u, policy, prior):
     return float(np.sum(W * p_hat)), float(np.sum(var)), p_hat, p_til
 
 
+def bounded_interval(alpha: float, var: float, w_max: float, level: float):
+    """(low, high) of a stratified estimate ``alpha`` with variance ``var`` inside [0, w_max] (the flux
+    share of the strata not retired): the Jeffreys interval of a binomial proportion p = alpha / w_max
+    with the effective sample size n* = p' (1 - p') / Var(p) (p' = p kept inside
+    [1/(2 n*), 1 - 1/(2 n*)] by one fixed-point step; Korn and Graubard 1998, Dean and Pagano 2015),
+    times w_max; its ends are 0 / w_max when p is 0 / 1.  Never outside [0, w_max]."""
+    if w_max <= 0:
+        return 0.0, 0.0
+    p = min(max(alpha / w_max, 0.0), 1.0)
+    vp = var / w_max ** 2
+    if vp <= 0:
+        return alpha, alpha
+    n_eff = max(p * (1.0 - p) / vp, 1.0)
+    pe = min(max(p, 0.5 / n_eff), 1.0 - 0.5 / n_eff)     # a stratum-shrunk variance with p at 0 or 1
+    n_eff = max(pe * (1.0 - pe) / vp, 1.0)
+    x, q = p * n_eff, (1.0 - level) / 2.0
+    lo = 0.0 if p <= 0 else float(beta_dist.ppf(q, x + 0.5, n_eff - x + 0.5))
+    hi = 1.0 if p >= 1 else float(beta_dist.ppf(1.0 - q, x + 0.5, n_eff - x + 0.5))
+    return w_max * min(lo, p), w_max * max(hi, p)
+
+
 def estimate(strata: Strata, x0, y0, outcomes, level: float = 0.95, undetermined: str = "exclude",
              target_half_width: Optional[float] = None, n_stages: int = 0, prior: float = 0.5) -> EstimatorResult:
     """The estimate and its interval from samples (start points in units of R_out,i + R_out,j,
@@ -357,22 +381,26 @@ def estimate(strata: Strata, x0, y0, outcomes, level: float = 0.95, undetermined
     if np.any(active & (n == 0)):
         bad = strata.name[int(np.flatnonzero(active & (n == 0))[0])]
         raise ValueError(f"stratum {bad} has no samples")
-    z = float(norm.ppf(0.5 + level / 2.0))
     alpha, var, p_hat, p_til = _alpha_var(W, ret, n, k, u, undetermined, prior)
     a_lo, v_lo, _, _ = _alpha_var(W, ret, n, k, u, "miss", prior)
     a_hi, v_hi, _, _ = _alpha_var(W, ret, n, k, u, "hit", prior)
     sd = math.sqrt(var)
-    hw = z * sd
+    w_max = float(np.sum(W[~ret]))
+    lo, hi = bounded_interval(alpha, var, w_max, level)
+    b_lo, _ = bounded_interval(a_lo, v_lo, w_max, level)
+    _, b_hi = bounded_interval(a_hi, v_hi, w_max, level)
+    lo, hi = min(lo, b_lo), max(hi, b_hi)           # every value the undecided runs allow
+    hw = (hi - lo) / 2.0
     retired_upper = float(np.sum(np.where(ret, W * (1.0 - (1.0 - level) ** (1.0 / np.maximum(n, 1.0))), 0.0)))
     counts = {o: int(np.sum(codes == c)) for o, c in _CODES.items()}
     counts = {o: counts[o] for o in OUTCOMES}
     n_ret = int(ret.sum())
     notes = [
         "alpha = sum_h W_h p_h (eq 11 by flux-weighted stratified sampling; W_h = 3 int_h y dA); "
-        f"interval alpha -/+ z sd at {100 * level:g} %, Var = sum_h W_h^2 p~(1 - p~)/n_h, "
-        "p~ = (k + 1/2)/(n + 1)",
+        f"interval at {100 * level:g} %: Jeffreys with the effective sample size p(1 - p)/Var inside "
+        f"[0, {w_max:.4f}] (the strata not retired), Var = sum_h W_h^2 p~(1 - p~)/n_h, p~ = (k + 1/2)/(n + 1)",
         f"undetermined runs: {counts['undetermined']}, error runs: {counts['error']}, policy "
-        f"'{undetermined}'; bracket miss..hit = [{a_lo - z * math.sqrt(v_lo):.4f}, {a_hi + z * math.sqrt(v_hi):.4f}]",
+        f"'{undetermined}'; bracket miss..hit = [{b_lo:.4f}, {b_hi:.4f}]",
     ]
     if n_ret:
         notes.append(f"ASSUMPTION: {n_ret} retired strata (flux share {float(np.sum(W[ret])):.4f}) have omega = 0 "
@@ -390,8 +418,7 @@ def estimate(strata: Strata, x0, y0, outcomes, level: float = 0.95, undetermined
     samples = pd.DataFrame({"x0": x0, "y0": y0, "outcome": _decode(codes),
                             "stratum": [strata.name[h] for h in leaf]})
     return EstimatorResult(
-        alpha=alpha, ci_low=alpha - hw, ci_high=alpha + hw, half_width=hw, sd=sd,
-        bracket_low=a_lo - z * math.sqrt(v_lo), bracket_high=a_hi + z * math.sqrt(v_hi),
+        alpha=alpha, ci_low=lo, ci_high=hi, half_width=hw, sd=sd, bracket_low=b_lo, bracket_high=b_hi,
         retired_upper=retired_upper, n_encounters=int(len(codes)), counts=counts, n_strata=L, n_retired=n_ret,
         retired_weight=float(np.sum(W[ret])), n_stages=int(n_stages), reached_target=reached,
         target_half_width=target_half_width, level=level, undetermined=undetermined, notes=notes,
@@ -501,12 +528,12 @@ def run_estimator(run: Callable[[SampleBatch], Sequence[str]], params: Estimator
     if p.retire:
         n, k, u = _counts(leaf, codes, len(strata))
         strata = _retire(strata, m, n, k, u, p.retire_reach)
-    z = float(norm.ppf(0.5 + p.level / 2.0))
     while True:
         n, k, u = _counts(leaf, codes, len(strata))
-        _, var, _, _ = _alpha_var(strata.weight, strata.retired, n, k, u, p.undetermined, p.prior)
+        a_now, var, _, _ = _alpha_var(strata.weight, strata.retired, n, k, u, p.undetermined, p.prior)
+        lo, hi = bounded_interval(a_now, var, float(np.sum(strata.weight[~strata.retired])), p.level)
         left = int(p.max_encounters) - len(xs)
-        if (p.target_half_width is not None and z * math.sqrt(var) <= p.target_half_width) or left <= 0:
+        if (p.target_half_width is not None and (hi - lo) / 2.0 <= p.target_half_width) or left <= 0:
             break
         mixed = (k > 0) & (n - k - u > 0) & (n >= p.split_at) & (strata.depth < p.max_depth) & ~strata.retired
         if mixed.any():

@@ -4,7 +4,7 @@ One public module that the writers (``engines.studies.collision_map``, ``adaptiv
 readers (``postproc``) share, so that the format is defined once.  Pure (numpy only, no ``yade``).
 
 * :data:`COLUMNS`: the columns of a grid map's CSV, in order (an adaptive map adds
-  :data:`ADAPTIVE_EXTRA_COLUMNS`);
+  :data:`ADAPTIVE_EXTRA_COLUMNS`, a qmc map :data:`QMC_EXTRA_COLUMNS`);
 * :data:`OUTCOMES`: the outcomes a row can have (an encounter's, or "error");
 * :data:`FORMAT`: the version of this format recorded in every map's sidecar;
 * :func:`node_position`: the grid node coordinate ``(i + 0.5) / n`` (cell centres of [0, 1],
@@ -20,7 +20,7 @@ import numpy as np
 
 from ..encounter import OUTCOMES as ENCOUNTER_OUTCOMES
 
-__all__ = ["COLUMNS", "ADAPTIVE_EXTRA_COLUMNS", "ADAPTIVE_COLUMNS", "OUTCOMES", "FORMAT", "node_position",
+__all__ = ["COLUMNS", "ADAPTIVE_EXTRA_COLUMNS", "ADAPTIVE_COLUMNS", "QMC_EXTRA_COLUMNS", "QMC_COLUMNS", "OUTCOMES", "FORMAT", "node_position",
            "aggregate_digest"]
 
 #: the columns of a collision-map CSV, in order
@@ -33,6 +33,11 @@ COLUMNS = ("pair_id", "i", "j", "grid_n", "ix", "iy", "x0", "y0", "upstream", "r
 ADAPTIVE_EXTRA_COLUMNS = ("stage", "sample", "stratum")
 #: the columns of an adaptive map CSV: the grid map's, then the design's
 ADAPTIVE_COLUMNS = COLUMNS + ADAPTIVE_EXTRA_COLUMNS
+#: the columns a quasi-random (qmc) map adds after :data:`COLUMNS`: the design stage, the encounter's
+#: number, its replicate (scrambling) and its point's index in that replicate's sequence
+QMC_EXTRA_COLUMNS = ("stage", "sample", "replicate", "point")
+#: the columns of a qmc map CSV: the grid map's, then the design's
+QMC_COLUMNS = COLUMNS + QMC_EXTRA_COLUMNS
 #: outcomes a row can have: an encounter's, or "error" (the encounter failed to run)
 OUTCOMES = ENCOUNTER_OUTCOMES + ("error",)
 #: the map format version (sidecar key "format")
