@@ -419,23 +419,12 @@ def format_design_result(r, design: str, caveats: Sequence[str] = ()) -> str:
     return "\n".join(lines)
 
 
-def _sidecar_of(path: str) -> Optional[dict]:
-    """The sidecar of ``path`` if it reads as a JSON object (else None: the grid reader says why)."""
-    try:
-        with open(str(path) + ".json", encoding="utf-8") as fh:
-            meta = json.load(fh)
-    except (OSError, UnicodeDecodeError, ValueError):
-        return None
-    return meta if isinstance(meta, dict) else None
-
-
 def _one(args, path: str):
     """(printed lines, JSON record) of one map, whatever its design (``postproc.estimator.map_design``)."""
-    from .estimator import design_estimate, map_design
+    from .estimator import design_estimate, design_of_file
 
-    meta = _sidecar_of(path)
     try:
-        design = map_design(meta)
+        design, meta = design_of_file(path)
         if design != "grid":
             r, caveats = design_estimate(path, meta, args.undetermined, args.allow_partial)
             return format_design_result(r, design, caveats), dict(r.to_dict(), design=design, source=path,

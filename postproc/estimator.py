@@ -2,6 +2,8 @@
 
 * :func:`map_design`: the design of a map from its sidecar ("grid", "adaptive", "qmc"; a sidecar
   without the key, of a map written before it: "grid" when its grid_n > 0, else "adaptive");
+  :func:`design_of_file` reads it from a CSV's sidecar, :func:`grid_only` refuses a sampling design's
+  map where a grid is needed (one line naming the command that reads it);
 * :func:`estimate_from_files`: the estimate of a finished adaptive map (its CSV and the strata in
   its sidecar), recomputed with any undetermined policy;
 * :func:`qmc_from_files`: the estimate of a finished quasi-random map (``engines.studies.qmc_map``)
@@ -30,7 +32,7 @@ from scipy.stats import norm
 from engines.studies.estimator import EstimatorResult, estimate, strata_from_records
 from engines.studies.qmc import QmcResult, qmc_estimate
 
-__all__ = ["DESIGNS", "map_design", "estimate_from_files", "qmc_from_files", "design_estimate", "SamplingFloor",
+__all__ = ["DESIGNS", "map_design", "design_of_file", "grid_only", "estimate_from_files", "qmc_from_files", "design_estimate", "SamplingFloor",
            "sampling_floor"]
 
 #: the designs of a collision map (``engines.studies.designs.DESIGNS``)
@@ -48,6 +50,34 @@ def map_design(meta: Optional[dict]) -> str:
     if design not in DESIGNS:
         raise ValueError(f"unknown design {design!r} in the sidecar (expected one of {DESIGNS})")
     return str(design)
+
+
+def design_of_file(path: str):
+    """(design, sidecar) of the map CSV ``path``: :func:`map_design` of its sidecar; a sidecar that is
+    missing or does not read as a JSON object gives ("grid", None) (the grid reader says what is wrong)."""
+    try:
+        with open(str(path) + ".json", encoding="utf-8") as fh:
+            meta = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError):
+        return "grid", None
+    if not isinstance(meta, dict):
+        return "grid", None
+    return map_design(meta), meta
+
+
+def grid_only(paths, tool: str) -> None:
+    """Refuse (InputError, one line) a map of a sampling design given to ``tool``, which needs a grid;
+    the line names the command that reads it."""
+    from engines.errors import InputError
+    for path in paths:
+        try:
+            design, _ = design_of_file(path)
+        except ValueError as exc:
+            raise InputError(f"{path}: {exc}") from None
+        if design != "grid":
+            raise InputError(f"{path}: {'an' if design[0] in 'aeiou' else 'a'} {design} map (no grid): {tool} needs "
+                             "a grid map; "
+                             f"'python3 -m postproc.efficiency {path}' reads this one")
 
 
 def _read_meta(path: str) -> dict:

@@ -525,7 +525,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _main(argv) -> int:
-    args, files, camps = cli_campaigns(build_parser(), argv)
+    from .estimator import grid_only
+    parser = build_parser()
+    grid_only(expand_paths(parser.parse_args(argv).files), "postproc.figures")
+    args, files, camps = cli_campaigns(parser, argv)
     os.makedirs(args.out, exist_ok=True)
     for c in camps:
         stem = os.path.splitext(os.path.basename(c.path))[0]

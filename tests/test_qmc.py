@@ -183,3 +183,31 @@ def test_bounded_interval_ends():
     assert est.bounded_interval(1.5, 0.01, 1.5, 0.95)[1] == 1.5
     lo, hi = est.bounded_interval(0.3, 0.0909, 1.5, 0.95)        # sd 0.3015: the normal interval goes below 0
     assert 0.0 <= lo < 0.3 < hi <= 1.5
+
+
+# --------------------------------------------------------------------------- a tiny real map, end to end
+def test_tiny_real_qmc_map_end_to_end(tmp_path):
+    """collision_map.py --design qmc on a doublet and a monomer (8 real encounters, YADE), resumed (nothing
+    reruns), then read by postproc.efficiency."""
+    import subprocess
+    from paths import ENV, PY, ROOT
+    out = str(tmp_path / "q.csv")
+    argv = [PY, os.path.join(ROOT, "yade_scripts", "collision_map.py"), "--design", "qmc", "--i", "monomer",
+            "--j", "doublet", "--est-replicates", "2", "--est-first-points", "2", "--est-max-encounters", "8",
+            "--out", out, "--executor", "serial", "--quiet"]
+    r = subprocess.run(argv, env=ENV, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "design qmc" in r.stdout
+    df = pd.read_csv(out)
+    assert len(df) == 8 and set(df["outcome"]) <= {"aggregated", "missed"} and (df["qi_w"] == 1).all()
+    assert sorted(df["replicate"]) == [0] * 4 + [1] * 4 and (df["stage"].max() == 1)
+    side = json.load(open(out + ".json"))
+    assert side["design"] == "qmc" and side["status"] == "complete"
+    before = open(out, "rb").read()
+    r2 = subprocess.run(argv, env=ENV, capture_output=True, text=True, timeout=600)
+    assert r2.returncode == 0 and json.load(open(out + ".json"))["ran_this_session"] == 0    # resumed: nothing ran
+    assert open(out, "rb").read() == before
+    e = subprocess.run([PY, "-m", "postproc.efficiency", out], env=ENV, capture_output=True, text=True, cwd=ROOT,
+                       timeout=120)
+    est_ = pest.qmc_from_files(out)
+    assert e.returncode == 0 and f"alpha = {est_.alpha:.4f}" in e.stdout and "interval = [" in e.stdout
