@@ -16,7 +16,7 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: help setup test check-long bench bench-hydro bench-encounter bad-inputs-doc clean
+.PHONY: help setup test check-long bench bench-hydro bench-encounter bench-alpha bad-inputs-doc clean
 
 # bare make lists the targets (it installs and runs nothing)
 .DEFAULT_GOAL := help
@@ -43,6 +43,10 @@ bench-hydro: setup ## hydrodynamics benchmark -> OUT/bench/hydro.csv
 bench-encounter: setup ## encounter benchmark (BENCH_ARGS=) -> OUT/bench/encounter.csv
 	@mkdir -p $(OUT)/bench
 	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv $(BENCH_ARGS)
+
+bench-alpha: setup ## grid, adaptive and qmc designs against each other (BENCH_ARGS=) -> OUT/bench/alpha.csv
+	@mkdir -p $(OUT)/bench
+	$(RUN) bench/bench_alpha.py --out $(OUT)/bench/alpha.csv $(BENCH_ARGS)
 
 # docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
 bad-inputs-doc: setup ## regenerate docs/bad_inputs.md from the tests' BAD_INPUTS cases
