@@ -52,7 +52,7 @@ What is read, and refused (one line naming the file): postproc/campaign_file.py 
 its names are importable from here too).
 
 Command line (any design: a map whose sidecar says ``"design": "adaptive"`` or ``"qmc"`` prints its
-design's estimate, ``postproc.estimator.design_estimate``, in the same layout, ``alpha = X`` then
+design's estimate, ``postproc.map_designs.design_estimate``, in the same layout, ``alpha = X`` then
 ``interval = [lo, hi]``): ``python3 -m postproc.efficiency FILE.csv [FILE2.csv ...] [--undetermined
 exclude|miss|hit] [--n-boot 2000] [--seed 0] [--level 0.95] [--json OUT.json]
 [--allow-partial] [--allow-duplicates]``; a file that cannot be read: one line, exit status 2.
@@ -420,8 +420,8 @@ def format_design_result(r, design: str, caveats: Sequence[str] = ()) -> str:
 
 
 def _one(args, path: str):
-    """(printed lines, JSON record) of one map, whatever its design (``postproc.estimator.map_design``)."""
-    from .estimator import design_estimate, design_of_file
+    """(printed lines, JSON record) of one map, whatever its design (``postproc.map_designs.map_design``)."""
+    from .map_designs import design_estimate, design_of_file
 
     try:
         design, meta = design_of_file(path)

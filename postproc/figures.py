@@ -525,7 +525,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _main(argv) -> int:
-    from .estimator import grid_only
+    from .map_designs import grid_only
     parser = build_parser()
     grid_only(expand_paths(parser.parse_args(argv).files), "postproc.figures")
     args, files, camps = cli_campaigns(parser, argv)

@@ -15,7 +15,7 @@ Pure at import (no ``yade``; the workers import it through ``EncounterJob``).
   design and reruns nothing finished; a finished map (sidecar "complete", its ``n_rows`` and
   ``csv_sha256`` those of the CSV) replays from its CSV alone.
 * The sidecar says ``"design": "qmc"`` and records the map's parameters, the design's
-  (``qmc``) and the estimate (``postproc.estimator.qmc_from_files`` recomputes it from the rows).
+  (``qmc``) and the estimate (``postproc.map_designs.qmc_from_files`` recomputes it from the rows).
 
 Method: ``docs/designs.md``.
 """
