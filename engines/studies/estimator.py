@@ -65,7 +65,7 @@ from scipy.stats import beta as beta_dist
 from .map_format import OUTCOMES
 
 __all__ = ["EstimatorParams", "SampleBatch", "Strata", "EstimatorResult", "flux_weight", "initial_strata",
-           "run_estimator", "estimate", "bounded_interval", "outcome_codes", "strata_records", "strata_from_records", "ESTIMATOR_NAME",
+           "run_estimator", "estimate", "bounded_interval", "check_sampling", "outcome_codes", "strata_records", "strata_from_records", "ESTIMATOR_NAME",
            "UNDETERMINED_POLICIES"]
 
 ESTIMATOR_NAME = "adaptive-stratified"
@@ -73,6 +73,15 @@ UNDETERMINED_POLICIES = ("exclude", "miss", "hit")
 #: outcome codes of the samples: 0 missed, 1 aggregated, 2 undetermined, 3 error
 _CODES = {"missed": 0, "aggregated": 1, "undetermined": 2, "error": 3}
 assert set(_CODES) == set(OUTCOMES)
+
+
+def check_sampling(params, need) -> None:
+    """The checks the parameters of every sampling design share (``need(ok, what)`` raises): the
+    interval level, the undetermined policy, the seed."""
+    need(0 < params.level < 1, f"level must be in (0, 1), got {params.level}")
+    need(params.undetermined in UNDETERMINED_POLICIES,
+         f"undetermined must be one of {UNDETERMINED_POLICIES}, got {params.undetermined!r}")
+    need(int(params.seed) >= 0, f"seed must be >= 0, got {params.seed}")
 
 
 @dataclass(frozen=True)
@@ -144,10 +153,7 @@ class EstimatorParams:
         need(int(self.min_per_stratum) >= 1, f"min_per_stratum must be >= 1, got {self.min_per_stratum}")
         need(int(self.retire_reach) >= 1, f"retire_reach must be >= 1, got {self.retire_reach}")
         need(math.isfinite(self.prior) and self.prior > 0, f"prior must be > 0, got {self.prior}")
-        need(0 < self.level < 1, f"level must be in (0, 1), got {self.level}")
-        need(self.undetermined in UNDETERMINED_POLICIES,
-             f"undetermined must be one of {UNDETERMINED_POLICIES}, got {self.undetermined!r}")
-        need(int(self.seed) >= 0, f"seed must be >= 0, got {self.seed}")
+        check_sampling(self, need)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.stats import beta as beta_dist
 from scipy.stats import qmc, t as t_dist
 
-from .estimator import UNDETERMINED_POLICIES, outcome_codes
+from .estimator import UNDETERMINED_POLICIES, check_sampling, outcome_codes
 from .map_format import OUTCOMES
 
 __all__ = ["QMC_NAME", "QmcParams", "QmcBatch", "QmcResult", "shoemake", "map_points", "sobol_points",
@@ -91,10 +91,7 @@ class QmcParams:
         need(int(self.max_encounters) >= self.replicates * fp,
              f"max_encounters ({self.max_encounters}) must cover the first stage "
              f"({self.replicates} replicates x {fp} points = {self.replicates * fp})")
-        need(0 < self.level < 1, f"level must be in (0, 1), got {self.level}")
-        need(self.undetermined in UNDETERMINED_POLICIES,
-             f"undetermined must be one of {UNDETERMINED_POLICIES}, got {self.undetermined!r}")
-        need(int(self.seed) >= 0, f"seed must be >= 0, got {self.seed}")
+        check_sampling(self, need)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -174,8 +171,8 @@ class QmcResult:
     alpha, ci_low, ci_high, half_width, sd (standard error): under the ``undetermined`` policy;
     interval: "t" (t-interval over the replicates) or "clopper-pearson" (the replicates agree);
     bracket_low, bracket_high: the interval's low end with undecided runs as misses, high end as hits;
-    replicate_alpha: alpha_r; n_encounters, n_per_replicate, counts, n_stages, reached_target,
-    target_half_width, level, undetermined, notes.
+    level, undetermined; replicate_alpha: alpha_r; n_encounters, n_per_replicate, counts, n_stages,
+    target_half_width, reached_target, notes.
     """
 
     alpha: float
@@ -186,15 +183,15 @@ class QmcResult:
     interval: str
     bracket_low: float
     bracket_high: float
+    level: float
+    undetermined: str
     replicate_alpha: List[float]
     n_encounters: int
     n_per_replicate: List[int]
     counts: Dict[str, int]
     n_stages: int
-    reached_target: Optional[bool]
     target_half_width: Optional[float]
-    level: float
-    undetermined: str
+    reached_target: Optional[bool]
     estimator: str = QMC_NAME
     notes: List[str] = field(default_factory=list)
 
