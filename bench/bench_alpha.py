@@ -19,7 +19,7 @@ interval that covers a reference of 4 x the grid's encounters (not run here: the
 coverage >= 93 % on the synthetic maps over >= 200 seeds for every design.  Each is printed MET / NOT MET
 (NOT RUN where this run did not measure it).
 
-Usage: bench_alpha.py --out out/bench/alpha.csv [--seeds 200] [--real-budget 128] [--pairs small,i21,cc]
+Usage: bench_alpha.py --out out/bench/alpha.csv [--seeds 200] [--real-budget 128] [--pairs small,i21,cc] [--no-synthetic]
 (default: the synthetic maps, ~3 CPU-min, and the small pair at 128 encounters per design, ~1 CPU-min)
 """
 from __future__ import annotations
@@ -260,6 +260,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=200, help="seeds per synthetic design and budget (default 200)")
     ap.add_argument("--real-budget", type=int, default=128,
                     help="encounters per sampling design on each real pair (default 128; 0: the committed grids only)")
+    ap.add_argument("--no-synthetic", action="store_true", help="skip the synthetic maps (only the real pairs)")
     ap.add_argument("--pairs", default="small", help="real pairs, comma-separated among small, i21, cc (default small: "
                                                      "the cheapest; the committed grids of the others cost nothing)")
     a = ap.parse_args(argv)
@@ -270,8 +271,10 @@ def main(argv=None) -> int:
               f"(got {a.pairs!r}, {a.seeds}, {a.real_budget})", file=sys.stderr)
         return 2
     t0, c0 = time.time(), time.process_time()
-    print(f"synthetic maps, {a.seeds} seeds per design and budget ...", flush=True)
-    rows = synthetic(a.seeds)
+    rows = []
+    if not a.no_synthetic:
+        print(f"synthetic maps, {a.seeds} seeds per design and budget ...", flush=True)
+        rows = synthetic(a.seeds)
     print(f"real pairs {pairs} (committed grids; sampling designs: {a.real_budget} encounters each) ...", flush=True)
     rows += real(pairs, a.real_budget, os.path.splitext(a.out)[0] + "_maps")
     df = pd.DataFrame(rows)

@@ -70,7 +70,7 @@ COLUMN_DOC = {
     "alpha_bracket_lo": "low end with undetermined/error runs as misses",
     "alpha_bracket_hi": "high end with undetermined/error runs as hits",
     "level": "interval level", "interval": "what the interval is (bootstrap, grid, stratified)",
-    "encounters": "encounters spent", "estimator": "grid (sec 2.3) or adaptive-stratified",
+    "encounters": "encounters spent", "estimator": "grid (sec 2.3), adaptive-stratified or rqmc-sobol",
     "n_undetermined": "undetermined runs", "n_error": "runs that failed", "vdw_cutoff_m": "vdW cutoff, m (None: none)",
     "retardation": "vdW retardation law", "model_hash": "sha256 (16 hex) of the model parameters (see module doc)",
     "source_csv": "the collision-map CSV",
@@ -114,7 +114,7 @@ def _morph(spec: str, radius: float, record: Optional[dict], base: str):
 
 def table_row(csv_path: str, undetermined: str = "exclude", n_boot: int = 2000, seed: int = 0,
               level: float = 0.95) -> dict:
-    """One row of the alpha table from a collision-map CSV (grid or adaptive) and its sidecar; the
+    """One row of the alpha table from a collision-map CSV (grid, adaptive or qmc) and its sidecar; the
     aggregates are read from the files the sidecar names (relative to the CSV's folder or the
     working directory) and checked against the map's digests."""
     csv_path = str(csv_path)
@@ -126,10 +126,12 @@ def table_row(csv_path: str, undetermined: str = "exclude", n_boot: int = 2000, 
     base = os.path.dirname(os.path.abspath(csv_path))
     n_i, sa_i, r_i = _morph(side["i"], radius, side.get("agg_i"), base)
     n_j, sa_j, r_j = _morph(side["j"], radius, side.get("agg_j"), base)
-    if "estimator" in side:
-        r = est.estimate_from_files(csv_path, undetermined=undetermined)
+    design = est.map_design(side)
+    if design != "grid":        # adaptive or qmc (postproc.map_designs)
+        r = (est.estimate_from_files if design == "adaptive" else est.qmc_from_files)(csv_path, undetermined=undetermined)
         vals = dict(alpha=r.alpha, alpha_lo=r.ci_low, alpha_hi=r.ci_high, alpha_bracket_lo=r.bracket_low,
-                    alpha_bracket_hi=r.bracket_high, level=r.level, interval="stratified", encounters=r.n_encounters,
+                    alpha_bracket_hi=r.bracket_high, level=r.level,
+                    interval="stratified" if design == "adaptive" else "replicates", encounters=r.n_encounters,
                     estimator=r.estimator, n_undetermined=r.counts["undetermined"], n_error=r.counts["error"])
     else:
         r = eff.collision_efficiency(eff.load_campaign(csv_path), undetermined=undetermined, n_boot=n_boot,

@@ -116,3 +116,12 @@ def test_map_design_of_old_sidecars():
     assert pest.map_design({"estimator": {}}) == "adaptive"
     assert pest.map_design(None) == "grid"
     assert pest.map_design({"design": "qmc"}) == "qmc"
+
+
+def test_alpha_table_takes_every_design(tmp_path):
+    from postproc.alpha_table import table_row
+    q, a = qmc_file(tmp_path), adaptive_file(tmp_path)
+    rq, ra = table_row(q), table_row(a)
+    e = pest.qmc_from_files(q)
+    assert (rq["alpha"], rq["alpha_lo"], rq["alpha_hi"], rq["estimator"]) == (e.alpha, e.ci_low, e.ci_high, "rqmc-sobol")
+    assert ra["estimator"] == "adaptive-stratified" and 0 <= ra["alpha_lo"] <= ra["alpha_hi"] <= 1.5
