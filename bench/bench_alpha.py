@@ -177,7 +177,7 @@ def real(pairs, budget: int, out_dir: str) -> list:
     from engines.studies.collision_map import MapSpec, default_pair_id
     rows = []
     for key in PAIRS:
-        i, j = PAIRS[key]
+        i, j = (s if s == "monomer" else os.path.join(ROOT, s) for s in PAIRS[key])
         pid = default_pair_id(i, j)
         g = committed_grid(pid)
         if g is not None:
@@ -187,8 +187,7 @@ def real(pairs, budget: int, out_dir: str) -> list:
         if budget <= 0 or key not in pairs:
             continue
         opts = CampaignOptions(executor="serial", quiet=True)
-        spec = MapSpec(i=os.path.join(ROOT, i) if i != "monomer" else i,
-                       j=os.path.join(ROOT, j) if j != "monomer" else j, pair_id=pid)
+        spec = MapSpec(i=i, j=j, pair_id=pid)
         for design in ("qmc", "adaptive"):
             out = os.path.join(out_dir, design, pid + ".csv")
             os.makedirs(os.path.dirname(out), exist_ok=True)
