@@ -1,47 +1,28 @@
-"""Readers of the adaptive estimator's outputs and of what a grid map says about any such design.
+"""What a grid map says about any stratified design, and (re-exported from ``postproc.map_designs``) the
+readers of the sampling designs' maps.
 
-* :func:`estimate_from_files`: the estimate of a finished adaptive map (its CSV and the strata in
-  its sidecar), recomputed with any undetermined policy;
 * :func:`sampling_floor`: the fewest encounters any start-point-stratified estimator with random
-  orientations needs for a grid map's interval width.
+  orientations needs for a grid map's interval width;
+* ``estimate_from_files``, ``qmc_from_files``, ``map_design``, ``design_estimate``: ``postproc.map_designs``.
 
-The estimator itself (a sampler: strata, allocation, the estimate) is
-``engines.studies.estimator``.
+The estimators themselves (samplers: strata, allocation, the estimate) are
+``engines.studies.estimator`` and ``engines.studies.qmc``.
 """
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import os
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-import pandas as pd
 from scipy.stats import norm
 
-from engines.studies.estimator import EstimatorResult, estimate, strata_from_records
+from .map_designs import (DESIGNS, design_estimate, design_of_file, estimate_from_files, map_design,  # noqa: F401
+                          qmc_from_files)
 
-__all__ = ["estimate_from_files", "SamplingFloor", "sampling_floor"]
-
-
-def estimate_from_files(path: str, undetermined: Optional[str] = None) -> EstimatorResult:
-    """The estimate of an adaptive map CSV (``engines.studies.adaptive_map``) from its rows and its
-    sidecar's strata (``path + '.json'``); undetermined: the policy (default: the one it ran with)."""
-    side = str(path) + ".json"
-    if not os.path.exists(side):
-        raise ValueError(f"{path}: no sidecar {side} (the strata of an adaptive map live there)")
-    with open(side) as fh:
-        meta = json.load(fh)
-    if "strata" not in meta or "estimator" not in meta:
-        raise ValueError(f"{side}: not a complete adaptive map (no strata/estimator record)")
-    df = pd.read_csv(path, dtype={"outcome": str})
-    p = meta["estimator"]
-    return estimate(strata_from_records(meta["strata"]), df["x0"], df["y0"], df["outcome"],
-                    level=float(p["level"]), undetermined=undetermined or p["undetermined"],
-                    target_half_width=p.get("target_half_width"), prior=float(p["prior"]))
-
+__all__ = ["DESIGNS", "map_design", "design_of_file", "estimate_from_files", "qmc_from_files", "design_estimate",
+           "SamplingFloor", "sampling_floor"]
 
 # --------------------------------------------------------------------------- the floor of any such design
 @dataclass(frozen=True)
