@@ -8,6 +8,12 @@ Each of the paper's claims sits beside our result with its interval and a verdic
 * ``cannot tell``: no interval, an interval wider than the claim's own scale allows
   (``max_width``), or one that straddles zero for a trend claim.
 
+A verdict compares like with like.  A claim may say what each side measured (:class:`Basis`: the
+quantity's definition, its window, the set-up); where the paper's and ours differ in any of them the
+quantities are unlike and no "agree" or "disagree" is given: the builder refuses such a claim (as it
+refuses a disagreement without a reason) unless it states "cannot tell" and its reason names the
+difference.  Compare the paper's quantity with ours made the paper's way instead.
+
 :func:`verdict` computes it from the numbers; a claim may also state its verdict (checked:
 a claimed "agree" that the numbers contradict is refused).  The report says which scale it was
 built at (``quick`` runs are labelled as such in the title and beside every table), links every
@@ -25,10 +31,34 @@ import pandas as pd
 
 from engines.outputs import atomic_write_text, write_sidecar
 
-__all__ = ["VERDICTS", "Claim", "Figure", "Table", "verdict", "render", "build_report"]
+__all__ = ["VERDICTS", "Basis", "unlike", "Claim", "Figure", "Table", "verdict", "render", "build_report"]
 
 VERDICTS = ("agree", "disagree", "cannot tell")
 KINDS = ("value", "negative", "positive")
+
+
+@dataclass(frozen=True)
+class Basis:
+    """What a number measures: ``definition`` (the quantity, e.g. "local slope d ln(max y - y0)/d ln y0"),
+    ``window`` (the range it is taken over, e.g. "y0 in [3, 6] (R_i + R_j)"), ``setup`` (how it was made,
+    e.g. "start 5 (R_i + R_j) upstream").  An empty field: not stated (not compared)."""
+
+    definition: str = ""
+    window: str = ""
+    setup: str = ""
+
+
+def unlike(paper: Optional[Basis], ours: Optional[Basis]) -> List[str]:
+    """The fields in which the paper's quantity and ours differ ("definition", "window", "setup"), each
+    with both sides; [] when either basis is missing or every field stated on both sides matches."""
+    if paper is None or ours is None:
+        return []
+    out = []
+    for f in ("definition", "window", "setup"):
+        a, b = getattr(paper, f).strip(), getattr(ours, f).strip()
+        if a and b and a != b:
+            out.append(f"{f}: the paper's {a!r}, ours {b!r}")
+    return out
 
 
 @dataclass(frozen=True)
@@ -41,7 +71,9 @@ class Claim:
     ours, low, high: our result and its interval (None: not computed); unit: of the numbers;
     max_width: a "value" interval wider than this cannot tell (None: no limit);
     verdict: stated verdict (None: computed); reason: why we disagree (required then), or a note;
-    source: where our number comes from (file, figure).
+    source: where our number comes from (file, figure);
+    paper_basis, our_basis: what each number measures (:class:`Basis`; module doc: unlike ones get no
+    agree/disagree).
     """
 
     key: str
@@ -56,6 +88,8 @@ class Claim:
     verdict: Optional[str] = None
     reason: str = ""
     source: str = ""
+    paper_basis: Optional[Basis] = None
+    our_basis: Optional[Basis] = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -104,6 +138,12 @@ def verdict(claim: Claim) -> str:
 
 
 def _final_verdict(c: Claim) -> str:
+    diff = unlike(c.paper_basis, c.our_basis)
+    if diff:
+        if c.verdict != "cannot tell" or not c.reason.strip():
+            raise ValueError(f"claim {c.key!r} compares unlike quantities ({'; '.join(diff)}): no agree or "
+                             "disagree; compare like with like, or state 'cannot tell' with the reason")
+        return "cannot tell"
     computed = verdict(c)
     v = c.verdict or computed
     if c.verdict is not None and computed != "cannot tell" and c.verdict != computed:
@@ -150,7 +190,9 @@ def render(title: str, claims: Sequence[Claim], figures: Sequence[Figure] = (), 
         paper = _num(c.paper_value) if c.kind == "value" else ("decreases" if c.kind == "negative" else "increases")
         iv = "–" if c.low is None else f"[{_num(c.low)}, {_num(c.high)}]"
         unit = f" {c.unit}" if c.unit else ""
-        note = c.reason + (f" (source: {c.source})" if c.source else "")
+        diff = unlike(c.paper_basis, c.our_basis)
+        note = c.reason + (f" [unlike quantities, no verdict: {'; '.join(diff)}]" if diff else "") + (
+            f" (source: {c.source})" if c.source else "")
         out.append(f"| **{_cell(c.key)}**: {_cell(c.statement)} | {paper}{unit} | {_num(c.ours)}{unit} | {iv} | "
                    f"**{v}** | {_cell(note)} |")
     out.append("")
@@ -182,12 +224,14 @@ def build_report(path: str, title: str, claims: Sequence[Claim], figures: Sequen
                  allow_missing: bool = False, meta: Optional[dict] = None) -> str:
     """Write the report (Markdown, atomically) and its sidecar (claims with verdicts, figures, tables,
     scale, run info); returns path.  Refuses a disagreeing claim without a reason, a stated verdict the
-    numbers contradict, and missing figures (unless allow_missing: then listed as MISSING)."""
+    numbers contradict, an agree/disagree between unlike quantities (module doc), and missing figures
+    (unless allow_missing: then listed as MISSING)."""
     report_dir = os.path.dirname(os.path.abspath(path))
     text = render(title, claims, figures, tables, scale, report_dir, intro, run_info, allow_missing)
     atomic_write_text(path, text)
     side = dict(meta or {}, scale=scale, title=title, run_info=run_info or {},
-                claims=[dict(asdict(c), verdict=_final_verdict(c)) for c in claims],
+                claims=[dict(asdict(c), verdict=_final_verdict(c), unlike=unlike(c.paper_basis, c.our_basis))
+                        for c in claims],
                 figures=[dict(asdict(f), exists=os.path.exists(f.path)) for f in figures],
                 tables=[{"title": t.title, "source": None if isinstance(t.data, pd.DataFrame) else str(t.data)}
                         for t in tables])

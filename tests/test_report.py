@@ -81,3 +81,28 @@ def test_refusals(tmp_path):
     # a stated 'cannot tell' where the numbers are too coarse, with our judgement, is allowed
     c = rp.Claim("x", "s", paper_value=1.0, low=0.0, high=5.0, max_width=1.0, verdict="cannot tell")
     assert "**cannot tell**" in rp.render("R", [c])
+
+
+def test_unlike_quantities_get_no_verdict():
+    paper = rp.Basis(definition="power-law exponent", window="y0 in [3, 6]", setup="start 5 R upstream")
+    ours = rp.Basis(definition="power-law exponent", window="y0 in [1, 6]", setup="start 5 R upstream")
+    assert rp.unlike(paper, paper) == [] and rp.unlike(paper, None) == []
+    assert rp.unlike(paper, ours) == ["window: the paper's 'y0 in [3, 6]', ours 'y0 in [1, 6]'"]
+    assert rp.unlike(paper, rp.Basis(window="y0 in [1, 6]")) == rp.unlike(paper, ours)   # unstated: not compared
+    # a disagreement between unlike quantities is refused, even with a reason; so is an agreement
+    for ours_v, why in ((-2.28, "the fit window differs"), (-2.7, "")):
+        c = rp.Claim("x", "s", paper_value=-2.7, ours=ours_v, low=ours_v - 0.1, high=ours_v + 0.1, reason=why,
+                     paper_basis=paper, our_basis=ours)
+        with pytest.raises(ValueError, match="unlike quantities .*window"):
+            rp.render("R", [c])
+    # like with like: the verdict from the numbers
+    like = rp.Claim("x", "s", paper_value=-2.7, ours=-2.75, low=-2.9, high=-2.6, paper_basis=paper, our_basis=paper)
+    assert "**agree**" in rp.render("R", [like])
+    # unlike, stated 'cannot tell' with its reason: allowed, and the report names the difference
+    c = rp.Claim("x", "s", paper_value=-2.7, ours=-2.28, low=-2.4, high=-2.1, verdict="cannot tell",
+                 reason="our window is wider", paper_basis=paper, our_basis=ours)
+    text = rp.render("R", [c])
+    assert "**cannot tell**" in text and "unlike quantities, no verdict: window" in text
+    with pytest.raises(ValueError, match="unlike quantities"):
+        rp.render("R", [rp.Claim("x", "s", paper_value=-2.7, low=-3.0, high=-2.0, verdict="cannot tell",
+                                 paper_basis=paper, our_basis=ours)])        # no reason
