@@ -386,8 +386,9 @@ def analyse_deflection(table: pd.DataFrame, y0_min: Optional[float] = None, y0_m
 def deflection_figure(table: pd.DataFrame, png: str, analysis: Optional[DeflectionAnalysis] = None,
                       meta: Optional[dict] = None, dpi: int = 150, **fit_kw) -> FigureOutput:
     """Fig 4b: deflection (max y - y0)/a of the x0 = 0 missed runs against y0/(R_out,i + R_out,j),
-    log-log, with the power law fitted over the stated window and the paper's slope -2.7 for
-    reference (top), and the local slope d ln(max y - y0) / d ln y0 (bottom).  ``analysis``: an
+    log-log, with the power law fitted over the stated window (top; the paper's -2.7 is not drawn through
+    our points: it belongs to its own set-up, postproc/start_distance.py), and the local slope
+    d ln(max y - y0) / d ln y0 with the paper's -2.7 as a horizontal line (bottom).  ``analysis``: an
     :func:`analyse_deflection` of ``table`` (default: made here with ``fit_kw``).  Without x0 = 0
     runs the figure and its sidecar say so and nothing is fitted."""
     an = analysis if analysis is not None else analyse_deflection(table, **fit_kw)
@@ -403,8 +404,6 @@ def deflection_figure(table: pd.DataFrame, png: str, analysis: Optional[Deflecti
         ax.loglog(yy, fit.prefactor * yy ** fit.exponent, "r-",
                   label=f"fit: $y_0^{{{fit.exponent:.2f} \\pm {fit.exponent_se:.2f}}}$, "
                         f"$y_0 \\in [{fit.y0_min:.3g}, {fit.y0_max:.3g}]$ ({fit.n_points})")
-        ax.loglog(yy, fit.prefactor * fit.y0_min ** (fit.exponent - PAPER_DEFLECTION_EXPONENT)
-                  * yy ** PAPER_DEFLECTION_EXPONENT, "k:", label="paper: $y_0^{-2.7}$")
         for a in (ax, axs):
             a.axvspan(fit.y0_min, fit.y0_max, color="0.92", zorder=0)
     if len(an.slope):
