@@ -46,6 +46,7 @@ from . import efficiency as eff
 from . import estimator as est
 from . import paper_figures as pf
 from . import paper_text as text
+from . import paper_sections as sections
 from . import pbe
 from .paper_claims import claims
 from .report import Figure, Table, build_report
@@ -101,7 +102,7 @@ def _demo(inp: PaperInputs, c: Collected) -> None:
         return
     r = eff.collision_efficiency(eff.load_campaign(csv))
     c.numbers["mono"] = {"alpha": r.alpha, "low": r.ci_low, "high": r.ci_high, "grid_n": r.grid_n,
-                         "interval": r.interval}
+                         "interval": r.interval, "encounters": r.n_runs}
     for suffix, cap in text.DEMO_CAPTIONS:
         png = os.path.join(d, "figures", f"monomer__monomer_{suffix}.png")
         if os.path.exists(png):
@@ -111,8 +112,8 @@ def _demo(inp: PaperInputs, c: Collected) -> None:
         with open(side) as fh:
             d = json.load(fh)
         c.numbers["fig4b"] = d.get("params", d)      # postproc.figures.write_table nests them under params
-    c.section("1 demo (Figs 3-4)", True, f"{csv}: alpha = {r.alpha:.4f} [{r.ci_low:.4f}, {r.ci_high:.4f}] "
-                                         f"({r.grid_n} x {r.grid_n} grid)")
+    c.section("1 demo (Figs 3-4)", True, f"{csv} ({r.grid_n} x {r.grid_n} grid; its alpha: the run table or "
+                                         "Methods)")
 
 
 def _rotation(inp: PaperInputs, c: Collected) -> None:
@@ -171,7 +172,7 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     if plan is None or not os.path.exists(table_path):
         c.section("4-5 campaigns (Figs 5, 6, 9)", False, f"no {plan_path} or {table_path}")
         return None
-    table = at.read_table(table_path)
+    table = sections.monomer_alpha(inp, c, at.read_table(table_path))
     missing = sorted(set(plan["pair_id"]) - set(table["pair_id"]))
     c.section("4-5 campaigns (Figs 5, 6, 9)", True,
               f"{len(table)} pairs in {table_path}" + (f"; planned but absent: {', '.join(missing)}" if missing else ""))
@@ -183,6 +184,8 @@ def _campaigns(inp: PaperInputs, c: Collected) -> Optional[pd.DataFrame]:
     o6 = pf.fig6(defl, os.path.join(fig_dir, "fig6_deflection_vs_mass_ratio.png"), inp.scale, meta)
     cc = pf.cluster_cluster_data(table, plan)
     o9 = pf.fig9(cc, os.path.join(fig_dir, "fig9_alpha_vs_sa_j.png"), inp.scale, meta)
+    sections.shape_size(inp, c, cc)
+    sections.fig3_paper_pair(inp, c, table, plan)
     c.figures += [Figure(o5.png, text.FIG5_CAPTION), Figure(o6.png, text.FIG6_CAPTION),
                   Figure(o9.png, text.FIG9_CAPTION)]
     c.numbers.update(fig5=o5.params["trend"], fig6=o6.params["trend"], fig9=o9.params["trends"],
@@ -361,8 +364,11 @@ def collect(inp: PaperInputs) -> Collected:
     c = Collected()
     _setup(inp, c)
     _demo(inp, c)
+    sections.fig4b_start(inp, c)
     _rotation(inp, c)
     table = _campaigns(inp, c)
+    if table is None:
+        sections.monomer_alpha(inp, c, None)
     pbe_figure(inp, c, table)
     return c
 
@@ -431,9 +437,10 @@ def write_report(inp: PaperInputs) -> str:
         lib_text = f"{lib_text.strip()}; supplementary (section-4 sizes it lacks): {inp.supplement}"
     run_info = {"scale": inp.scale, "library": lib_text,
                 "machine": _machine(), "wall time (every invocation on this work folder)": _wall_time(inp)}
-    if "mono" in c.numbers:
-        m = c.numbers["mono"]
-        run_info["monomer-monomer alpha"] = f"{m['alpha']:.4f} [{m['low']:.4f}, {m['high']:.4f}] ({m['interval']})"
+    if "mono_best" in c.numbers:
+        m = c.numbers["mono_best"]
+        run_info["monomer-monomer alpha"] = (f"{m['alpha']:.4f} [{m['low']:.4f}, {m['high']:.4f}] ({m['method']}: "
+                                             "the best converged; the others under Methods)")
     if "cost" in c.numbers:
         cost = c.numbers["cost"]
         run_info["campaign encounters / cpu time"] = (f"{int(cost['encounters'].sum())} / "

@@ -8,7 +8,7 @@ the collision-map CSVs (the particle-cluster and cluster-cluster campaigns; meth
   the primary radius a) over each map's missed encounters vs the mass ratio, and the trend of the
   mean against ln(mass ratio) (standard errors SD/sqrt(n)).
 * Fig 9 (:func:`cluster_cluster_data`, :func:`fig9`): alpha vs SA_j for each central aggregate i
-  (rod-like, round) with intervals and the trend d alpha / d SA_j per central;
+  (rod-like, round) with intervals, n_j beside each point, and the trend d alpha / d SA_j per central;
   :func:`anisotropy_effect`: the mean over the common j of alpha(rod-like i) - alpha(round i).
 
 Trends (:func:`weighted_trend`): weighted least squares y = b0 + b1 x with sigma from each point's
@@ -195,7 +195,8 @@ def fig6(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
 
 
 def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict] = None, dpi: int = 130) -> FigureOutput:
-    """Fig 9: alpha vs SA_j per central i (rod-like, round) with intervals and a trend per central."""
+    """Fig 9: alpha vs SA_j per central i (rod-like, round) with intervals and a trend per central; each point
+    labelled with n_j (the size of j varies along S.A._j: postproc/shape_size.py separates the two)."""
     fig, ax = plt.subplots(figsize=(5.6, 4.2))
     trends = {}
     for k, (role, d) in enumerate(data.groupby("role", sort=True)):
@@ -207,6 +208,9 @@ def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
         sa_i, n_i = float(d["sa_i"].iloc[0]), int(d["n_i"].iloc[0])
         ax.plot(d["sa_j"], d["alpha"], "os^v"[k % 4], color=col, mfc="none" if k else col, label=f"i = {role} ({n_i} spheres, S.A. {sa_i:.2f})")
         _trend_line(ax, d["sa_j"], trends[role], r"d$\alpha$/dS.A.$_j$", color=col, lw=1, ls="--")
+        for x, y, nj in zip(d["sa_j"], d["alpha"], d["n_j"]):       # the size of j beside each point
+            ax.annotate(f"{int(nj)}", (x, y), xytext=(3, 3 if k % 2 == 0 else -9), textcoords="offset points",
+                        fontsize=6, color=col)
     if not len(data):
         ax.text(0.5, 0.5, "no cluster-cluster pairs", ha="center", transform=ax.transAxes)
     else:

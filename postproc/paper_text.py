@@ -12,8 +12,10 @@ INTRO = ("Frungieri & Vanni's aggregate results reproduced with this code: each 
          "docs/paper_results.md.")
 
 #: the demo's figures (postproc.figures: DEMO/figures/monomer__monomer_<suffix>.png) and their captions
-DEMO_CAPTIONS = (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
-                 ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
+DEMO_CAPTIONS = (("map", "The demo's monomer-monomer collision map (omega per node, Smoluchowski circle; the "
+                         "paper's Fig 3 pair: its own figure)"),
+                 ("trajectories", "Fig 4a: trajectories of the monomer j relative to i released at x0 = 0 for several "
+                                  "y0 (missed runs), y/a against z/a"),
                  ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and local slope"))
 ROTATION_CAPTION = ("Figs 7-8: {label} aggregate ({n} spheres, S.A. {sa}): omega_x/(gamma/2) and n1_z over the "
                     "orbits")

@@ -26,6 +26,7 @@ monomers).  Cheap (no YADE): a few hundred ODE solves.  Pure numpy/scipy/matplot
 """
 from __future__ import annotations
 
+import math
 from typing import Optional, Sequence
 
 import numpy as np
@@ -111,14 +112,17 @@ def local_slopes(curves: pd.DataFrame) -> pd.DataFrame:
 
 
 def start_distance_study(window=(2.0, 6.0), starts: Sequence[float] = START_DISTANCES) -> dict:
-    """The numbers of the study: per start distance the range of the local slope over ``window`` (y0, units
-    of R_i + R_j) and the slope at its far end, and the asymptote's exponent (-2)."""
+    """The numbers of the study: per start distance the secant slope between the ends of ``window`` (y0,
+    units of R_i + R_j; placed at their geometric mean ``y0_mid``), the range of the local slope over it and
+    the slope at its far end, and the asymptote's exponent (-2)."""
     curves = deflection_curves(starts)
     sl = local_slopes(curves)
     per = {}
     for L, d in sl.groupby("start_R", sort=True):
         w = d[(d["y0"] >= window[0]) & (d["y0"] <= window[1])]
-        per[f"{L:g}"] = {"start_R": float(L), "slope_min": float(w["slope"].min()),
+        d_lo, d_hi = (deflection(R_SUM_A * y, R_SUM_A * L) for y in window)
+        per[f"{L:g}"] = {"start_R": float(L), "secant_slope": float(math.log(d_hi / d_lo) / math.log(window[1] / window[0])),
+                         "y0_mid": float(math.sqrt(window[0] * window[1])), "slope_min": float(w["slope"].min()),
                          "slope_max": float(w["slope"].max()), "slope_at_window_end": float(w["slope"].iloc[-1]),
                          "y0_at_window_end": float(w["y0"].iloc[-1])}
     return {"window": list(window), "window_units": "R_i + R_j", "starts_R": [float(s) for s in starts],
