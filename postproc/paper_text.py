@@ -24,7 +24,8 @@ FIG5_CAPTION = ("Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass 
                 "S.A._i (morphology scatter), weighted trend in ln(mass ratio)")
 FIG6_CAPTION = ("Fig 6: mean ± SD of the monomer's max(y) - y0 (units of a) over missed encounters against the "
                 "mass ratio")
-FIG9_CAPTION = "Fig 9: alpha against S.A._j for the rod-like and the round central aggregate, 95 % intervals"
+FIG9_CAPTION = ("Fig 9: alpha against S.A._j for each central aggregate (rod-like, round), 95 % intervals, n_j beside "
+                "each point (size and shape separated: the table of that name)")
 
 ALPHA_TABLE_NOTE = "Every column (files, R_out, brackets, model hash): `{table}` (+ .json)."
 COST_NOTE = ("estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum of the encounters' "
