@@ -109,10 +109,11 @@ def deflection_data(csv_paths: Sequence[str]) -> pd.DataFrame:
 
 
 def cluster_cluster_data(table: pd.DataFrame, plan: pd.DataFrame) -> pd.DataFrame:
-    """Section 5's pairs (the plan's cluster-cluster rows): role (rod-like / round), pair_id, n_i, n_j,
+    """Section 5's pairs (the plan's cluster-cluster rows, with its same-size j and further centrals:
+    sections cluster-cluster-shape, -centrals): role (rod-like / round / central-k), pair_id, n_i, n_j,
     sa_i, sa_j, file_j, alpha, alpha_lo, alpha_hi, sorted by role and SA_j."""
     d = _with_plan(table, plan)
-    d = d[d["section"] == "cluster-cluster"]
+    d = d[d["section"].astype(str).str.startswith("cluster-cluster")]
     cols = ["role", "pair_id", "n_i", "n_j", "sa_i", "sa_j", "file_j", "alpha", "alpha_lo", "alpha_hi", "level",
             "estimator", "encounters"]
     return d[cols].sort_values(["role", "sa_j"], kind="stable").reset_index(drop=True)

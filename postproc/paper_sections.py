@@ -4,7 +4,7 @@
   on it (figures/fig4b_start_distance.png) and the numbers of the Fig 4b claims;
 * :func:`monomer_alpha`: the monomer-monomer alpha once per report: of every estimate present (the demo's
   grid map, the alpha table's monomer pair, any ``monomer_alpha*.csv`` in the paper or work folder, e.g. the
-  limiting-trajectory value) the best converged, i.e. the narrowest interval, stands in the run table, the
+  limiting-trajectory value) the best converged, i.e. the smallest half-width (:func:`half_width`), stands in the run table, the
   alpha table and Fig 5; the others are listed in a methods table;
 * :func:`fig3_paper_pair`: Fig 3 of the paper's own pair (the plan's ``fig3`` row: a 6-sphere aggregate
   with R_out nearest 1.7 um and a 5-sphere one nearest 1.95 um), shaded by the fraction of aggregated
@@ -31,7 +31,7 @@ from .figures import collision_map_figure
 from .report import Figure, Table
 
 __all__ = ["FIG4B_WINDOW", "MONOMER_ALPHA_GLOB", "fig4b_start", "monomer_candidates", "best_monomer",
-           "monomer_alpha", "fig3_paper_pair", "shape_size"]
+           "half_width", "monomer_alpha", "fig3_paper_pair", "shape_size"]
 
 #: the window of the Fig 4b comparison: the far end of the demo's x0 = 0 runs (y0 4 and 6, R_i + R_j)
 FIG4B_WINDOW = (4.0, 6.0)
@@ -101,10 +101,19 @@ def monomer_candidates(inp, c, table: Optional[pd.DataFrame]) -> List[dict]:
     return out
 
 
+def half_width(x: dict) -> float:
+    """An estimate's half-width for the choice: its interval's, at least 1.96 times the rule-of-three sigma
+    3/(1.645 N) of its N encounters (a grid whose repetitions all agreed has a collapsed interval, not a
+    certain alpha: postproc/paper_figures.py uses the same floor)."""
+    hw = (float(x["high"]) - float(x["low"])) / 2
+    n = x.get("encounters")
+    return max(hw, 1.96 * 3.0 / (1.645 * float(n))) if n else hw
+
+
 def best_monomer(cands: List[dict]) -> Optional[dict]:
-    """The best converged estimate: the narrowest finite interval (the first on ties); None if there is none."""
+    """The best converged estimate: the smallest :func:`half_width` (the first on ties); None if there is none."""
     ok = [x for x in cands if all(math.isfinite(float(x[k])) for k in ("alpha", "low", "high"))]
-    return min(ok, key=lambda x: float(x["high"]) - float(x["low"])) if ok else None
+    return min(ok, key=half_width) if ok else None
 
 
 def monomer_alpha(inp, c, table: Optional[pd.DataFrame]) -> Optional[pd.DataFrame]:
@@ -114,10 +123,10 @@ def monomer_alpha(inp, c, table: Optional[pd.DataFrame]) -> Optional[pd.DataFram
     if best is None:
         return table
     c.numbers["mono_best"] = best
-    rows = [dict(x, used="yes" if x is best else "no (methods only)",
-                 half_width=(float(x["high"]) - float(x["low"])) / 2) for x in cands]
+    rows = [dict(x, used="yes" if x is best else "no (methods only)", half_width=half_width(x)) for x in cands]
     c.tables.append(Table("Methods: the monomer-monomer alpha by each estimate", pd.DataFrame(rows),
-                          note="The report uses one value per pair, the best converged (the narrowest interval): "
+                          note="The report uses one value per pair, the best converged (the smallest half-width, at "
+                               "least the rule-of-three bound of its encounters): "
                                f"{best['method']}; the others are listed here only."))
     if table is None:
         return None

@@ -91,8 +91,13 @@ def test_quick_plan_selection(tmp_path):
     # quick: every pair by the grid (the adaptive pilot alone exceeds a 6 x 6 grid), labelled quick
     assert set(plan["estimator"]) == {"grid"} and set(plan["scale"]) == {"quick"}
     assert plan.loc[plan["pair_id"] == "monomer__monomer", "encounters"].item() == 36
-    assert set(plan.loc[plan["pair_id"] != "monomer__monomer", "encounters"]) == {72}
-    assert notes == []
+    main = plan[plan["section"].isin(["particle-cluster", "cluster-cluster"])]
+    assert set(main.loc[main["pair_id"] != "monomer__monomer", "encounters"]) == {72}
+    # the added rows on their small grid (4 x 4 x 2): one size of same-size j, the Fig 3 pair, no further centrals
+    extra = plan[~plan["section"].isin(["particle-cluster", "cluster-cluster"])]
+    assert set(extra["encounters"]) == {32} and set(extra["grid_n"]) == {4}
+    assert set(extra["section"]) == {"cluster-cluster-shape", "fig3"}
+    assert [t for t in notes if not t.startswith(("Fig 3:", "section 5: j of the same size"))] == []
 
 
 def test_full_plan_and_determinism(tmp_path):
@@ -106,6 +111,7 @@ def test_full_plan_and_determinism(tmp_path):
     counts = s4["n_i"].value_counts()
     assert all(counts[n] == 2 for n in sizes if n > 1)             # two aggregates per size (the library has 3)
     assert len(plan[plan["section"] == "cluster-cluster"]) == 16    # 8 j per central
+    assert plan[plan["section"] == "cluster-cluster-centrals"]["role"].nunique() == 2   # four centrals in all
     mono = plan[plan["pair_id"] == "monomer__monomer"].iloc[0]      # two monomers: the adaptive design is cheaper
     assert mono["estimator"] == "adaptive" and mono["encounters"] == 112 and mono["encounters_grid"] == 400
     assert set(plan.loc[plan["pair_id"] != "monomer__monomer", "estimator"]) == {"grid"}
@@ -405,8 +411,16 @@ def test_report_with_and_without_rotation(tmp_path):
     assert "| 3 rotation (Figs 7-8) | ran |" in text and "### Rotation in shear (Figs 7-8) (quick)" in text
     assert "](quick/rotation/rod.png)" in text and "](quick/demo/figures/monomer__monomer_map.png)" in text
     claim = next(ln for ln in text.splitlines() if "**fig4b-exponent**" in ln)
-    assert "| -2.7 | -2.29 | [-2.447, -2.133] | **disagree** |" in claim and "at y0 = 4.9: -2.80" in claim
-    assert "within 0.3 of our far-field local slope" in claim
+    # Fig 4b like with like: the paper's -2.7 beside a 5 R start's slope over y0 4..6 (the range of the local
+    # slope as its interval), our own x0 = 0 runs in the note; the demo's fit over [1, 6] is no verdict
+    assert "| -2.7 | -2.78 | [-2.986, -2.567] | **agree** |" in claim and "(same set-up): -2.80 at y0 = 4.9" in claim
+    claim = next(ln for ln in text.splitlines() if "**fig4b-physical-exponent**" in ln)
+    assert "**cannot tell**" in claim and "unlike quantities, no verdict: setup" in claim and "is -2" in claim
+    assert "-2.290 +- 0.080; it is not set beside the paper's -2.7" in text
+    assert "](figures/fig4b_start_distance.png)" in text
+    # the monomer-monomer alpha once: the best converged in the run table, every estimate under Methods
+    assert text.count("| monomer-monomer alpha |") == 1 and "the best converged" in text
+    assert "### Methods: the monomer-monomer alpha by each estimate (quick)" in text
     claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment**" in ln)
     assert "| 0.4 | [0.4, 0.4] | **agree** |" in claim
     claim = next(ln for ln in text.splitlines() if "**fig7-8-alignment-flexible**" in ln)
@@ -480,3 +494,41 @@ def test_adaptive_check_maps_beside_the_committed_grid(tmp_path):
     alone = paper.adaptive_vs_grid(table, paper.PaperInputs(out=str(tmp_path), work=str(tmp_path),
                                                             demo_dir=os.path.join(full, "demo")))
     assert list(alone["pair_id"]) == ["monomer__monomer"]
+
+
+# --------------------------------------------------------------------------- the rows a referee asked for
+def test_fig3_pair_is_the_nearest_in_r_out(tmp_path):
+    lib = pp.read_library(_library(tmp_path))
+    lib.loc[lib["n"] == 6, "r_out_m"] = [1.5e-6, 1.72e-6, 1.9e-6]
+    lib.loc[lib["n"] == 5, "r_out_m"] = [1.95e-6 * 1.1, 1.95e-6 * 0.97, 1.0e-6]
+    (ri, rj), notes = pp.select_fig3_pair(lib, pp.PlanParams())
+    assert (ri["n"], ri["r_out_m"], rj["n"], rj["r_out_m"]) == (6, 1.72e-6, 5, pytest.approx(1.95e-6 * 0.97))
+    assert "+1.2%" in notes[0] and "-3.0%" in notes[1]
+    assert pp.select_fig3_pair(lib, pp.PlanParams(fig3_n_i=99))[0] is None
+    plan, _ = pp.build_plan(lib, pp.PlanParams.for_scale("full"))
+    row = plan[plan["section"] == "fig3"].iloc[0]
+    assert row["i"] == ri["path"] and row["j"] == rj["path"] and row["encounters"] == 1600
+
+
+def test_same_size_j_and_further_centrals(tmp_path):
+    lib = pp.read_library(_library(tmp_path))
+    p = pp.PlanParams.for_scale("full")
+    plan, notes = pp.build_plan(lib, p)
+    base, _ = pp.build_plan(lib, pp.PlanParams.for_scale("full", fig3=False, n_shape_sizes=0, n_more_centrals=0))
+    assert plan.iloc[:len(base)].reset_index(drop=True).equals(base)           # the old plan, then the new rows
+    shape = plan[plan["section"] == "cluster-cluster-shape"]
+    cen = plan[plan["section"] == "cluster-cluster"].drop_duplicates("i")
+    for n, d in shape.groupby("n_j"):
+        at_n = lib[(lib["n"] == n) & ~lib["path"].isin(set(cen["i"]))]
+        assert set(d["sa_j"]) <= {at_n["sa"].min(), at_n["sa"].max()}         # the extremes of S.A. at one size
+        assert set(d["role"]) <= {"rod-like", "round"}
+    sizes = sorted(set(shape["n_j"]))
+    assert 2 < sizes[0] and sizes[-1] <= 20 and len(sizes) == 5                # doublets have one S.A.
+    more = plan[plan["section"] == "cluster-cluster-centrals"]
+    assert set(more["role"]) == {"central-3", "central-4"} and len(more) == 16
+    sa = sorted(set(more["sa_i"]) | set(cen["sa_i"]))
+    assert len(sa) == 4 and set(more["n_i"]) <= set(range(6, 13))
+    js = set(plan[plan["section"] == "cluster-cluster"]["j"])
+    assert set(more["j"]) == js and not set(more["i"]) & (js | set(cen["i"]))
+    assert not plan["pair_id"].duplicated().any()
+    assert any("further centrals" in t for t in notes)

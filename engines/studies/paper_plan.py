@@ -59,7 +59,7 @@ from .collision_map import default_pair_id
 
 __all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
            "read_library", "choose_estimator", "select_particle_cluster", "select_supplement", "select_centrals",
-           "select_cluster_cluster", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds",
+           "select_cluster_cluster", "select_fig3_pair", "select_same_size_j", "select_more_centrals", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds",
            "check_pairs"]
 
 SCALES = ("quick", "full")
@@ -91,6 +91,14 @@ class PlanParams:
     n_j: aggregates j against each central; j_min, j_max: their size range.
     target_half_width: the interval half-width an adaptive pair must reach (the grid's; None: its budget).
     seed: orientation seed of every map.
+    fig3: plan the paper's Fig 3 pair (the library's aggregates of its sizes with R_out nearest its).
+    fig3_n_i: spheres of the Fig 3 pair's i (paper: 6).
+    fig3_r_out_i: R_out of the Fig 3 pair's i, m (paper: 1.7e-6).
+    fig3_n_j: spheres of the Fig 3 pair's j (paper: 5).
+    fig3_r_out_j: R_out of the Fig 3 pair's j, m (paper: 1.95e-6).
+    n_shape_sizes: sizes of j with a smallest- and a largest-S.A. aggregate against both centrals (0: none).
+    n_more_centrals: central aggregates beyond the two, S.A. spread, against the same j (0: none).
+    extra_grid_n: the grid of the Fig 3, same-size j and further-central rows (None: grid_n).
     """
 
     scale: str = field(default="full", metadata={"choices": SCALES})
@@ -113,6 +121,14 @@ class PlanParams:
     j_max: int = 20
     target_half_width: Optional[float] = 0.057
     seed: int = 0
+    fig3: bool = True
+    fig3_n_i: int = 6
+    fig3_r_out_i: float = 1.7e-6
+    fig3_n_j: int = 5
+    fig3_r_out_j: float = 1.95e-6
+    n_shape_sizes: int = 5
+    n_more_centrals: int = 2
+    extra_grid_n: Optional[int] = None
 
     @classmethod
     def for_scale(cls, scale: str, **kw) -> "PlanParams":
@@ -122,7 +138,8 @@ class PlanParams:
         if scale not in SCALES:
             raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
         base = {} if scale == "full" else dict(grid_n=6, reps=2, n_sizes=8, n_beyond=0, scatter_sizes=2, n_j=5,
-                                              n_supplement=2, supplement_per_size=1, target_half_width=None)
+                                              n_supplement=2, supplement_per_size=1, target_half_width=None,
+                                              n_shape_sizes=1, n_more_centrals=0, extra_grid_n=4)
         base.update(kw)
         return cls(scale=scale, **base)
 
@@ -145,6 +162,13 @@ class PlanParams:
         need(self.target_half_width is None or (math.isfinite(self.target_half_width) and self.target_half_width > 0),
              f"target_half_width must be > 0 or None, got {self.target_half_width}")
         need(int(self.seed) >= 0, f"seed must be >= 0, got {self.seed}")
+        need(int(self.fig3_n_i) >= 1 and int(self.fig3_n_j) >= 1, "fig3_n_i and fig3_n_j must be >= 1")
+        for name in ("fig3_r_out_i", "fig3_r_out_j"):
+            need(math.isfinite(getattr(self, name)) and getattr(self, name) > 0, f"{name} must be > 0 (m)")
+        for name in ("n_shape_sizes", "n_more_centrals"):
+            need(int(getattr(self, name)) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        need(self.extra_grid_n is None or int(self.extra_grid_n) >= 1,
+             f"extra_grid_n must be >= 1 or None, got {self.extra_grid_n}")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -325,6 +349,90 @@ def select_cluster_cluster(lib: pd.DataFrame, centrals: pd.DataFrame, p: PlanPar
     return pd.DataFrame(picked).sort_values(["sa", "n", "id"], kind="stable").reset_index(drop=True), notes
 
 
+#: the S.A. spread a size of j needs to enter the same-size rows (doublets all have S.A. 2.449)
+SHAPE_MIN_SA_SPREAD = 0.3
+
+
+def select_fig3_pair(lib: pd.DataFrame, p: PlanParams) -> Tuple[Optional[tuple], List[str]]:
+    """The paper's Fig 3 pair: of each size (fig3_n_i, fig3_n_j) the aggregate with R_out nearest the paper's
+    (ties: smaller id; i and j never the same file); (row_i, row_j) or None, and notes saying how near."""
+    if not p.fig3:
+        return None, []
+    picked, notes = [], []
+    for n, r in ((p.fig3_n_i, p.fig3_r_out_i), (p.fig3_n_j, p.fig3_r_out_j)):
+        cand = lib[(lib["n"] == n) & ~lib["path"].isin([q["path"] for q in picked])]
+        if cand.empty:
+            return None, [f"Fig 3: no {n}-sphere aggregate in the library: the paper's pair is not planned"]
+        best = cand.assign(d=(cand["r_out_m"] - r).abs()).sort_values(["d", "id"], kind="stable").iloc[0]
+        picked.append(best.drop("d"))
+        notes.append(f"Fig 3: the paper's {n}-sphere aggregate (R_out {r * 1e6:.3g} um): {best['file']} with R_out "
+                     f"{best['r_out_m'] * 1e6:.3g} um ({(best['r_out_m'] - r) / r:+.1%})")
+    return tuple(picked), notes
+
+
+def select_same_size_j(lib: pd.DataFrame, excluded: Sequence[str], p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """Aggregates j of the same size with different S.A.: of the sizes in j_min..j_max whose aggregates (the
+    ``excluded`` paths left out) span at least SHAPE_MIN_SA_SPREAD in S.A., ``n_shape_sizes`` nearest in log
+    to geomspace over them, the smallest- and the largest-S.A. aggregate of each; and notes."""
+    if not p.n_shape_sizes:
+        return lib.iloc[:0], []
+    cand = lib[(lib["n"] >= p.j_min) & (lib["n"] <= p.j_max) & ~lib["path"].isin(set(excluded))]
+    spread = cand.groupby("n")["sa"].agg(lambda v: float(v.max() - v.min()))
+    sizes = sorted(int(n) for n, v in spread.items() if v >= SHAPE_MIN_SA_SPREAD)
+    if not sizes:
+        return lib.iloc[:0], [f"section 5: no size of j in {p.j_min}..{p.j_max} spans {SHAPE_MIN_SA_SPREAD} in S.A."]
+    chosen = _nearest_log(sizes, np.geomspace(sizes[0], sizes[-1], p.n_shape_sizes))
+    out = pd.concat([_spread_by_sa(cand[cand["n"] == n], 2) for n in chosen]).reset_index(drop=True)
+    return out, [f"section 5: j of the same size with the smallest and largest S.A. at sizes {chosen}"]
+
+
+def select_more_centrals(lib: pd.DataFrame, centrals: pd.DataFrame, excluded: Sequence[str],
+                         p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """``n_more_centrals`` central aggregates of round_n..rod_n spheres (``excluded`` paths and the centrals left
+    out) with S.A. nearest the inner points of linspace over the S.A. range of the centrals and these
+    candidates (ties: smaller n, then id); role central-3, central-4, ...; and notes."""
+    if not p.n_more_centrals:
+        return lib.iloc[:0].assign(role=[]), []
+    lo_n, hi_n = sorted((p.round_n, p.rod_n))
+    cand = lib[(lib["n"] >= lo_n) & (lib["n"] <= hi_n) & ~lib["path"].isin(set(excluded) | set(centrals["path"]))]
+    notes = []
+    if len(cand) < p.n_more_centrals:
+        notes.append(f"section 5: only {len(cand)} further central candidates of {lo_n}..{hi_n} spheres")
+    if cand.empty:
+        return lib.iloc[:0].assign(role=[]), notes
+    sa = np.concatenate([cand["sa"].to_numpy(float), centrals["sa"].to_numpy(float)])
+    targets = np.linspace(sa.min(), sa.max(), min(p.n_more_centrals, len(cand)) + 2)[1:-1]
+    left, picked = cand.copy(), []
+    for k, t in enumerate(targets):
+        i = left.assign(d=(left["sa"] - t).abs()).sort_values(["d", "n", "id"], kind="stable").index[0]
+        picked.append(dict(left.loc[i], role=f"central-{k + 3}"))
+        left = left.drop(index=i)
+    out = pd.DataFrame(picked)
+    notes.append(f"section 5: further centrals {list(out['file'])} (S.A. {', '.join(f'{v:.3g}' for v in out['sa'])})")
+    return out, notes
+
+
+def extra_rows(lib: pd.DataFrame, cen: pd.DataFrame, js: pd.DataFrame, p: PlanParams,
+               have: Sequence[str]) -> Tuple[List[dict], List[str]]:
+    """The rows after sections 4-5 (:func:`build_plan`): the same-size j against both centrals
+    (cluster-cluster-shape), the further centrals against the j (cluster-cluster-centrals), the Fig 3 pair
+    (fig3), on the extra_grid_n grid; a pair already planned is not repeated."""
+    q = dataclasses.replace(p, grid_n=p.extra_grid_n) if p.extra_grid_n else p
+    shape, n1 = select_same_size_j(lib, list(cen["path"]), p)
+    more, n2 = select_more_centrals(lib, cen, list(js["path"]) + list(shape["path"]), p)
+    pair3, n3 = select_fig3_pair(lib, p)
+    rows = [_pair("cluster-cluster-shape", c, r, q, c["role"]) for _, c in cen.iterrows() for _, r in shape.iterrows()]
+    rows += [_pair("cluster-cluster-centrals", c, r, q, c["role"]) for _, c in more.iterrows() for _, r in js.iterrows()]
+    if pair3 is not None:
+        rows.append(_pair("fig3", pair3[0], pair3[1], q, "paper's pair"))
+    seen, out = set(have), []
+    for r in rows:
+        if r["pair_id"] not in seen:
+            seen.add(r["pair_id"])
+            out.append(r)
+    return out, n1 + n2 + n3
+
+
 def _pair(section: str, ri, rj, p: PlanParams, role: str) -> dict:
     c = choose_estimator(int(ri["n"]), int(rj["n"]), p.grid_n, p.reps)
     reps = 1 if int(ri["n"]) == 1 and int(rj["n"]) == 1 else p.reps
@@ -340,7 +448,7 @@ def _pair(section: str, ri, rj, p: PlanParams, role: str) -> dict:
 def build_plan(lib: pd.DataFrame, p: PlanParams,
                supplement: Optional[pd.DataFrame] = None) -> Tuple[pd.DataFrame, List[str]]:
     """The plan (:data:`PLAN_COLUMNS`, one row per pair: section 4, its supplementary-library rows,
-    then section 5) and the selection notes; ``supplement``: a second library (:func:`read_library`)
+    section 5, then :func:`extra_rows`) and the selection notes; ``supplement``: a second library (:func:`read_library`)
     for the sizes ``lib`` lacks (:func:`select_supplement`), None: none."""
     monomer = {"path": "monomer", "n": 1, "sa": 1.0}
     pc, n1 = select_particle_cluster(lib, p)
@@ -351,10 +459,11 @@ def build_plan(lib: pd.DataFrame, p: PlanParams,
     rows += [_pair("particle-cluster", r, monomer, p, "supplement") for _, r in sup.iterrows()]
     for _, c in cen.iterrows():
         rows += [_pair("cluster-cluster", c, r, p, c["role"]) for _, r in js.iterrows()]
-    plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
+    more, n4 = extra_rows(lib, cen, js, p, [r["pair_id"] for r in rows])
+    plan = pd.DataFrame(rows + more, columns=list(PLAN_COLUMNS))
     if plan["pair_id"].duplicated().any():
         raise InputError(f"the plan repeats pair ids {sorted(set(plan['pair_id'][plan['pair_id'].duplicated()]))}")
-    return plan, n1 + n0 + n2 + n3
+    return plan, n1 + n0 + n2 + n3 + n4
 
 
 def check_pairs(plan: pd.DataFrame) -> pd.DataFrame:
