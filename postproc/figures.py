@@ -189,11 +189,13 @@ def load_trajectories(paths, campaign: Optional[Campaign] = None) -> List[Trajec
 
 def trajectories_figure(trajectories: Sequence[Trajectory], png: str, radius: Optional[float] = None,
                         only_missed: bool = True, meta: Optional[dict] = None,
-                        dpi: int = 150) -> FigureOutput:
+                        dpi: int = 150, x0_zero_only: bool = False) -> FigureOutput:
     """Fig 4a: y against z (units of the primary radius a, m given by ``radius`` or the
     sidecars' config.colloids.radius) of the missed trajectories (``only_missed``;
-    trajectories with unknown outcome are drawn and counted in the sidecar)."""
-    trs = [t for t in trajectories if not only_missed or t.outcome in (None, "missed")]
+    trajectories with unknown outcome are drawn and counted in the sidecar); ``x0_zero_only``: only
+    those released at x0 = 0 (the --extra-y0 runs, ix = -1), as the paper's Fig 4a, each labelled by y0."""
+    trs = [t for t in trajectories if (not only_missed or t.outcome in (None, "missed"))
+           and (not x0_zero_only or t.ix == -1)]
     if radius is None:
         radius = _primary_radius(meta or {}) or next(
             (r for r in (_primary_radius(t.meta) for t in trs) if r), None)
@@ -201,18 +203,21 @@ def trajectories_figure(trajectories: Sequence[Trajectory], png: str, radius: Op
         raise ValueError("primary radius unknown: pass radius= (m)")
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     for t in sorted(trs, key=lambda t: float(t.df["y_m"].iloc[0])):
-        ax.plot(t.df["z_m"] / radius, t.df["y_m"] / radius, lw=1.0)
+        ax.plot(t.df["z_m"] / radius, t.df["y_m"] / radius, lw=1.0,
+                label=f"$y_0$ = {float(t.df['y_m'].iloc[0]) / radius:.3g} a" if x0_zero_only else None)
     th = np.linspace(0, np.pi, 100)
     ax.plot(2 * np.cos(th), 2 * np.sin(th), "k--", lw=0.8, label="monomer contact, |r| = 2a")
     ax.set_xlabel("z / a")
     ax.set_ylabel("y / a")
-    ax.set_title(f"missed trajectories of j relative to i ({len(trs)})", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(f"missed trajectories of j relative to i ({len(trs)}" + (", all released at $x_0 = 0$)"
+                                                                           if x0_zero_only else ")"), fontsize=9)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))       # off the data
     params = {
         "figure": "trajectories (Fig 4a)",
         "campaign_params": meta or (trs[0].meta if trs else {}),
         "choices": {"units": "primary radius a", "radius_m": radius, "only_missed": only_missed,
-                    "dpi": dpi},
+                    "x0_zero_only": x0_zero_only, "dpi": dpi},
         "files": [t.path for t in trs],
         "n_unknown_outcome": sum(t.outcome is None for t in trs),
     }
@@ -540,8 +545,10 @@ def _main(argv) -> int:
         elif any(os.path.isdir(d) for d in (c.path + ".traj", os.path.splitext(c.path)[0] + ".traj")):
             d = next(d for d in (c.path + ".traj", os.path.splitext(c.path)[0] + ".traj") if os.path.isdir(d))
             trs = load_trajectories(d, campaign=c)
-        if trs:
-            o = trajectories_figure(trs, os.path.join(args.out, f"{stem}_trajectories.png"), meta=c.meta)
+        if trs:         # Fig 4a: the x0 = 0 runs where the campaign has them, else every missed run
+            axis = any(t.ix == -1 for t in trs)
+            o = trajectories_figure(trs, os.path.join(args.out, f"{stem}_trajectories.png"), meta=c.meta,
+                                    x0_zero_only=axis)
             print(f"wrote {o.png}")
         tab = deflection_table(c, trs, on_axis_only=False)
         an = analyse_deflection(tab, y0_min=args.y0_min, y0_max=args.y0_max)

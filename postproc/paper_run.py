@@ -4,7 +4,8 @@ Steps (each a command line run from the repository root, echoed before it runs, 
 through; the same scripts and options as the make targets of each step):
 
 1. the demo map (Figs 3-4): ``yade_scripts/collision_map.py --i monomer --j monomer`` on a 10 x 10
-   (quick) or 20 x 20 (full) grid with the x0 = 0 deflection runs, then ``postproc.figures`` and
+   (quick) or 20 x 20 (full) grid with the x0 = 0 deflection runs and their trajectories (Fig 4a:
+   ``--trajectories``, demo/monomer__monomer.csv.traj/), then ``postproc.figures`` and
    ``postproc.efficiency`` of it (as ``make demo``) -> WORK/demo/;
 2. the rotation runs (Figs 7-8): ``yade_scripts/rotation.py`` -> WORK/rotation/;
 3. the plan of the campaigns (``yade_scripts/paper_plan.py``) -> WORK/plan/ (plan.csv, the pair tables
@@ -221,7 +222,7 @@ def _demo(p: PaperRun, r: Runner) -> int:
     r.mkdir(d)
     extra = ["--extra-y0", p.demo_extra_y0] if p.demo_extra_y0 else []
     rc = (r.run([*p.campaign_cmd(CAMPAIGN_SCRIPT), "--i", "monomer", "--j", "monomer", "--out", csv, *extra,
-                 "--grid-n", str(p.demo_grid_n)])
+                 "--grid-n", str(p.demo_grid_n), "--trajectories"])            # Fig 4a: csv.traj/
           or r.run([p.python, "-m", "postproc.figures", csv, "--out", os.path.join(d, "figures")],
                    stdout=os.path.join(d, "figures.log"))
           or r.run([p.python, "-m", "postproc.efficiency", csv]))
