@@ -145,7 +145,8 @@ def fig3_paper_pair(inp, c, table: Optional[pd.DataFrame], plan: Optional[pd.Dat
     name = "2 Fig 3 (the paper's pair)"
     rows = plan[plan["section"] == "fig3"] if plan is not None and "section" in plan.columns else pd.DataFrame()
     if not len(rows):
-        c.section(name, False, "no fig3 row in the plan")
+        c.section(name, False, "no fig3 row in the plan (a plan made before the paper's pair was planned: make "
+                               "paper plans and runs it)")
         return
     pid = str(rows["pair_id"].iloc[0])
     hit = table[table["pair_id"] == pid] if table is not None else pd.DataFrame()
