@@ -518,7 +518,8 @@ def test_same_size_j_and_further_centrals(tmp_path):
     lib = pp.read_library(_library(tmp_path))
     p = pp.PlanParams.for_scale("full")
     plan, notes = pp.build_plan(lib, p)
-    base, _ = pp.build_plan(lib, pp.PlanParams.for_scale("full", fig3=False, n_shape_sizes=0, n_more_centrals=0))
+    base, _ = pp.build_plan(lib, pp.PlanParams.for_scale("full", fig3=False, n_shape_sizes=0, n_more_centrals=0,
+                                                         j_ends=False))
     assert plan.iloc[:len(base)].reset_index(drop=True).equals(base)           # the old plan, then the new rows
     shape = plan[plan["section"] == "cluster-cluster-shape"]
     cen = plan[plan["section"] == "cluster-cluster"].drop_duplicates("i")
@@ -526,8 +527,16 @@ def test_same_size_j_and_further_centrals(tmp_path):
         at_n = lib[(lib["n"] == n) & ~lib["path"].isin(set(cen["i"]))]
         assert set(d["sa_j"]) <= {at_n["sa"].min(), at_n["sa"].max()}         # the extremes of S.A. at one size
         assert set(d["role"]) <= {"rod-like", "round"}
-    sizes = sorted(set(shape["n_j"]))
-    assert 2 < sizes[0] and sizes[-1] <= 20 and len(sizes) == 5                # doublets have one S.A.
+    pairs = shape[shape["role"] == "round"].groupby("n_j").size()
+    two = sorted(n for n, k in pairs.items() if k == 2)
+    assert 2 < two[0] and two[-1] <= 20 and len(two) == 5                       # doublets have one S.A.
+    # the paper's j range 2-20 covered: a doublet and a 20-sphere j where the j had none
+    js_all = set(plan[plan["section"].str.startswith("cluster-cluster")]["n_j"])
+    assert {2, 20} <= js_all and any("j-range ends" in t for t in notes)
+    short = lib[lib["n"] != 20]
+    plan2, notes2 = pp.build_plan(short, p)
+    assert 19 in set(plan2[plan2["section"] == "cluster-cluster-shape"]["n_j"])
+    assert any("no 20-sphere j in the library; the j-range end has 19" in t for t in notes2)
     more = plan[plan["section"] == "cluster-cluster-centrals"]
     assert set(more["role"]) == {"central-3", "central-4"} and len(more) == 16
     sa = sorted(set(more["sa_i"]) | set(cen["sa_i"]))

@@ -59,7 +59,7 @@ from .collision_map import default_pair_id
 
 __all__ = ["SCALES", "PlanParams", "LIBRARY_COLUMNS", "PLAN_COLUMNS", "ADAPTIVE_RATIO", "EstimatorChoice",
            "read_library", "choose_estimator", "select_particle_cluster", "select_supplement", "select_centrals",
-           "select_cluster_cluster", "select_fig3_pair", "select_same_size_j", "select_more_centrals", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds",
+           "select_cluster_cluster", "select_fig3_pair", "select_same_size_j", "select_j_ends", "select_more_centrals", "build_plan", "write_plan", "map_csv", "MAP_DIRS", "encounter_seconds",
            "check_pairs"]
 
 SCALES = ("quick", "full")
@@ -98,7 +98,8 @@ class PlanParams:
     fig3_r_out_j: R_out of the Fig 3 pair's j, m (paper: 1.95e-6).
     n_shape_sizes: sizes of j with a smallest- and a largest-S.A. aggregate against both centrals (0: none).
     n_more_centrals: central aggregates beyond the two, S.A. spread, against the same j (0: none).
-    extra_grid_n: the grid of the Fig 3, same-size j and further-central rows (None: grid_n).
+    j_ends: a j of j_min and of j_max spheres (or the nearest size) against both centrals where the j lack them.
+    extra_grid_n: the grid of the Fig 3, same-size j, j-end and further-central rows (None: grid_n).
     """
 
     scale: str = field(default="full", metadata={"choices": SCALES})
@@ -128,6 +129,7 @@ class PlanParams:
     fig3_r_out_j: float = 1.95e-6
     n_shape_sizes: int = 5
     n_more_centrals: int = 2
+    j_ends: bool = True
     extra_grid_n: Optional[int] = None
 
     @classmethod
@@ -139,7 +141,7 @@ class PlanParams:
             raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
         base = {} if scale == "full" else dict(grid_n=6, reps=2, n_sizes=8, n_beyond=0, scatter_sizes=2, n_j=5,
                                               n_supplement=2, supplement_per_size=1, target_half_width=None,
-                                              n_shape_sizes=1, n_more_centrals=0, extra_grid_n=4)
+                                              n_shape_sizes=1, n_more_centrals=0, j_ends=False, extra_grid_n=4)
         base.update(kw)
         return cls(scale=scale, **base)
 
@@ -412,15 +414,46 @@ def select_more_centrals(lib: pd.DataFrame, centrals: pd.DataFrame, excluded: Se
     return out, notes
 
 
+def select_j_ends(lib: pd.DataFrame, used: pd.DataFrame, excluded: Sequence[str],
+                  p: PlanParams) -> Tuple[pd.DataFrame, List[str]]:
+    """The paper's j range 2-20 covered: for j_min and j_max, when no j in ``used`` has that size, the
+    median-S.A. aggregate of it (``excluded`` paths left out), or of the size in j_min..j_max nearest in log
+    the library has (a note says so; the supplement is not used: the plan with it stays the plan without
+    it plus its own rows); and notes."""
+    if not p.j_ends:
+        return lib.iloc[:0], []
+    have = set(int(n) for n in used["n"])
+    pool = lib[(lib["n"] >= p.j_min) & (lib["n"] <= p.j_max) & ~lib["path"].isin(set(excluded))]
+    parts, notes = [], []
+    for n in (p.j_min, p.j_max):
+        if pool.empty:
+            break
+        size = _nearest_log(pool["n"].unique(), [n])[0]
+        if size != n:
+            notes.append(f"section 5: no {n}-sphere j in the library; the j-range end has {size}")
+        if size in have:
+            continue
+        parts.append(_spread_by_sa(pool[pool["n"] == size], 1))
+        have.add(size)
+    if not parts:
+        return lib.iloc[:0], notes
+    out = pd.concat(parts).reset_index(drop=True)
+    notes.append(f"section 5: j-range ends {sorted(int(v) for v in out['n'])} against both centrals")
+    return out, notes
+
+
 def extra_rows(lib: pd.DataFrame, cen: pd.DataFrame, js: pd.DataFrame, p: PlanParams,
                have: Sequence[str]) -> Tuple[List[dict], List[str]]:
-    """The rows after sections 4-5 (:func:`build_plan`): the same-size j against both centrals
-    (cluster-cluster-shape), the further centrals against the j (cluster-cluster-centrals), the Fig 3 pair
+    """The rows after sections 4-5 (:func:`build_plan`): the same-size j and the j-range ends
+    (:func:`select_j_ends`) against both centrals (cluster-cluster-shape), the further centrals against the j (cluster-cluster-centrals), the Fig 3 pair
     (fig3), on the extra_grid_n grid; a pair already planned is not repeated."""
     q = dataclasses.replace(p, grid_n=p.extra_grid_n) if p.extra_grid_n else p
     shape, n1 = select_same_size_j(lib, list(cen["path"]), p)
+    ends, n0 = select_j_ends(lib, pd.concat([js, shape]), list(cen["path"]), p)
+    shape = pd.concat([shape, ends], ignore_index=True)
     more, n2 = select_more_centrals(lib, cen, list(js["path"]) + list(shape["path"]), p)
     pair3, n3 = select_fig3_pair(lib, p)
+    n1 = n1 + n0
     rows = [_pair("cluster-cluster-shape", c, r, q, c["role"]) for _, c in cen.iterrows() for _, r in shape.iterrows()]
     rows += [_pair("cluster-cluster-centrals", c, r, q, c["role"]) for _, c in more.iterrows() for _, r in js.iterrows()]
     if pair3 is not None:
