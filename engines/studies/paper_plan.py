@@ -122,14 +122,15 @@ class PlanParams:
     j_max: int = 20
     target_half_width: Optional[float] = 0.057
     seed: int = 0
-    fig3: bool = True
+    # the paper's Fig 3 pair; Fig 9's size and shape of j separated, the paper's j range, further centrals
     fig3_n_i: int = 6
     fig3_r_out_i: float = 1.7e-6
+    fig3: bool = True
     fig3_n_j: int = 5
     fig3_r_out_j: float = 1.95e-6
     n_shape_sizes: int = 5
-    n_more_centrals: int = 2
     j_ends: bool = True
+    n_more_centrals: int = 2
     extra_grid_n: Optional[int] = None
 
     @classmethod
