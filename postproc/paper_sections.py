@@ -3,8 +3,8 @@
 * :func:`fig4b_start`: Fig 4b's start-distance study (postproc/start_distance.py) with the demo's x0 = 0 runs
   on it (figures/fig4b_start_distance.png) and the numbers of the Fig 4b claims;
 * :func:`monomer_alpha`: the monomer-monomer alpha once per report: of every estimate present (the demo's
-  grid map, the alpha table's monomer pair, any ``monomer_alpha*.csv`` in the paper or work folder, e.g. the
-  limiting-trajectory value) the best converged, i.e. the smallest half-width (:func:`half_width`), stands in the run table, the
+  grid map, the alpha table's monomer pair, the limiting-trajectory value of make paper's sphere step
+  (WORK/sphere_alpha/<pair_id>.csv, two monomers) and any ``monomer_alpha*.csv`` in the paper or work folder) the best converged, i.e. the smallest half-width (:func:`half_width`), stands in the run table, the
   alpha table and Fig 5; the others are listed in a methods table;
 * :func:`fig3_paper_pair`: Fig 3 of the paper's own pair (the plan's ``fig3`` row: a 6-sphere aggregate
   with R_out nearest 1.7 um and a 5-sphere one nearest 1.95 um), shaded by the fraction of aggregated
@@ -38,6 +38,8 @@ FIG4B_WINDOW = (4.0, 6.0)
 #: further monomer-monomer estimates make paper may write (columns alpha and alpha_lo/alpha_hi, low/high or
 #: ci_low/ci_high; optional method, encounters)
 MONOMER_ALPHA_GLOB = "monomer_alpha*.csv"
+#: where make paper's limiting-trajectory step writes its one-row alpha CSVs (WORK/sphere_alpha/<pair_id>.csv)
+SPHERE_ALPHA_DIR = "sphere_alpha"
 FIG4B_START_CAPTION = ("Fig 4b start-distance study: the monomer's deflection (far-field two-sphere motion) from "
                        "5, 20 and 100 (R_i + R_j) upstream, the asymptote (5/3) a^3/y0^2 and our full-SD x0 = 0 runs "
                        "(5 R start, points); below, each local slope beside the paper's -2.7 and the asymptote's -2")
@@ -81,33 +83,39 @@ def monomer_candidates(inp, c, table: Optional[pd.DataFrame]) -> List[dict]:
     m = c.numbers.get("mono")
     if m:
         out.append({"method": f"grid {m['grid_n']} x {m['grid_n']} (demo map)", "alpha": m["alpha"], "low": m["low"],
-                    "high": m["high"], "encounters": m.get("encounters"),
+                    "high": m["high"], "encounters": m.get("encounters"), "sampled": True,
                     "source": os.path.join(inp.path("demo_dir", "demo"), "monomer__monomer.csv")})
     if table is not None:
         for _, r in table[(table["n_i"] == 1) & (table["n_j"] == 1)].iterrows():
             out.append({"method": f"{r['estimator']} (alpha table)", "alpha": float(r["alpha"]),
                         "low": float(r["alpha_lo"]), "high": float(r["alpha_hi"]), "encounters": int(r["encounters"]),
-                        "source": str(r["source_csv"])})
+                        "source": str(r["source_csv"]), "sampled": True})
     dirs = sorted({inp.out, inp.work or inp.out})
-    for p in sorted(set(sum((glob.glob(os.path.join(d, MONOMER_ALPHA_GLOB)) for d in dirs), []))):
+    files = sum((glob.glob(os.path.join(d, MONOMER_ALPHA_GLOB)) for d in dirs), [])
+    files += [f for f in glob.glob(os.path.join(inp.work or inp.out, SPHERE_ALPHA_DIR, "*.csv"))
+              if not f.endswith(".boundary.csv")]
+    for p in sorted(set(files)):
         df = pd.read_csv(p)
+        if {"i", "j"} <= set(df.columns):
+            df = df[(df["i"].astype(str) == "monomer") & (df["j"].astype(str) == "monomer")]
         iv = _interval(df)
         if "alpha" not in df.columns or iv is None or not len(df):
             continue
         meth = str(df["method"].iloc[0]) if "method" in df.columns else os.path.splitext(os.path.basename(p))[0]
         enc = int(df["encounters"].iloc[0]) if "encounters" in df.columns else None
         out.append({"method": meth, "alpha": float(df["alpha"].iloc[0]), "low": float(iv[0].iloc[0]),
-                    "high": float(iv[1].iloc[0]), "encounters": enc, "source": p})
+                    "high": float(iv[1].iloc[0]), "encounters": enc, "source": p, "sampled": False})
     return out
 
 
 def half_width(x: dict) -> float:
-    """An estimate's half-width for the choice: its interval's, at least 1.96 times the rule-of-three sigma
-    3/(1.645 N) of its N encounters (a grid whose repetitions all agreed has a collapsed interval, not a
-    certain alpha: postproc/paper_figures.py uses the same floor)."""
+    """An estimate's half-width for the choice: its interval's; for a sampled one (grid, adaptive) at least
+    1.96 times the rule-of-three sigma 3/(1.645 N) of its N encounters (a grid whose repetitions all agreed
+    has a collapsed interval, not a certain alpha: postproc/paper_figures.py uses the same floor); a
+    deterministic bracket (limiting trajectories) is its own bound."""
     hw = (float(x["high"]) - float(x["low"])) / 2
     n = x.get("encounters")
-    return max(hw, 1.96 * 3.0 / (1.645 * float(n))) if n else hw
+    return max(hw, 1.96 * 3.0 / (1.645 * float(n))) if (n and x.get("sampled", True)) else hw
 
 
 def best_monomer(cands: List[dict]) -> Optional[dict]:

@@ -61,13 +61,20 @@ def test_interaction_needs_four_centrals():
 def test_monomer_alpha_once_the_best_converged(tmp_path):
     inp = _paper_folder(tmp_path, rotation=True)
     # a limiting-trajectory estimate beside the grid and the table's: the narrowest interval wins
-    pd.DataFrame([{"alpha": 0.61, "alpha_lo": 0.6, "alpha_hi": 0.62, "method": "limiting trajectory"}]).to_csv(
-        os.path.join(inp.out, "monomer_alpha_limiting.csv"), index=False)
+    d = os.path.join(inp.work, "sphere_alpha")
+    os.makedirs(d)
+    pd.DataFrame([{"pair_id": "monomer__monomer", "i": "monomer", "j": "monomer", "alpha": 0.61, "alpha_lo": 0.6,
+                   "alpha_hi": 0.62, "encounters": 40, "method": "limiting trajectory"}]).to_csv(
+        os.path.join(d, "monomer__monomer.csv"), index=False)
+    pd.DataFrame([{"rho": 1.0}]).to_csv(os.path.join(d, "monomer__monomer.boundary.csv"), index=False)
+    # a wider one beside it (as another helper's CSV in the paper folder) is listed, not used
+    pd.DataFrame([{"alpha": 0.3, "low": 0.1, "high": 0.5}]).to_csv(os.path.join(inp.out, "monomer_alpha_x.csv"),
+                                                                  index=False)
     text = open(paper.write_report(inp)).read()
     line = next(ln for ln in text.splitlines() if ln.startswith("| monomer-monomer alpha |"))
     assert "0.6100 [0.6000, 0.6200] (limiting trajectory" in line
     rows = text[text.index("### Methods: the monomer-monomer alpha"):].split("\n\n")[1]
-    assert rows.count("| yes |") == 1 and rows.count("no (methods only)") == 2
+    assert rows.count("| yes |") == 1 and rows.count("no (methods only)") == 3 and "monomer_alpha_x" in rows
     table = text[text.index("### alpha table"):].split("\n\n")[1]
     mm = next(ln for ln in table.splitlines() if ln.startswith("| mm |"))
     assert "| 0.61 | 0.6 | 0.62 |" in mm and "limiting trajectory" in mm     # the alpha table and Fig 5 take it
