@@ -215,7 +215,7 @@ def fig9(data: pd.DataFrame, png: str, scale: str = "full", meta: Optional[dict]
     if not len(data):
         ax.text(0.5, 0.5, "no cluster-cluster pairs", ha="center", transform=ax.transAxes)
     else:
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, title="beside each point: n_j", title_fontsize=7)
     ax.set_xlabel(r"S.A.$_j$ (eq 15)")
     ax.set_ylabel(r"$\alpha_{i,j}$ (95 % interval)")
     ax.set_title("Fig 9: cluster-cluster efficiency" + _scale_tag(scale))
