@@ -12,8 +12,10 @@ INTRO = ("Frungieri & Vanni's aggregate results reproduced with this code: each 
          "docs/paper_results.md.")
 
 #: the demo's figures (postproc.figures: DEMO/figures/monomer__monomer_<suffix>.png) and their captions
-DEMO_CAPTIONS = (("map", "Fig 3: monomer-monomer collision map (omega per node, Smoluchowski circle)"),
-                 ("trajectories", "Fig 4a: missed trajectories of the monomer j relative to i"),
+DEMO_CAPTIONS = (("map", "The demo's monomer-monomer collision map (omega per node, Smoluchowski circle; the "
+                         "paper's Fig 3 pair: its own figure)"),
+                 ("trajectories", "Fig 4a: trajectories of the monomer j relative to i released at x0 = 0 for several "
+                                  "y0 (missed runs), y/a against z/a"),
                  ("deflection", "Fig 4b: deflection max(y) - y0 of x0 = 0 runs vs y0, fit window and local slope"))
 #: the rotation figures' captions by panel (Fig 7: the rod-like aggregate, Fig 8: the round one;
 #: postproc.rotation_figures names them fig<no><panel>_...png)
@@ -38,7 +40,8 @@ FIG5_CAPTION = ("Fig 5: alpha_{i,1} of aggregates vs a monomer against the mass 
                 "S.A._i (morphology scatter), weighted trend in ln(mass ratio)")
 FIG6_CAPTION = ("Fig 6: mean ± SD of the monomer's max(y) - y0 (units of a) over missed encounters against the "
                 "mass ratio")
-FIG9_CAPTION = "Fig 9: alpha against S.A._j for the rod-like and the round central aggregate, 95 % intervals"
+FIG9_CAPTION = ("Fig 9: alpha against S.A._j for each central aggregate (rod-like, round), 95 % intervals, n_j beside "
+                "each point (size and shape separated: the table of that name)")
 
 ALPHA_TABLE_NOTE = "Every column (files, R_out, brackets, model hash): `{table}` (+ .json)."
 COST_NOTE = ("estimator: the plan's rule per pair (engines/studies/paper_plan.py); cpu_s: the sum of the encounters' "
