@@ -21,11 +21,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import math
 import re
 import sys
 from typing import Callable, Optional, Sequence, Type
 
-from .errors import InputError
+from .errors import InputError, StepError
 
 __all__ = ["InputError", "add_dataclass_options", "dataclass_from_args", "str2bool", "add_run_options",
            "config_from_args", "add_stop_options", "stop_from_args", "parse_quat", "yade_argv",
@@ -48,13 +49,19 @@ def input_errors(prefix: str = ""):
 def run_script(prog: str, body: Callable[[Optional[list]], int], argv=None) -> int:
     """Run a script's ``body(argv)``: the exit status of every script in ``yade_scripts/``.
 
-    :class:`InputError` (bad input, detected before any work): one line ``prog: error: ...`` on
-    stderr, status 2 (argparse's own errors also exit 2); Ctrl-C: one line, status 130.
+    :class:`InputError` (bad input, detected before any work; and its :class:`OutputError`, an
+    output that cannot be written, saying where the result is kept): one line ``prog: error: ...``
+    on stderr, status 2 (argparse's own errors also exit 2); a :class:`StepError` (a step the
+    controller cannot take at the asked tolerance, e.g. ``--step-tol`` below what double
+    precision resolves): one line, status 2; Ctrl-C: one line, status 130.
     """
     try:
         return body(argv)
     except InputError as exc:
         print(f"{prog}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except StepError as exc:
+        print(f"{prog}: error: the run cannot go on: {' '.join(str(exc).split())} (a looser --step-tol?)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
@@ -258,6 +265,8 @@ def parse_quat(text: str, name: str = "quaternion") -> tuple:
         q = ()
     if len(q) != 4:
         raise InputError(f"{name} needs 4 numbers x,y,z,w, got {text!r}")
+    if not all(math.isfinite(v) for v in q) or math.sqrt(sum(v * v for v in q)) < 1e-12:
+        raise InputError(f"{name} must be a finite, non-zero quaternion x,y,z,w, got {text!r}")
     return q
 
 

@@ -49,7 +49,7 @@ from .errors import StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "StopEvent", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
-           "check_starts", "any_shape_upstream"]
+           "check_starts", "any_shape_upstream", "approach_strain", "unreachable_stop"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -269,6 +269,36 @@ def check_starts(ci, cj, radius: float, r_sum: float, setups) -> None:
                          f"start in contact or overlapping (first: {exc})")
 
 
+def approach_strain(start: StartPlacement) -> float:
+    """The strain gamma t the undisturbed shear flow (u = gamma y e_z, eq 1) needs to carry j's centre
+    from its start plane to within 2 (R_out,i + R_out,j) of i's, where contact first becomes possible
+    (two bodies reach at most 2 R_out each): (upstream - 2) / |y0|; 0 for a start that close already,
+    inf on the plane y0 = 0 (no flow there).  A lower bound of the strain an encounter needs to end
+    otherwise than 'undetermined' (the pair's own hydrodynamics only slows the approach)."""
+    dist = start.upstream - 2.0
+    if dist <= 0:
+        return 0.0
+    return float("inf") if start.y0 == 0 else float(dist / abs(start.y0))
+
+
+def unreachable_stop(setup: EncounterSetup, max_strain_step: float) -> Optional[str]:
+    """Why the stop rules of ``setup`` cannot end it otherwise than 'undetermined' (None: they can):
+    the strain limit below :func:`approach_strain`, or ``max_steps`` steps of at most
+    ``max_strain_step`` strain (the step controller's dt_max) not reaching it."""
+    need = approach_strain(setup.start)
+    s = setup.start
+    where = f"from y0 = {s.y0:g}, upstream = {s.upstream:g}"
+    if need > setup.strain_limit:
+        return (f"the strain limit {setup.strain_limit:g} ends the encounter before j can reach i ({where} the "
+                f"flow needs a strain of at least {need:g}): lower --upstream, start off the plane y0 = 0, "
+                f"or raise --max-strain")
+    steps = need / max_strain_step
+    if steps > setup.stop.max_steps:
+        return (f"--max-steps {setup.stop.max_steps} ends the encounter before j can reach i ({where} it "
+                f"needs at least {steps:.3g} steps of at most {max_strain_step:g} strain): raise --max-steps")
+    return None
+
+
 @dataclass(frozen=True)
 class EncounterOutcome:
     """Result of one encounter (SI; max_y_dev in units of a)."""
@@ -285,7 +315,7 @@ class EncounterOutcome:
 
     def as_row(self) -> dict:
         return {k: getattr(self, k) for k in
-                ("outcome", "steps", "t_end_s", "strain_end", "min_gap_m", "max_y_dev", "wall_s")}
+                ("outcome", "end", "steps", "t_end_s", "strain_end", "min_gap_m", "max_y_dev", "wall_s")}
 
 
 @dataclass(frozen=True)

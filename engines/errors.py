@@ -6,12 +6,17 @@ it (``engines.encounter.StartError``, ``engines.hydrodynamics.OverlapError``, ..
 """
 from __future__ import annotations
 
-__all__ = ["InputError", "MemoryLimitError", "StartError", "CampaignError", "AggregateError",
+__all__ = ["InputError", "OutputError", "MemoryLimitError", "StartError", "CampaignError", "AggregateError",
            "OverlapError", "StepError"]
 
 
 class InputError(ValueError):
     """Bad command-line, table or file input, detected before any work has run."""
+
+
+class OutputError(InputError):
+    """An output cannot be written (a full disk, a read-only file system): one line and exit status 2,
+    saying where the finished result is kept (a rescue file, the campaign's journal)."""
 
 
 class MemoryLimitError(InputError):

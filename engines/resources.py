@@ -22,6 +22,13 @@ unknowns per sphere at the levels F, FT, FTS), 8-byte floats:
   ``HydroModel.lubrication_cutoff``, default 7 a: z = 740);
 * 256 MiB for everything else (interpreter, numpy, scipy, YADE, the two-sphere tables).
 
+A campaign's own bookkeeping grows with its number of tasks: :func:`campaign_footprint` (memory
+of the task list and the journal read back, disk of the journal and the CSV, per task, measured
+on a monomer-monomer map of 10^4 tasks: 3.3 kB of memory a task for the list and its digests, 0.6
+kB of journal line, 0.3 kB of CSV row; the constants round these up) and
+:func:`require_campaign_memory` refuse a grid that could not even be listed (``--grid-n
+10000``: 10^8 encounters, ~10^12 bytes) before minutes of silent work.
+
 tests/test_resources.py checks the estimate against the measured peak (tracemalloc) of a real
 solve: the dense part alone is below the peak, the total above it.
 """
@@ -33,7 +40,13 @@ from typing import Optional, Tuple
 
 from .errors import MemoryLimitError
 
-__all__ = ["MemoryEstimate", "solve_memory", "available_memory", "require_memory", "MemoryLimitError"]
+__all__ = ["MemoryEstimate", "solve_memory", "available_memory", "require_memory", "MemoryLimitError",
+           "campaign_footprint", "require_campaign_memory", "TASK_MEMORY", "TASK_DISK"]
+
+#: bytes of memory per campaign task: the task, its key and digest, its journal entry read back (its row)
+TASK_MEMORY = 8_000
+#: bytes of disk per campaign task: its journal line and its CSV row (a collision map's; trajectories apart)
+TASK_DISK = 1_500
 
 _UNKNOWNS = {"F": 3, "FT": 6, "FTS": 11}     # hydrodynamics.levels.LEVELS[...].unknowns (tested equal)
 PAIR_BYTES = 20_000
@@ -156,3 +169,23 @@ def require_memory(n: int, level: str, what: str = "a run", cutoff: float = DEFA
             f"(level {level}: {est.unknowns} unknowns), more than the {avail / GIB:.3g} GiB available "
             f"({source}); use fewer spheres or a machine with more memory")
     return est
+
+
+def campaign_footprint(n_tasks: int) -> Tuple[int, int]:
+    """(memory, disk) in bytes a campaign of ``n_tasks`` tasks needs for its own records (the task
+    list, the journal, the CSV): :data:`TASK_MEMORY` and :data:`TASK_DISK` per task, plus 1 MB."""
+    n = int(n_tasks)
+    return n * TASK_MEMORY + (1 << 20), n * TASK_DISK + (1 << 20)
+
+
+def require_campaign_memory(n_tasks: int, what: str = "a campaign") -> int:
+    """Refuse (:class:`MemoryLimitError`, one line) a campaign whose task list and journal alone
+    (:func:`campaign_footprint`) need more memory than is available; returns the estimate."""
+    mem, _ = campaign_footprint(n_tasks)
+    avail, source = available_memory()
+    if mem > avail:
+        raise MemoryLimitError(
+            f"{what} has {n_tasks} tasks: its task list and journal alone need about {mem / GIB:.3g} GiB of "
+            f"memory, more than the {avail / GIB:.3g} GiB available ({source}); use a smaller grid "
+            f"(--grid-n, --reps) or split it into several maps")
+    return mem

@@ -525,7 +525,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _main(argv) -> int:
+    from engines.outputs import check_writable
     args, files, camps = cli_campaigns(build_parser(), argv)
+    check_writable(args.out, "--out", folder=True)      # before any figure: a folder that takes files
     os.makedirs(args.out, exist_ok=True)
     for c in camps:
         stem = os.path.splitext(os.path.basename(c.path))[0]

@@ -8,7 +8,8 @@
 (plain python needs PYTHONPATH=<repo>:/usr/lib/x86_64-linux-gnu/yade-double/py and
 OMP_NUM_THREADS=1; as root mpiexec needs --allow-run-as-root, on few cores --oversubscribe.)
 Grid, orientations, columns, resume and the table format: engines/studies/collision_map.py.
-Table mode: row options override the command line's; each pair goes to OUT-DIR/<pair_id>.csv;
+Table mode: row options override the command line's; each pair goes to OUT-DIR/<pair_id>.csv (a pair
+id is a name, not a path; --out is refused there);
 all rows are validated before any work starts; one worker pool serves all pairs.
 Exit status: 0 all encounters ran, 3 some ended in outcome 'error' (the CSV is still written),
 1 incomplete, 2 bad input, 130 interrupted (Ctrl-C), 143 / 129 terminated (SIGTERM / SIGHUP).
@@ -59,9 +60,8 @@ def spec_from_args(args, out=None):
 
 def table_specs(parser, argv, args):
     """One (MapSpec, CampaignOptions) per table row (row options after the command line's), and origins."""
-    out_dir = getattr(args, "__out_dir")
-    if not out_dir:
-        raise InputError("--table needs --out-dir")
+    if getattr(args, "__out"):
+        raise InputError("--out names one map's CSV: with --table each pair goes to OUT-DIR/<pair_id>.csv")
     rows, origins, seen = [], [], {}
     for lineno, i, j, tok in cm.read_table(args.table):
         origin = f"{args.table}:{lineno}"
@@ -69,7 +69,17 @@ def table_specs(parser, argv, args):
             a = parser.parse_args(list(argv) + ["--i", i, "--j", j] + list(tok))
         except SystemExit:
             raise InputError(f"{origin}: bad options {tok}") from None
+        out_dir = getattr(a, "__out_dir")
+        if not out_dir:
+            raise InputError("--table needs --out-dir")
+        if getattr(a, "__out"):
+            raise InputError(f"{origin}: --out is not a row option (each pair goes to OUT-DIR/<pair_id>.csv: "
+                             f"name it with --pair-id, or give the row --out-dir)")
         pid = getattr(a, "__pair_id") or cm.default_pair_id(i, j)
+        try:
+            cm.check_pair_id(pid)
+        except InputError as exc:
+            raise InputError(f"{origin}: {exc}") from None
         if pid in seen:
             raise InputError(f"{origin}: pair id {pid!r} repeats line {seen[pid]}")
         seen[pid] = lineno

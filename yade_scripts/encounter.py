@@ -8,14 +8,17 @@ Aggregate i sits with its centre of mass at the origin, j starts at
 (x,y,z,w) or random from --seed.  The run stops at contact (gap below
 --contact-gap), when j has passed i by --miss-factor (R_out,i + R_out,j) or
 drifted back upstream by --recede-factor beyond its start ('missed'), or
-at --max-strain / --max-steps ('undetermined').  Outputs: --out CSV (one row:
+at --max-strain / --max-steps ('undetermined'; a set-up whose limits end it
+before j can reach i is refused).  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:
 j's centre of mass relative to i's); --vtk DIR [--vtk-every N]: VTK frames for ParaView
 (YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu, time index DIR/frame.pvd).  Every input and output path is checked before the
 run (a start in contact or overlap, a solve too large for the memory, an output that
 cannot be written are refused); outputs are written atomically.
-Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
+An output that cannot be written at the end (the disk filled) goes to a named rescue file
+(one line says where).  Exit status: 0 done, 2 bad input or an output kept in a rescue file
+(one line on stderr), 130 interrupted.
 """
 import os
 import sys
@@ -56,8 +59,8 @@ def _main(argv) -> int:
     import numpy as np
 
     from engines.aggregates import random_quaternion, resolve_aggregate
-    from engines.encounter import EncounterSetup
-    from engines.outputs import check_writable
+    from engines.encounter import EncounterSetup, approach_strain, unreachable_stop
+    from engines.outputs import check_writable, save_each
     from engines.yade.runs import run_encounter
 
     with input_errors():
@@ -69,10 +72,14 @@ def _main(argv) -> int:
         upstream, stop = stop_from_args(args)
         start = dataclass_from_args(StartPlacement, args, **quats)
         setup = EncounterSetup(start, stop)
+    why = unreachable_stop(setup, cfg.control.max_strain_step)
+    if why:
+        raise InputError(why)
     if args.out and args.trajectory and os.path.abspath(args.out) == os.path.abspath(args.trajectory):
         raise InputError(f"--out and --trajectory name the same file {args.out!r}")
-    check_writable(args.out, "--out")
-    check_writable(args.trajectory, "--trajectory")
+    check_writable(args.out, "--out", need_bytes=8192)
+    rows = min(approach_strain(start), 1e7) / cfg.control.max_strain_step     # at least, at ~100 B a row
+    check_writable(args.trajectory, "--trajectory", need_bytes=8192 + int(100 * rows))
     vtk = vtk_from_args(args)
     meta = {"script": "encounter.py", "i": args.i, "j": args.j, "seed": args.seed,
             "setup": dict(start.__dict__, **stop.__dict__), "config": cfg.to_dict()}
@@ -83,7 +90,8 @@ def _main(argv) -> int:
     print(" ".join(f"{k}={v}" for k, v in run.outcome.as_row().items()))
     if vtk:
         print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
-    run.save(meta, out=args.out, trajectory=args.trajectory)
+    save_each([(lambda p: run.save(meta, out=p), args.out, "the outcome"),
+               (lambda p: run.save(meta, trajectory=p), args.trajectory, "the trajectory")])
     return 0
 
 

@@ -13,8 +13,9 @@ for a monomer, which has none); flexible mode adds bond_min_m, bond_max_m,
 n_bonds.  A JSON sidecar records every parameter and the aggregate's morphology.
 --vtk DIR [--vtk-every N]: VTK frames for ParaView (YADE's VTKRecorder: DIR/frame-spheres.<iter>.vtu,
 time index DIR/frame.pvd).
-Inputs and the output path are checked before the run; the output is written atomically.
-Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
+Inputs and the output path (its free space too) are checked before the run; the output is written
+atomically, or, where it cannot be at the end (the disk filled), to a named rescue file (one line
+says where).  Exit status: 0 done, 2 bad input or the output in a rescue file, 130 interrupted.
 """
 import os
 import sys
@@ -49,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _main(argv) -> int:
     args = build_parser().parse_args(yade_argv(argv))
     from engines.aggregates import resolve_aggregate
-    from engines.outputs import check_writable
+    from engines.outputs import check_writable, save_or_rescue
     from engines.yade.runs import run_shear_single
 
     if not (args.strain > 0 and args.strain < float("inf")):
@@ -58,7 +59,7 @@ def _main(argv) -> int:
     with input_errors():
         cfg = config_from_args(args)
         agg = resolve_aggregate(args.agg, cfg.radius)
-    check_writable(args.out, "--out")
+    check_writable(args.out, "--out", need_bytes=8192 + int(200 * args.strain / cfg.control.max_strain_step))
     vtk = vtk_from_args(args)
     meta = {"script": "shear_single.py", "agg": args.agg, "mode": args.mode, "strain": args.strain,
             "config": cfg.to_dict()}
@@ -70,7 +71,7 @@ def _main(argv) -> int:
     if vtk:
         print(f"VTK: {os.path.join(vtk.folder, vtk.prefix)}.pvd")
     if args.out:
-        run.save(args.out, meta)
+        save_or_rescue(lambda p: run.save(p, meta), args.out, "the time series")
     return 0
 
 

@@ -12,7 +12,10 @@ Pure module (no ``yade``).
   is read, finished keys (same digest) are skipped; a torn last line (a kill during the write)
   is dropped and truncated away.  A journal whose fingerprint differs from the current
   parameters is refused (:class:`CampaignError`) unless ``restart=True`` (then it is moved to
-  ``<out>.journal.old``).  The journal is locked (``flock``) while a campaign runs, so two
+  ``<out>.journal.old``, or ``.journal.old.1``, ``.old.2``, ... where older ones are kept: never
+  overwritten).  A journal that cannot be opened or written (read-only, a full disk) is a
+  :class:`CampaignError` of one line; a line the full disk cut short is removed again, so the
+  journal stays intact for the resume.  The journal is locked (``flock``) while a campaign runs, so two
   campaigns cannot write it.  A forked child (a local worker) closes its copy of the journal's
   descriptor at fork, so only the campaign process holds the lock.  A lock whose holder is gone
   but that inherited descriptors still hold (orphans of a killed campaign, e.g. of an older
@@ -37,7 +40,7 @@ from typing import Optional
 import numpy as np
 
 from ..errors import CampaignError
-from ..outputs import json_default
+from ..outputs import json_default, move_aside, os_reason
 
 __all__ = ["CampaignError", "task_key", "task_digest", "fingerprint", "task_rng", "journal_path",
            "read_journal", "Journal", "JOURNAL_FORMAT", "first_difference"]
@@ -250,8 +253,12 @@ class Journal:
         self.fp = fingerprint(meta)
         self.fresh = False
         d = os.path.dirname(os.path.abspath(self.path))
-        os.makedirs(d, exist_ok=True)
-        self._fh = open(self.path, "a+b")
+        try:
+            os.makedirs(d, exist_ok=True)
+            self._fh = open(self.path, "a+b", buffering=0)    # unbuffered: a failed write leaves no buffer behind
+        except OSError as exc:
+            raise CampaignError(f"the journal {self.path} cannot be opened for writing ({os_reason(exc)}): "
+                                f"make it writable, or choose another output") from None
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -283,8 +290,8 @@ class Journal:
                     f"{str(header.get('fingerprint'))[:12]}..., now {self.fp[:12]}...); "
                     f"use another output, or restart (--restart) to move it to .journal.old")
             self._fh.close()
-            os.replace(self.path, self.path + ".old")
-            self._fh = open(self.path, "a+b")
+            move_aside(self.path, (), label="campaign", why="restart: the journal of other parameters")
+            self._fh = open(self.path, "a+b", buffering=0)
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
             header, entries, good_end, size = None, [], 0, 0
         if size != good_end:
@@ -301,11 +308,21 @@ class Journal:
         return done
 
     def _write(self, obj: dict) -> None:
-        line = json.dumps(obj, sort_keys=True, default=json_default, allow_nan=True) + "\n"
-        self._fh.seek(0, os.SEEK_END)
-        self._fh.write(line.encode("utf-8"))
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        data = (json.dumps(obj, sort_keys=True, default=json_default, allow_nan=True) + "\n").encode("utf-8")
+        end = self._fh.seek(0, os.SEEK_END)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[self._fh.write(view):]
+            os.fsync(self._fh.fileno())
+        except OSError as exc:
+            try:
+                os.ftruncate(self._fh.fileno(), end)      # no torn line left behind
+            except OSError:
+                pass
+            raise CampaignError(f"the journal {self.path} cannot be written ({os_reason(exc)}); every task "
+                                f"finished before is kept in it: make room and run the same command again "
+                                f"to resume") from None
 
     def append(self, key: str, digest: str, row: dict, error: Optional[str]) -> dict:
         e = {"key": key, "digest": digest, "status": "ok" if error is None else "error",

@@ -16,12 +16,23 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import write_sidecar
+from ..errors import CampaignError
+from ..outputs import os_reason, write_sidecar
 from .executors import ExecutorPool
 from .runner import CampaignOptions, CampaignResult, run_tasks
 from .study import Study
 
 __all__ = ["kernel_stamps", "campaign_sidecar", "write_finished_sidecar", "run_campaign", "run_campaigns", "CampaignsResult"]
+
+
+def _write_sidecar(study: Study, side: dict, when: str) -> None:
+    """The campaign's sidecar, or a one-line CampaignError (the journal keeps the finished tasks)."""
+    try:
+        write_sidecar(study.out_csv, side)
+    except OSError as exc:
+        raise CampaignError(f"the sidecar of {study.out_csv} cannot be written {when} ({os_reason(exc)}); the "
+                            f"finished tasks are kept in its journal: make room and run the same command again") from None
+
 
 def kernel_stamps(backend: Optional[str]) -> dict:
     """What a sidecar records of the kernels that ran (not model choices, outside every fingerprint):
@@ -60,7 +71,7 @@ def write_finished_sidecar(study: Study, result: CampaignResult, side: dict, **e
                         for k, m in sorted(result.error_messages.items())])
     side.update(study.summary(result))
     side.update(extra)
-    write_sidecar(study.out_csv, side)
+    _write_sidecar(study, side, "at the end")
     return side
 
 
@@ -85,8 +96,11 @@ def run_campaign(study: Study, options: CampaignOptions = CampaignOptions(), poo
         side = campaign_sidecar(study, options, pool)
 
         def on_start(total, skipped):
-            write_sidecar(study.out_csv, side)
-            study.prepare()
+            _write_sidecar(study, side, "at the start")
+            try:
+                study.prepare()
+            except OSError as exc:
+                raise CampaignError(f"{study.label}: an output folder cannot be made ({os_reason(exc)})") from None
 
         res = run_tasks(study.tasks, study.job, study.out_csv, study.columns, study.record, study.error_row,
                         options, pool, on_row=on_row, on_start=on_start, redo=study.redo,

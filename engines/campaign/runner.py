@@ -22,8 +22,11 @@ Pure module (no ``yade``): the YADE work is the task *function* the caller suppl
   its tasks: all of them there, nothing runs; some, its rows seed a new journal.  A complete sidecar of
   other parameters is refused unless ``restart``.  Any other CSV found beside a journal that starts
   afresh (a new journal, or one moved aside by ``restart``) is moved aside with its sidecar
-  (``<out>.old``, ``<out>.old.json``) before any task runs, so an old CSV never sits beside the
-  sidecar of a new campaign.  :attr:`CampaignResult.csv_sha256` identifies the CSV written, for
+  (``<out>.old``, ``<out>.old.json``; where those are kept already, ``<out>.old.1``, ``.old.2``, ...:
+  a kept file is never overwritten) before any task runs, so an old CSV never sits beside the
+  sidecar of a new campaign.  A disk that fills (or a file system that turns read-only) while the
+  journal or the CSV is written stops the campaign with a :class:`CampaignError` of one line: the
+  journal keeps every task finished before, and the same command resumes once there is room.  :attr:`CampaignResult.csv_sha256` identifies the CSV written, for
   the sidecar (readers check that the CSV is the one the sidecar describes).
 """
 from __future__ import annotations
@@ -39,7 +42,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
-from ..outputs import file_sha256, sidecar_path, write_csv_rows
+from ..outputs import file_sha256, move_aside, os_reason, write_csv_rows
 from .executors import EXECUTORS, ExecutorPool
 from .journal import CampaignError, Journal, journal_path, task_digest, task_key
 from .study import trusted_csv
@@ -174,15 +177,14 @@ def _row_finished(row: dict, options: CampaignOptions, redo, task) -> bool:
 
 
 def _move_stale_csv(out_csv: str, label: str, why: str = "it was not written by this journal") -> None:
-    """Move a CSV (and its sidecar) left by other parameters to ``<out>.old`` (+ ``.old.json``)."""
-    out_csv = os.fspath(out_csv)
-    if not os.path.exists(out_csv):
-        return
-    os.replace(out_csv, out_csv + ".old")
-    if os.path.exists(sidecar_path(out_csv)):
-        os.replace(sidecar_path(out_csv), sidecar_path(out_csv + ".old"))
-    print(f"[{label}] {out_csv}: {why}: moved it to {out_csv}.old",
-          file=sys.stderr, flush=True)
+    """Move a CSV (and its sidecar) left by other parameters aside to ``<out>.old`` (+ ``.old.json``),
+    or ``<out>.old.1``, ``.old.2``, ... where older ones are kept (never overwritten); one line says
+    where each went."""
+    try:
+        move_aside(os.fspath(out_csv), (".json",), label=label, why=f"{out_csv}: {why}")
+    except OSError as exc:
+        raise CampaignError(f"{out_csv}: {why}, and it cannot be moved aside ({os_reason(exc)}); "
+                            f"move it away by hand or choose another output") from None
 
 
 def run_tasks(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns: Sequence[str],
@@ -307,7 +309,12 @@ def run_tasks(tasks: Sequence, fn: Callable[[Any], dict], out_csv: str, columns:
         errs = {e["key"]: e.get("error") for e in entries if e.get("status") == "error"}
         csv_sha = None
         if complete:
-            write_csv_rows(out_csv, columns, rows)
+            try:
+                write_csv_rows(out_csv, columns, rows)
+            except OSError as exc:
+                raise CampaignError(f"all {len(tasks)} tasks are finished and kept in {jpath}, but {out_csv} cannot "
+                                    f"be written ({os_reason(exc)}): make room and run the same command again "
+                                    f"(nothing runs again)") from None
             csv_sha = file_sha256(out_csv)
         if not options.quiet:
             print(f"[{options.label}] finished: {len(rows)}/{len(tasks)} tasks, {len(errs)} errors"

@@ -86,7 +86,7 @@ from ..aggregates import Aggregate, save_aggregate
 from ..aggregates.growth import EVENT_COLUMNS, DemRealisationOptions, GrowthResult, grow_aggregates
 from ..aggregates.morphology import morphology
 from ..aggregates.montecarlo import MonteCarloParams, instant_sticking
-from ..campaign import ExecutorPool, Journal, format_duration, kernel_stamps
+from ..campaign import ExecutorPool, Journal, available_cores, format_duration, kernel_stamps
 from ..config import RunConfig, dataclass_from_record, dataclass_record
 from ..outputs import file_sha256, plain, sidecar_path, write_frame, write_sidecar
 
@@ -335,10 +335,14 @@ def _grow(spec: LibrarySpec, realise, journal: Journal) -> GrowthResult:
     memo = {k: e["row"] for k, e in journal.entries.items() if e.get("status") == "ok"}
     kw = dict(seed=spec.seed, fill_sizes=spec.fill_sizes, max_rounds=spec.max_rounds, jobs=spec.jobs, memo=memo,
               on_result=lambda key, res: journal.append(key, "", res, None), on_event=_Progress(spec))
-    if spec.jobs == 1:
+    jobs = min(spec.jobs, available_cores(), max(1, spec.monte_carlo.n_particles))   # never more workers than cores
+    if jobs < spec.jobs:                                  # or tasks (the library is the same for any jobs)
+        print(f"[library] --jobs {spec.jobs}: {jobs} workers ({available_cores()} cores)", file=sys.stderr, flush=True)
+    kw["jobs"] = jobs
+    if jobs == 1:
         return grow_aggregates(spec.monte_carlo, realise, **kw)
-    with ExecutorPool("local", spec.jobs) as pool:       # an exception kills the workers
-        return grow_aggregates(spec.monte_carlo, realise, executor=pool.get(spec.jobs)[0], **kw)
+    with ExecutorPool("local", jobs) as pool:       # an exception kills the workers
+        return grow_aggregates(spec.monte_carlo, realise, executor=pool.get(jobs)[0], **kw)
 
 
 def generate_library(spec: LibrarySpec, figures: Optional[Callable] = None, realise=None) -> LibraryResult:

@@ -26,7 +26,9 @@ with the same options reruns nothing already finished; different physics with
 the same output is refused unless restart).  A finished map is its CSV and sidecar:
 without a journal, a sidecar that says complete with the CSV's ``n_rows`` and ``csv_sha256``
 and this map's parameters makes a rerun a no-op (``engines.campaign.study``).  Trajectories (optional):
-``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``; asked for
+``DIR/ix{ix}_iy{iy}_rep{rep}.csv`` with ``engines.encounter.TRAJECTORY_COLUMNS``, the folder claimed by
+its campaign (``DIR/campaign.json``: output and fingerprint, ``engines.campaign.folders``; another
+campaign's folder is refused); asked for
 on a campaign that already ran (some or all encounters journalled without one), the encounters
 whose trajectory file is missing run again (deterministic: the same rows apart from ``wall_s``).
 The sidecar of a complete map records ``n_rows`` and ``csv_sha256`` (the CSV it describes:
@@ -40,6 +42,7 @@ Exit status of :func:`run_maps` (:attr:`engines.campaign.CampaignsResult.exit_st
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -51,18 +54,19 @@ from typing import Optional, Sequence
 from .. import __version__
 from ..aggregates import Aggregate, AggregateError, random_quaternion, resolve_aggregate
 from ..aggregates.morphology import outer_radius
-from ..campaign import (CampaignOptions, CampaignResult, CampaignsResult, ExecutorPool, Study, run_campaign,
-                        run_campaigns, task_rng)
+from ..campaign import (CampaignOptions, CampaignResult, CampaignsResult, ExecutorPool, Study, fingerprint,
+                        run_campaign, run_campaigns, task_rng)
+from ..campaign.folders import check_claim, claim
 from ..errors import InputError
 from ..config import RunConfig, model_record
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
-from ..encounter import check_starts
-from ..resources import require_memory
-from ..outputs import write_csv_rows
+from ..encounter import check_starts, unreachable_stop
+from ..resources import campaign_footprint, require_campaign_memory, require_memory
+from ..outputs import check_writable, format_bytes, write_csv_rows
 from .map_format import COLUMNS, FORMAT, OUTCOMES, aggregate_digest, node_position
 
 __all__ = ["EncounterTask", "encounter_grid", "MapSpec", "EncounterJob",
-           "PairSetup", "prepare_setup", "GridDesign", "PreparedPair", "prepare_pair", "ENCOUNTER_MODE", "read_table", "default_pair_id", "trajectory_name",
+           "PairSetup", "prepare_setup", "GridDesign", "PreparedPair", "prepare_pair", "ENCOUNTER_MODE", "read_table", "default_pair_id", "check_pair_id", "trajectory_name",
            "write_trajectory", "run_prepared", "run_maps"]
 
 
@@ -191,6 +195,18 @@ def default_pair_id(spec_i: str, spec_j: str) -> str:
     return f"{_slug(spec_i)}__{_slug(spec_j)}"
 
 
+_PAIR_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._+=-]{0,199}")
+
+
+def check_pair_id(pair_id: str) -> str:
+    """A pair id is a name, not a path (it names OUT_DIR/<pair_id>.csv): letters, digits and
+    ``. _ - + =``, not starting with a dot, at most 200 characters; InputError otherwise."""
+    if not isinstance(pair_id, str) or not _PAIR_ID.fullmatch(pair_id):
+        raise InputError(f"pair id {pair_id!r} is not a name: use letters, digits and . _ - + = (no '/', "
+                         f"no leading '.', no spaces, at most 200 characters)")
+    return pair_id
+
+
 # ---------------------------------------------------------------------------
 # the task function (runs in the workers)
 # ---------------------------------------------------------------------------
@@ -224,8 +240,13 @@ class PairSetup:
         too large for the memory."""
         a = self.cfg.radius
         job = self.job(0)
-        check_starts(self.agg_i.centres, self.agg_j.centres, a, self.r_out_i + self.r_out_j,
-                     [job.start(t) for t in tasks])
+        setups = [job.start(t) for t in tasks]
+        check_starts(self.agg_i.centres, self.agg_j.centres, a, self.r_out_i + self.r_out_j, setups)
+        step = self.cfg.control.max_strain_step
+        stuck = [why for why in (unreachable_stop(su, step) for su in setups) if why]
+        if stuck:
+            raise InputError(f"{len(stuck)} of {len(setups)} encounters cannot end otherwise than 'undetermined' "
+                             f"(first: {stuck[0]})")
         require_memory(self.agg_i.n + self.agg_j.n, self.cfg.hydro.level, "an encounter",
                        self.cfg.hydro.lubrication_cutoff)
 
@@ -320,7 +341,9 @@ ENCOUNTER_MODE = "rigid aggregates, inertialess (force- and torque-free), stop a
 def prepare_setup(spec: MapSpec) -> PairSetup:
     """Validate the pair of ``spec`` (InputError before any work): output, seed, flow, aggregates,
     start placement, trajectory folder.  The design's own checks and :meth:`PairSetup.check` follow."""
+    check_pair_id(spec.name)
     out_csv = spec.out_csv
+    check_writable(out_csv, "--out")
     if spec.seed < 0:
         raise InputError(f"--seed must be >= 0, got {spec.seed}")
     cfg = spec.config
@@ -341,6 +364,7 @@ def prepare_setup(spec: MapSpec) -> PairSetup:
     traj_dir = None
     if spec.trajectories is not None:
         traj_dir = os.path.abspath(spec.trajectories or (out_csv + ".traj"))
+        check_writable(traj_dir, "--trajectories", folder=True)
     return PairSetup(pair_id=spec.name, spec_i=spec.i, spec_j=spec.j, agg_i=agg_i, agg_j=agg_j,
                      r_out_i=float(outer_radius(agg_i.centres, a)), r_out_j=float(outer_radius(agg_j.centres, a)),
                      upstream=float(spec.upstream), stop=spec.stop, cfg=cfg, seed=int(spec.seed), out_csv=out_csv,
@@ -372,6 +396,14 @@ class GridDesign:
 
     def study(self, setup: PairSetup) -> "PreparedPair":
         reps = self.repetitions(setup)
+        n_tasks = (int(self.grid_n) ** 2 + len(self.extra_y0)) * reps
+        require_campaign_memory(n_tasks, f"the map {setup.pair_id!r}")
+        mem, disk = campaign_footprint(n_tasks)
+        check_writable(setup.out_csv, "--out", need_bytes=disk)
+        if n_tasks >= 20000:        # building the list takes ~0.3 ms a task: say so before the wait
+            print(f"[{setup.pair_id}] {n_tasks} encounters ({self.grid_n} x {self.grid_n} nodes x {reps}): about "
+                  f"{format_bytes(mem)} of memory and {format_bytes(disk)} of disk (journal and CSV); preparing "
+                  f"them (~{max(1, round(n_tasks * 4e-4))} s) ...", file=sys.stderr, flush=True)
         try:
             tasks = encounter_grid(self.grid_n, reps, setup.seed, self.extra_y0)
         except ValueError as exc:
@@ -379,6 +411,8 @@ class GridDesign:
         setup.check(tasks)
         # what determines every row (the journal fingerprint); reps/extra_y0 only add or drop tasks
         meta = dict(setup.record(), script="collision_map.py", grid_n=int(self.grid_n))
+        if setup.traj_dir:      # another campaign's trajectories: refused before any work
+            check_claim(setup.traj_dir, setup.out_csv, fingerprint(meta), restart=True, what="--trajectories")
         sidecar = dict(setup.sidecar())
         sidecar.update({
             "reps": reps, "extra_y0": list(self.extra_y0), "n_tasks": len(tasks),
@@ -406,6 +440,7 @@ class PreparedPair(Study):
     reps: int
     setup: Optional[PairSetup] = None
     columns: tuple = COLUMNS
+    restart: bool = False       # the campaign's --restart (a trajectory folder of other parameters moves aside)
 
     @property
     def label(self) -> str:
@@ -432,8 +467,9 @@ class PreparedPair(Study):
         return bool(traj_dir) and not os.path.exists(os.path.join(traj_dir, trajectory_name(task)))
 
     def prepare(self) -> None:
+        """The trajectory folder, claimed by this campaign (engines.campaign.folders)."""
         if self.job.setup.traj_dir:
-            os.makedirs(self.job.setup.traj_dir, exist_ok=True)
+            claim(self.job.setup.traj_dir, self.out_csv, fingerprint(self.meta), self.restart, self.label)
 
     def summary(self, result) -> dict:
         counts: dict = {}
@@ -487,7 +523,7 @@ def read_table(path: str) -> list:
 def run_prepared(pp: PreparedPair, options: CampaignOptions, pool: ExecutorPool) -> CampaignResult:
     """Run (or resume) one prepared map on ``pool`` (:func:`engines.campaign.run_campaign`: the
     sidecar, the CSV when complete); prints one line of outcome counts."""
-    res = run_campaign(pp, options, pool)
+    res = run_campaign(dataclasses.replace(pp, restart=options.restart), options, pool)
     counts: dict = {}
     for r in res.rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1

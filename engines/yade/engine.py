@@ -84,9 +84,12 @@ _FAILED: dict = {}
 
 
 def run_installed(key: int) -> None:
-    """Call the installed engine ``key`` (the PyRunner's command); its exception is kept for :func:`step`."""
+    """Call the installed engine ``key`` (the PyRunner's command); its exception is kept for :func:`step`
+    (an Exception is not raised into YADE, which would print its traceback: :func:`step` raises it)."""
     try:
         _INSTALLED[key]()
+    except Exception as exc:  # noqa: BLE001
+        _FAILED[key] = exc
     except BaseException as exc:
         _FAILED[key] = exc
         raise
@@ -102,6 +105,9 @@ def step() -> None:
         if failed:
             raise failed[-1] from None
         raise
+    failed = [_FAILED.pop(k) for k in list(_FAILED)]
+    if failed:
+        raise failed[-1]
 
 
 def install_engine(engine: StokesianEngine) -> None:

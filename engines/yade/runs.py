@@ -53,7 +53,8 @@ class EncounterRun:
     def save(self, meta: dict, out: Optional[str] = None, trajectory: Optional[str] = None) -> None:
         """Write the outcome row to ``out`` and the trajectory to ``trajectory`` (CSVs, each with a
         JSON sidecar of ``meta`` plus the outer radii)."""
-        meta = dict(meta, r_out_i_m=self.r_out_i, r_out_j_m=self.r_out_j)
+        meta = dict(meta, r_out_i_m=self.r_out_i, r_out_j_m=self.r_out_j, outcome=self.outcome.outcome,
+                    end=self.outcome.end)
         if out:
             write_frame(out, pd.DataFrame([self.outcome.as_row()]))
             write_sidecar(out, meta)
