@@ -49,7 +49,7 @@ from .errors import StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "StopEvent", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
-           "check_starts", "any_shape_upstream", "approach_strain", "unreachable_stop"]
+           "check_starts", "any_shape_upstream", "approach_strain", "unreachable_stop", "short_step_limit"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -281,21 +281,28 @@ def approach_strain(start: StartPlacement) -> float:
     return float("inf") if start.y0 == 0 else float(dist / abs(start.y0))
 
 
-def unreachable_stop(setup: EncounterSetup, max_strain_step: float) -> Optional[str]:
-    """Why the stop rules of ``setup`` cannot end it otherwise than 'undetermined' (None: they can):
-    the strain limit below :func:`approach_strain`, or ``max_steps`` steps of at most
-    ``max_strain_step`` strain (the step controller's dt_max) not reaching it."""
+def unreachable_stop(setup: EncounterSetup) -> Optional[str]:
+    """Why the strain limit of ``setup`` ends it before j can reach i (below :func:`approach_strain`),
+    so that it can only end 'undetermined'; None where it can end otherwise."""
     need = approach_strain(setup.start)
     s = setup.start
-    where = f"from y0 = {s.y0:g}, upstream = {s.upstream:g}"
     if need > setup.strain_limit:
-        return (f"the strain limit {setup.strain_limit:g} ends the encounter before j can reach i ({where} the "
-                f"flow needs a strain of at least {need:g}): lower --upstream, start off the plane y0 = 0, "
-                f"or raise --max-strain")
-    steps = need / max_strain_step
+        return (f"the strain limit {setup.strain_limit:g} ends the encounter before j can reach i (from y0 = "
+                f"{s.y0:g}, upstream = {s.upstream:g} the flow needs a strain of at least {need:g}): lower "
+                f"--upstream, start off the plane y0 = 0, or raise --max-strain")
+    return None
+
+
+def short_step_limit(setup: EncounterSetup, max_strain_step: float) -> Optional[str]:
+    """Why ``max_steps`` steps of at most ``max_strain_step`` strain each (the step controller's dt_max)
+    cannot carry j to i (:func:`approach_strain`); None where they can.  A warning, not a refusal:
+    a step limit is also a deliberate cap on the work."""
+    steps = approach_strain(setup.start) / max_strain_step
     if steps > setup.stop.max_steps:
-        return (f"--max-steps {setup.stop.max_steps} ends the encounter before j can reach i ({where} it "
-                f"needs at least {steps:.3g} steps of at most {max_strain_step:g} strain): raise --max-steps")
+        s = setup.start
+        return (f"--max-steps {setup.stop.max_steps} ends the encounter before j can reach i (from y0 = {s.y0:g}, "
+                f"upstream = {s.upstream:g} it needs at least {steps:.3g} steps of at most {max_strain_step:g} "
+                f"strain): it can only end 'undetermined'")
     return None
 
 

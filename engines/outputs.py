@@ -253,13 +253,14 @@ def move_aside(path: str, companions: Sequence[str] = (".json",), label: Optiona
             break
         except FileExistsError:
             continue               # taken meanwhile: the next number
-    moved = [f"{path} -> {dst}"]
+    moved = []
     for c in companions:
         if os.path.lexists(path + c):
             _rename_noreplace(path + c, dst + c)
-            moved.append(f"{path + c} -> {dst + c}")
+            moved.append(f"{path + c} to {dst + c}")
     if label is not None:
-        print(f"[{label}] {why + ': ' if why else ''}moved {'; '.join(moved)}", file=sys.stderr, flush=True)
+        also = f" ({'; '.join(moved)})" if moved else ""
+        print(f"[{label}] {why + ': ' if why else ''}moved it to {dst}{also}", file=sys.stderr, flush=True)
     return dst
 
 

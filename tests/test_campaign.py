@@ -448,7 +448,8 @@ def test_cli_tiny_real_campaign(tmp_path):
     assert efficiency.load_campaign(out).caveats == []
     assert side["model"]["sd_level"] == side["config"]["hydro"]["level"]
     assert "vdw_cutoff_m" in side["model"] and "retardation" in side["model"]
-    traj = sorted(os.listdir(str(out) + ".traj"))
+    traj = sorted(f for f in os.listdir(str(out) + ".traj") if f != "campaign.json")   # + the folder's claim
+    assert os.path.isfile(os.path.join(str(out) + ".traj", "campaign.json"))
     assert traj == ["ix0_iy0_rep0.csv", "ix0_iy1_rep0.csv", "ix1_iy0_rep0.csv", "ix1_iy1_rep0.csv"]
     assert open(os.path.join(str(out) + ".traj", traj[0])).readline().strip() == "t_s,x_m,y_m,z_m,min_gap_m"
     n_journal = len(lines(journal_path(out)))
@@ -475,7 +476,8 @@ def test_cli_trajectories_asked_for_after_the_campaign(tmp_path):
     r = cli(*base, "--trajectories", timeout=300)
     assert r.returncode == 0 and "4 to run" in r.stderr, r.stderr
     traj = str(out) + ".traj"
-    assert sorted(os.listdir(traj)) == ["ix0_iy0_rep0.csv", "ix0_iy1_rep0.csv", "ix1_iy0_rep0.csv", "ix1_iy1_rep0.csv"]
+    assert sorted(set(os.listdir(traj)) - {"campaign.json"}) == ["ix0_iy0_rep0.csv", "ix0_iy1_rep0.csv",
+                                                                 "ix1_iy0_rep0.csv", "ix1_iy1_rep0.csv"]
     assert read_csv(out) == before and json.load(open(str(out) + ".json"))["trajectories"] == traj
     r = cli(*base, "--trajectories")
     assert r.returncode == 0 and "4 already" in r.stderr

@@ -21,12 +21,13 @@ import bad_inputs as bi
 from fakes import disk_encounter
 
 from engines.campaign import CampaignError
-from engines.campaign.folders import STAMP_NAME, check_claim, claim
-from engines.encounter import (EncounterOutcome, EncounterSetup, StartPlacement, StopCriteria, approach_strain,
-                               unreachable_stop)
+from engines.encounter import EncounterOutcome, EncounterSetup, StartPlacement, StopCriteria
 from engines.errors import InputError
-from engines.outputs import move_aside
 from engines.studies import collision_map as cm
+
+# names new with these checks are imported inside the tests, so that each test fails on its own on
+# code without them (the break-check)
+STAMP_NAME = "campaign.json"
 
 MAP = "yade_scripts/collision_map.py"
 ENC = "yade_scripts/encounter.py"
@@ -94,7 +95,6 @@ BAD_INPUTS = [
     ("a start the strain limit cannot bring to i", [ENC, "--upstream", "1e6"],
      "the strain limit 20000 ends the encounter before j can reach i"),
     ("a strain limit below the approach", [ENC, "--max-strain", "1e-6"], "ends the encounter before j can reach i"),
-    ("a step limit below the approach", [ENC, "--max-steps", "3"], "--max-steps 3 ends the encounter"),
     ("a map whose strain limit ends every encounter early",
      [MAP, "--grid-n", "2", "--max-strain", "1", "--out", "{tmp}/m.csv"],
      "4 of 4 encounters cannot end otherwise than 'undetermined'"),
@@ -119,6 +119,7 @@ def test_bad_input_is_one_line(desc, case, expected, tmp_path):
 
 # --------------------------------------------------------------------------- kept files
 def test_move_aside_numbers_and_never_overwrites(tmp_path, capsys):
+    from engines.outputs import move_aside
     x = tmp_path / "x.csv"
     for k, text in enumerate(("first", "second", "third")):
         x.write_text(text)
@@ -203,6 +204,7 @@ def test_two_campaigns_one_trajectory_folder(fake_map, tmp_path, capsys):
 
 
 def test_claim_is_exclusive(tmp_path):
+    from engines.campaign.folders import check_claim, claim
     d = str(tmp_path / "t")
     claim(d, str(tmp_path / "a.csv"), "fa", restart=False)
     claim(d, str(tmp_path / "a.csv"), "fa", restart=False)        # the same campaign again: fine
@@ -222,15 +224,25 @@ def test_pair_ids_are_names():
 
 # --------------------------------------------------------------------------- stop rules, end reason
 def test_approach_strain_and_unreachable_stops():
+    from engines.encounter import approach_strain, short_step_limit, unreachable_stop
     start = StartPlacement(x0=0.25, y0=0.5, upstream=5.0)
     assert approach_strain(start) == pytest.approx(3.0 / 0.5)          # (upstream - 2) / y0
     assert approach_strain(StartPlacement(y0=0.0)) == float("inf")
     assert approach_strain(StartPlacement(upstream=1.5)) == 0.0
-    assert unreachable_stop(EncounterSetup(start), 1.0) is None       # the defaults reach i
-    assert "strain limit 5" in unreachable_stop(EncounterSetup(start, StopCriteria(max_strain=5.0)), 1.0)
-    assert unreachable_stop(EncounterSetup(start, StopCriteria(max_strain=6.5)), 1.0) is None
-    assert "--max-steps 5 " in unreachable_stop(EncounterSetup(start, StopCriteria(max_steps=5)), 1.0)
-    assert unreachable_stop(EncounterSetup(start, StopCriteria(max_steps=7)), 1.0) is None
+    assert unreachable_stop(EncounterSetup(start)) is None       # the defaults reach i
+    assert "strain limit 5" in unreachable_stop(EncounterSetup(start, StopCriteria(max_strain=5.0)))
+    assert unreachable_stop(EncounterSetup(start, StopCriteria(max_strain=6.5))) is None
+    assert short_step_limit(EncounterSetup(start), 1.0) is None
+    assert "--max-steps 5 " in short_step_limit(EncounterSetup(start, StopCriteria(max_steps=5)), 1.0)
+    assert short_step_limit(EncounterSetup(start, StopCriteria(max_steps=7)), 1.0) is None
+
+
+def test_a_short_step_limit_is_warned_about(tmp_path, capsys):
+    main, _ = bi._program([ENC])
+    assert main(["--max-steps", "3"]) == 0
+    out = capsys.readouterr()
+    assert "warning: --max-steps 3 ends the encounter before j can reach i" in out.err
+    assert "outcome=undetermined end=step limit" in out.out
 
 
 def test_encounter_row_has_its_end_reason():

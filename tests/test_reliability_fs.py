@@ -24,8 +24,16 @@ from test_reliability import TRAJ, _fake_encounter
 from engines import outputs
 from engines.campaign import journal as journal_mod
 from engines.campaign import runner as runner_mod
-from engines.outputs import OutputError, save_or_rescue
 from engines.studies import collision_map as cm
+
+
+def save_or_rescue(*a, **k):        # imported on use: each test fails on its own on code without it
+    return outputs.save_or_rescue(*a, **k)
+
+
+def _output_error():
+    from engines.errors import OutputError
+    return OutputError
 
 MAP = "yade_scripts/collision_map.py"
 
@@ -230,9 +238,22 @@ def test_save_or_rescue(monkeypatch, tmp_path):
         if path == target:
             _enospc()
         outputs.write_csv_rows(path, TRAJ, [{c: 1.0 for c in TRAJ}])
-    with pytest.raises(OutputError, match=r"could not be written to .*x.csv \(No space left on device\); it is saved in"):
+    with pytest.raises(_output_error(), match=r"could not be written to .*x.csv \(No space left on device\); it is saved in"):
         save_or_rescue(save, target)
     assert [p.startswith("x.rescue-") for p in os.listdir(rescue)] == [True]
-    with pytest.raises(OutputError, match="it is lost"):
+    with pytest.raises(_output_error(), match="it is lost"):
         save_or_rescue(_enospc, target)
     assert save_or_rescue(save, str(tmp_path / "ok.csv")) == str(tmp_path / "ok.csv")
+
+
+def test_output_folder_replaced_by_a_file_during_the_run(monkeypatch, tmp_path):
+    """The real writer onto a folder that became a file: the result goes to the rescue folder."""
+    rescue = tmp_path / "r"
+    rescue.mkdir()
+    monkeypatch.setenv("SHEARAGG_RESCUE_DIR", str(rescue))
+    (tmp_path / "gone").write_text("a file now")
+    target = str(tmp_path / "gone" / "x.csv")
+    with pytest.raises(_output_error(), match="it is saved in"):
+        save_or_rescue(lambda p: outputs.write_csv_rows(p, TRAJ, [{c: 2.0 for c in TRAJ}]), target)
+    (saved,) = os.listdir(rescue)
+    assert pd.read_csv(rescue / saved)["t_s"].tolist() == [2.0]

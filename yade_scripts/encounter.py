@@ -8,8 +8,8 @@ Aggregate i sits with its centre of mass at the origin, j starts at
 (x,y,z,w) or random from --seed.  The run stops at contact (gap below
 --contact-gap), when j has passed i by --miss-factor (R_out,i + R_out,j) or
 drifted back upstream by --recede-factor beyond its start ('missed'), or
-at --max-strain / --max-steps ('undetermined'; a set-up whose limits end it
-before j can reach i is refused).  Outputs: --out CSV (one row:
+at --max-strain / --max-steps ('undetermined'; a strain limit that ends it before
+j can reach i is refused, a step limit that does is warned about).  Outputs: --out CSV (one row:
 outcome, steps, t_end_s, strain_end, min_gap_m, max_y_dev, wall_s) with a JSON
 sidecar of every parameter; --trajectory CSV (t_s, x_m, y_m, z_m, min_gap_m:
 j's centre of mass relative to i's); --vtk DIR [--vtk-every N]: VTK frames for ParaView
@@ -59,7 +59,7 @@ def _main(argv) -> int:
     import numpy as np
 
     from engines.aggregates import random_quaternion, resolve_aggregate
-    from engines.encounter import EncounterSetup, approach_strain, unreachable_stop
+    from engines.encounter import EncounterSetup, approach_strain, short_step_limit, unreachable_stop
     from engines.outputs import check_writable, save_each
     from engines.yade.runs import run_encounter
 
@@ -72,9 +72,10 @@ def _main(argv) -> int:
         upstream, stop = stop_from_args(args)
         start = dataclass_from_args(StartPlacement, args, **quats)
         setup = EncounterSetup(start, stop)
-    why = unreachable_stop(setup, cfg.control.max_strain_step)
-    if why:
-        raise InputError(why)
+    if unreachable_stop(setup):
+        raise InputError(unreachable_stop(setup))
+    if short_step_limit(setup, cfg.control.max_strain_step):
+        print(f"encounter.py: warning: {short_step_limit(setup, cfg.control.max_strain_step)}", file=sys.stderr)
     if args.out and args.trajectory and os.path.abspath(args.out) == os.path.abspath(args.trajectory):
         raise InputError(f"--out and --trajectory name the same file {args.out!r}")
     check_writable(args.out, "--out", need_bytes=8192)

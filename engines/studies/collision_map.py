@@ -60,7 +60,7 @@ from ..campaign.folders import check_claim, claim
 from ..errors import InputError
 from ..config import RunConfig, model_record
 from ..encounter import TRAJECTORY_COLUMNS, EncounterSetup, StartPlacement, StopCriteria, quaternion_columns
-from ..encounter import check_starts, unreachable_stop
+from ..encounter import check_starts, short_step_limit, unreachable_stop
 from ..resources import campaign_footprint, require_campaign_memory, require_memory
 from ..outputs import check_writable, format_bytes, write_csv_rows
 from .map_format import COLUMNS, FORMAT, OUTCOMES, aggregate_digest, node_position
@@ -242,11 +242,14 @@ class PairSetup:
         job = self.job(0)
         setups = [job.start(t) for t in tasks]
         check_starts(self.agg_i.centres, self.agg_j.centres, a, self.r_out_i + self.r_out_j, setups)
-        step = self.cfg.control.max_strain_step
-        stuck = [why for why in (unreachable_stop(su, step) for su in setups) if why]
+        stuck = [why for why in map(unreachable_stop, setups) if why]
         if stuck:
             raise InputError(f"{len(stuck)} of {len(setups)} encounters cannot end otherwise than 'undetermined' "
                              f"(first: {stuck[0]})")
+        short = [w for w in (short_step_limit(su, self.cfg.control.max_strain_step) for su in setups) if w]
+        if short:
+            print(f"[{self.pair_id}] warning: {len(short)} of {len(setups)} encounters: {short[0]}",
+                  file=sys.stderr, flush=True)
         require_memory(self.agg_i.n + self.agg_j.n, self.cfg.hydro.level, "an encounter",
                        self.cfg.hydro.lubrication_cutoff)
 
