@@ -267,10 +267,14 @@ def test_library_jobs_capped_at_cores(monkeypatch, tmp_path, capsys):
     from engines.studies import aggregate_library as al
     seen = []
 
-    class Recording(ExecutorPool):
+    class Recording(ExecutorPool):          # records the jobs asked for, starts at most 2 workers
         def __init__(self, kind="local", jobs=None):
             seen.append(jobs)
-            super().__init__(kind, jobs)
+            super().__init__(kind, min(jobs, 2))
+
+        def get(self, n_tasks=1 << 30):
+            seen.append(n_tasks)
+            return super().get(n_tasks)
     monkeypatch.setattr(al, "ExecutorPool", Recording)
     main, _ = bi._program(["yade_scripts/generate_aggregates.py"])
     status = main(["--out", str(tmp_path / "lib"), "--realisation", "instant", "--n-particles", "30",
