@@ -49,7 +49,7 @@ from .errors import StartError
 
 __all__ = ["OUTCOMES", "END_REASONS", "TRAJECTORY_COLUMNS", "StartPlacement", "StopCriteria", "EncounterSetup", "EncounterOutcome",
            "EncounterMonitor", "StopEvent", "place_pair", "quaternion_columns", "StartError", "body_reach", "start_gap",
-           "check_starts", "any_shape_upstream"]
+           "check_starts", "any_shape_upstream", "approach_strain", "unreachable_stop", "short_step_limit"]
 
 #: the outcomes of one encounter (a campaign adds "error" for an encounter that failed to run)
 OUTCOMES = ("aggregated", "missed", "undetermined")
@@ -269,6 +269,43 @@ def check_starts(ci, cj, radius: float, r_sum: float, setups) -> None:
                          f"start in contact or overlapping (first: {exc})")
 
 
+def approach_strain(start: StartPlacement) -> float:
+    """The strain gamma t the undisturbed shear flow (u = gamma y e_z, eq 1) needs to carry j's centre
+    from its start plane to within 2 (R_out,i + R_out,j) of i's, where contact first becomes possible
+    (two bodies reach at most 2 R_out each): (upstream - 2) / |y0|; 0 for a start that close already,
+    inf on the plane y0 = 0 (no flow there).  A lower bound of the strain an encounter needs to end
+    otherwise than 'undetermined' (the pair's own hydrodynamics only slows the approach)."""
+    dist = start.upstream - 2.0
+    if dist <= 0:
+        return 0.0
+    return float("inf") if start.y0 == 0 else float(dist / abs(start.y0))
+
+
+def unreachable_stop(setup: EncounterSetup) -> Optional[str]:
+    """Why the strain limit of ``setup`` ends it before j can reach i (below :func:`approach_strain`),
+    so that it can only end 'undetermined'; None where it can end otherwise."""
+    need = approach_strain(setup.start)
+    s = setup.start
+    if need > setup.strain_limit:
+        return (f"the strain limit {setup.strain_limit:g} ends the encounter before j can reach i (from y0 = "
+                f"{s.y0:g}, upstream = {s.upstream:g} the flow needs a strain of at least {need:g}): lower "
+                f"--upstream, start off the plane y0 = 0, or raise --max-strain")
+    return None
+
+
+def short_step_limit(setup: EncounterSetup, max_strain_step: float) -> Optional[str]:
+    """Why ``max_steps`` steps of at most ``max_strain_step`` strain each (the step controller's dt_max)
+    cannot carry j to i (:func:`approach_strain`); None where they can.  A warning, not a refusal:
+    a step limit is also a deliberate cap on the work."""
+    steps = approach_strain(setup.start) / max_strain_step
+    if steps > setup.stop.max_steps:
+        s = setup.start
+        return (f"--max-steps {setup.stop.max_steps} ends the encounter before j can reach i (from y0 = {s.y0:g}, "
+                f"upstream = {s.upstream:g} it needs at least {steps:.3g} steps of at most {max_strain_step:g} "
+                f"strain): it can only end 'undetermined'")
+    return None
+
+
 @dataclass(frozen=True)
 class EncounterOutcome:
     """Result of one encounter (SI; max_y_dev in units of a)."""
@@ -285,7 +322,7 @@ class EncounterOutcome:
 
     def as_row(self) -> dict:
         return {k: getattr(self, k) for k in
-                ("outcome", "steps", "t_end_s", "strain_end", "min_gap_m", "max_y_dev", "wall_s")}
+                ("outcome", "end", "steps", "t_end_s", "strain_end", "min_gap_m", "max_y_dev", "wall_s")}
 
 
 @dataclass(frozen=True)

@@ -529,10 +529,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _main(argv) -> int:
+    from engines.outputs import check_writable
     from .map_designs import grid_only
     parser = build_parser()
     grid_only(expand_paths(parser.parse_args(argv).files), "postproc.figures")
     args, files, camps = cli_campaigns(parser, argv)
+    check_writable(args.out, "--out", folder=True)      # before any figure: a folder that takes files
     os.makedirs(args.out, exist_ok=True)
     for c in camps:
         stem = os.path.splitext(os.path.basename(c.path))[0]

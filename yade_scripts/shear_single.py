@@ -16,8 +16,9 @@ time index DIR/frame.pvd); --vtk DIR --vtk-every-strain S instead: a frame at ev
 --strain, from the steps' dense output (DIR/frame-strain.<k>.vtu, same layout: an animation that does
 not jump with the adaptive step).  --dump FILE (.dump LAMMPS text dump, .xyz extended XYZ)
 [--dump-every-strain X]: every sphere's centre, radius and aggregate at a fixed strain interval (OVITO, ASE).
-Inputs and the output path are checked before the run; the output is written atomically.
-Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
+Inputs and the output path (its free space too) are checked before the run; the output is written
+atomically, or, where it cannot be at the end (the disk filled), to a named rescue file (one line
+says where).  Exit status: 0 done, 2 bad input or the output in a rescue file, 130 interrupted.
 """
 import os
 import sys
@@ -57,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _main(argv) -> int:
     args = build_parser().parse_args(yade_argv(argv))
     from engines.aggregates import resolve_aggregate
-    from engines.outputs import check_writable
+    from engines.outputs import check_writable, save_or_rescue
     from engines.yade.runs import run_shear_single
 
     if not (args.strain > 0 and args.strain < float("inf")):
@@ -66,7 +67,7 @@ def _main(argv) -> int:
     with input_errors():
         cfg = config_from_args(args)
         agg = resolve_aggregate(args.agg, cfg.radius)
-    check_writable(args.out, "--out")
+    check_writable(args.out, "--out", need_bytes=8192 + int(200 * args.strain / cfg.control.max_strain_step))
     vtk = vtk_from_args(args)
     every_strain = args.vtk_every_strain
     if every_strain is not None:
@@ -89,7 +90,7 @@ def _main(argv) -> int:
     if dump:
         print(f"dump: {dump.file}")
     if args.out:
-        run.save(args.out, meta)
+        save_or_rescue(lambda p: run.save(p, meta), args.out, "the time series")
     return 0
 
 
