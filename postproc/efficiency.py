@@ -32,21 +32,34 @@ denominator of the node fraction, ``"miss"`` counts them as misses (lower end of
 the bracket), ``"hit"`` as aggregations (upper end).  Every result also carries
 alpha under "miss" and "hit", so the bracket is always visible.
 
-Intervals:
+Interval (the primary one, ``ci_low``..``ci_high``; ``interval = "orientation+discretisation"``):
+what it covers is the continuous alpha of eq 11, omega(x, y) the orientation-averaged hit
+probability, against two errors of the grid estimate, added in variance, alpha -+ z sd:
 
-* bootstrap over repetitions (orientation sampling): at each node the rows are
-  resampled with replacement (as many as the node has), alpha recomputed; the
-  percentile interval at ``level`` (95 %) of ``n_boot`` resamples; seedable.
-* grid discretisation (boundary-cell bound): a cell whose omega differs from one
-  of its 4 neighbours is a boundary cell, through which the true edge of the
-  collision section may pass; the bound sets each boundary cell to the min (lower)
-  or max (upper) omega of itself and its neighbours.  With 1 repetition per node
-  (monomer pairs, section 3.1) the bootstrap interval collapses to a point, and
-  this is the primary interval.
+* orientation sampling: node c's fraction omega_c from its R_c decided repetitions is a
+  binomial fraction, variance omega(1 - omega)/R_c, estimated without bias by
+  omega_c(1 - omega_c)/(R_c - 1) (R_c >= 2); var_orientation = sum_c (3 y_c dA)^2 of these.
+  (The bootstrap over repetitions below estimates omega(1 - omega)/R_c, low by (R_c - 1)/R_c,
+  and ignores the discretisation.)
+* discretisation (the nodes against the continuous alpha): between two neighbouring nodes c, c'
+  (along x or along y) omega changes by d = omega_c - omega_c'; the midpoint rule gives each node
+  half the span, so a change at a position uniform over the span errs by d h u, u uniform on
+  [-1/2, 1/2]: variance (3 y dA d)^2 / 12 per pair (y: the pair's flux weight), with d^2 estimated
+  without bias as d_hat^2 - var(omega_c) - var(omega_c') (floored at 0) and the pairs taken as
+  independent.  A smooth omega errs far less (exact for linear omega): conservative there.
 
-The primary interval also contains every value the undecided runs allow: it is widened to
-the bracket miss..hit where that is wider (an all-undetermined campaign gives [0, 3/2], never
-a point).
+Measured coverage of the continuous alpha (``bench/bench_grid_coverage.py``, 200 seeds each):
+docs/paper_results.md.  The interval is clipped to [0, 3/2] (the largest value a map allows) and
+contains every value the undecided runs allow: it is widened to the bracket miss..hit where that
+is wider (an all-undetermined campaign gives [0, 3/2], never a point).  Two single spheres ("monomer" for
+both i and j) have no orientation part (their outcome does not depend on orientation); a node of
+any other pair with 1 repetition takes omega(1 - omega) of the mean of its 3 x 3 neighbourhood.
+
+Also reported, not primary: the bootstrap over repetitions (``bootstrap_low``, ``bootstrap_high``:
+at each node the rows resampled with replacement, percentile interval of ``n_boot`` resamples,
+seedable) and the worst-case boundary-cell bound (``grid_low``, ``grid_high``: a cell whose omega
+differs from one of its 4 neighbours set to the min (lower) or max (upper) omega of itself and
+its neighbours).
 
 What is read, and refused (one line naming the file): postproc/campaign_file.py (:func:`load_campaign`;
 its names are importable from here too).
@@ -63,6 +76,7 @@ import dataclasses
 import json
 import sys
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
@@ -79,7 +93,7 @@ __all__ = [
     "OUTCOMES", "UNDETERMINED_POLICIES", "REQUIRED_COLUMNS", "Campaign", "CampaignFileError", "EfficiencyResult",
     "grid_caveats", "sidecar_caveats",
     "load_campaign", "expand_paths", "node_weights", "alpha_from_weights",
-    "collision_efficiency", "format_result", "add_campaign_arguments", "cli_campaigns",
+    "collision_efficiency", "orientation_free", "format_result", "add_campaign_arguments", "cli_campaigns",
     "PARTIAL_LABEL", "main",
 ]
 
@@ -162,17 +176,66 @@ def _grid_bound(weights: pd.DataFrame, n: int):
     return (alpha_from_weights(lo, y, n), alpha_from_weights(hi, y, n), int(boundary.sum()))
 
 
+def _policy_counts(weights: pd.DataFrame, undetermined: str):
+    """(hits, decided repetitions) per node under the ``undetermined`` policy (arrays)."""
+    k = weights["n_aggregated"].to_numpy(float)
+    und = (weights["n_undetermined"] + weights["n_error"]).to_numpy(float)
+    n = weights["n_runs"].to_numpy(float)
+    if undetermined == "exclude":
+        return k, n - und
+    return (k + und if undetermined == "hit" else k), n
+
+
+def orientation_free(df: pd.DataFrame) -> bool:
+    """Whether the map's outcome cannot depend on orientation: both bodies single spheres ("monomer")."""
+    return all(str(v).strip().lower() == "monomer" for c in ("i", "j") for v in pd.unique(df[c]))
+
+
+def _grid_variances(weights: pd.DataFrame, n: int, undetermined: str, spheres: bool):
+    """(var_orientation, var_discretisation) of the grid alpha (see the module docstring)."""
+    k, reps = _policy_counts(weights, undetermined)
+    om = np.where(reps > 0, k / np.maximum(reps, 1.0), 0.0)
+    v = np.where(reps > 1, om * (1.0 - om) / np.maximum(reps - 1.0, 1.0), 0.0)   # unbiased var of omega_c
+    y = weights["y_c"].to_numpy(float)
+    da = 1.0 / n ** 2
+    if not spheres and (reps == 1).any():      # 1 repetition: omega(1 - omega) from the 3 x 3 node mean
+        m = np.zeros((n, n))
+        has = np.zeros((n, n))
+        m[weights["ix"].to_numpy(), weights["iy"].to_numpy()] = np.where(reps > 0, om, 0.0)
+        has[weights["ix"].to_numpy(), weights["iy"].to_numpy()] = reps > 0
+        s_m, s_h = (sum(np.roll(np.pad(a, 1), (dx, dy), (0, 1))[1:-1, 1:-1] for dx in (-1, 0, 1)
+                        for dy in (-1, 0, 1)) for a in (m, has))
+        mean = (s_m / np.maximum(s_h, 1.0))[weights["ix"].to_numpy(), weights["iy"].to_numpy()]
+        v = np.where(reps == 1, mean * (1.0 - mean), v)
+    var_orient = float(np.sum((3.0 * y * da) ** 2 * v))
+    grid = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    for a, vals in zip(grid, (om, v, y)):
+        a[weights["ix"].to_numpy(), weights["iy"].to_numpy()] = vals
+    om2, v2, y2 = grid
+    var_disc = 0.0
+    for ax in (0, 1):                          # neighbour pairs along x (axis 0) and along y (axis 1)
+        d2 = np.diff(om2, axis=ax) ** 2
+        noise = np.delete(v2, -1, axis=ax) + np.delete(v2, 0, axis=ax)
+        y_pair = (np.delete(y2, -1, axis=ax) + np.delete(y2, 0, axis=ax)) / 2.0
+        var_disc += float(np.sum((3.0 * y_pair * da) ** 2 * np.maximum(d2 - noise, 0.0) / 12.0))
+    return var_orient, var_disc
+
+
 # --------------------------------------------------------------------------- result
 @dataclass
 class EfficiencyResult:
     """Collision efficiency alpha_ij of eq 11 with its intervals (all dimensionless).
 
     alpha: eq 11 under the ``undetermined`` policy.
-    ci_low, ci_high: the primary interval, named by ``interval`` ("bootstrap" when some
-        node has more than one repetition, else "grid").
-    bootstrap_low, bootstrap_high: percentile interval over repetitions (collapses to
-        alpha with 1 repetition per node).
-    grid_low, grid_high: boundary-cell bound (grid discretisation), n_boundary_cells.
+    ci_low, ci_high: the primary interval, ``interval`` = "orientation+discretisation": alpha -+ z sd
+        with sd^2 = sd_orientation^2 + sd_discretisation^2, clipped to [0, 3/2], widened to the
+        undecided bracket (module docstring); it covers the continuous alpha.
+    sd_orientation, sd_discretisation, sd: the two parts of the grid estimate's error and their sum
+        in variance.
+    bootstrap_low, bootstrap_high: percentile interval over repetitions (not primary: low by
+        (R - 1)/R in variance and blind to the discretisation; collapses to alpha with 1
+        repetition per node or n_boot = 0).
+    grid_low, grid_high: worst-case boundary-cell bound (not primary), n_boundary_cells.
     alpha_undetermined_miss, alpha_undetermined_hit: the bracket over undecided (undetermined
         and error) runs.
     n_runs, counts (per outcome), n_undetermined, n_error, grid_n, n_nodes, n_nodes_with_data,
@@ -214,6 +277,9 @@ class EfficiencyResult:
     source: Optional[str] = None
     ci_widened_to_undecided: bool = False
     caveats: List[str] = field(default_factory=list)
+    sd_orientation: float = 0.0
+    sd_discretisation: float = 0.0
+    sd: float = 0.0
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -296,25 +362,29 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
     if counts["error"]:
         notes.append(f"error runs (encounters that failed to run): {counts['error']}, bracketed like the "
                      f"undetermined ones (policy '{undetermined}')")
+    spheres = orientation_free(df)
+    var_o, var_d = _grid_variances(w, n, undetermined, spheres)
+    sd = float(np.sqrt(var_o + var_d))
+    z = NormalDist().inv_cdf(0.5 + level / 2.0)
+    interval = "orientation+discretisation"
+    lo, hi = max(0.0, alpha - z * sd), min(1.5, alpha + z * sd)
+    notes.append(f"interval: alpha -+ {z:.3f} sd, {100 * level:g} %, of the continuous alpha: orientation "
+                 f"sampling sd {np.sqrt(var_o):.4f} (unbiased binomial variance per node"
+                 + ("; 0: two spheres, orientation-free" if spheres else
+                    "; 1 repetition: omega(1 - omega) of the 3 x 3 node mean" if reps_min <= 1 else "")
+                 + f") and discretisation sd {np.sqrt(var_d):.4f} (neighbour-pair step model), added in "
+                 f"variance; clipped to [0, 3/2]")
     if reps_max > 1 and n_boot > 0:
-        interval = "bootstrap"
-        notes.append(f"interval: bootstrap over repetitions, {int(n_boot)} resamples, seed {seed}, "
-                     f"percentile {100 * level:g} %")
-    else:
-        interval = "grid"
-        why = "1 repetition per node" if reps_max <= 1 else "bootstrap off (n_boot = 0)"
-        notes.append(f"interval: grid discretisation (boundary-cell bound, {n_bd} boundary cells); "
-                     f"bootstrap not applicable ({why})")
+        notes.append(f"bootstrap over repetitions (not primary): [{b_lo:.4f}, {b_hi:.4f}], {int(n_boot)} "
+                     f"resamples, seed {seed}")
+    notes.append(f"worst-case boundary-cell bound (not primary): [{g_lo:.4f}, {g_hi:.4f}], "
+                 f"{n_bd} boundary cells")
     if n_no_weight:
         notes.append(f"{n_no_weight} nodes without a defined omega (no runs, or only undetermined "
                      f"ones under 'exclude') counted as omega = 0")
     if edge:
         notes.append("WARNING: hits on the grid's outer edge (x or y = 1): the collision section may "
                      "extend beyond the grid")
-    if interval == "bootstrap":
-        lo, hi = b_lo, b_hi
-    else:
-        lo, hi = g_lo, g_hi
     widened = a_miss < lo or a_hit > hi        # every value the undecided runs allow
     if widened:
         lo, hi = min(lo, a_miss), max(hi, a_hit)
@@ -336,6 +406,7 @@ def collision_efficiency(data, undetermined: str = "exclude", n_boot: int = 2000
         level=level, n_boot=int(n_boot), seed=seed, notes=notes,
         source=data.path if isinstance(data, Campaign) else None,
         ci_widened_to_undecided=widened, caveats=caveats,
+        sd_orientation=float(np.sqrt(var_o)), sd_discretisation=float(np.sqrt(var_d)), sd=sd,
     )
 
 
@@ -346,19 +417,19 @@ def format_result(r: EfficiencyResult) -> str:
     """Human-readable lines; the first is ``alpha = 0.xxxx`` (followed by :data:`PARTIAL_LABEL` when the
     result has caveats)."""
     pct = f"{100 * r.level:g} %"
-    if r.interval == "bootstrap":
-        what = (f"bootstrap {pct} over repetitions, {r.n_boot} resamples, seed {r.seed}")
-    else:
-        what = f"grid discretisation, boundary-cell bound, {r.n_boundary_cells} boundary cells"
+    what = (f"{pct}, of the continuous alpha: orientation sd {r.sd_orientation:.4f}, "
+            f"discretisation sd {r.sd_discretisation:.4f}")
     if r.ci_widened_to_undecided:
         what += "; widened to the undecided bracket"
     lines = [
         f"alpha = {r.alpha:.4f}" + (PARTIAL_LABEL if r.caveats else ""),
         f"  interval = [{r.ci_low:.4f}, {r.ci_high:.4f}] ({what})",
     ]
-    if r.interval == "bootstrap":
-        lines.append(f"  grid bound = [{r.grid_low:.4f}, {r.grid_high:.4f}] "
-                     f"(boundary-cell bound, {r.n_boundary_cells} boundary cells)")
+    if r.reps_max > 1 and r.n_boot > 0:
+        lines.append(f"  bootstrap over repetitions = [{r.bootstrap_low:.4f}, {r.bootstrap_high:.4f}] "
+                     f"(not primary: orientation only, {r.n_boot} resamples, seed {r.seed})")
+    lines.append(f"  grid bound = [{r.grid_low:.4f}, {r.grid_high:.4f}] "
+                 f"(worst case, boundary-cell bound, {r.n_boundary_cells} boundary cells)")
     lines.append(f"  undetermined = {r.n_undetermined} (policy '{r.undetermined}'; "
                  f"as miss..hit: [{r.alpha_undetermined_miss:.4f}, {r.alpha_undetermined_hit:.4f}])")
     if r.n_error:

@@ -20,7 +20,7 @@ from engines.encounter import TRAJECTORY_COLUMNS as _TRAJECTORY_COLUMNS
 from engines.studies.map_format import COLUMNS, node_position
 
 __all__ = ["CAMPAIGN_COLUMNS", "TRAJECTORY_COLUMNS", "synthetic_campaign", "write_campaign",
-           "write_trajectories", "default_meta"]
+           "write_trajectories", "default_meta", "disk_map", "oriented_map"]
 
 #: the columns collision_map writes (engines.studies.collision_map), as lists
 CAMPAIGN_COLUMNS = list(COLUMNS)
@@ -49,6 +49,26 @@ def default_meta(grid_n: int, reps: int, upstream: float = 5.0, seed: int = 0,
 def _unit_quats(rng, n):
     q = rng.normal(size=(n, 4))
     return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def disk_map(r: float):
+    """Orientation-free disk: omega = 1 inside x^2 + y^2 < r^2 (r <= 1); exact alpha = r^3.
+    Returns (p_hit, alpha)."""
+    return (lambda x, y: (x * x + y * y < r * r).astype(float)), r ** 3
+
+
+def oriented_map(r0: float, eps: float):
+    """Orientation-dependent capture: radius r0 (1 + eps (n_z^2 - 1/3)), n_z the z component of a
+    uniformly oriented unit vector (an elongated body whose cross section depends on its
+    orientation).  omega(rho) = 1 - sqrt(t), t = (rho/r0 - 1)/eps + 1/3 (clipped to [0, 1]);
+    exact alpha = E[r^3] = r0^3 (1 + 3 eps^2 E[w^2] + eps^3 E[w^3]), w = u^2 - 1/3, u uniform on
+    [-1, 1] (valid while the largest radius r0 (1 + 2 eps/3) <= 1).  Returns (p_hit, alpha)."""
+    ew2, ew3 = 1 / 5 - 1 / 9, 1 / 7 - 1 / 5 + 1 / 9 - 1 / 27
+
+    def p_hit(x, y):
+        t = (np.hypot(x, y) / r0 - 1) / eps + 1 / 3
+        return np.where(t <= 1, 1 - np.sqrt(np.clip(t, 0, 1)), 0.0)
+    return p_hit, r0 ** 3 * (1 + 3 * eps ** 2 * ew2 + eps ** 3 * ew3)
 
 
 def synthetic_campaign(grid_n: int = 10, reps: int = 4, hit_radius: float = 0.8,

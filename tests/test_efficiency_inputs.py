@@ -170,7 +170,7 @@ def test_interval_contains_the_undecided_bracket():
         assert r.ci_low <= r.alpha <= r.ci_high
     clean = eff.collision_efficiency(_grid(n=6, reps=3), n_boot=300)        # nothing undecided: unchanged
     assert not clean.ci_widened_to_undecided
-    assert (clean.ci_low, clean.ci_high) == (clean.bootstrap_low, clean.bootstrap_high)
+    assert clean.ci_high - clean.ci_low == pytest.approx(2 * 1.959964 * clean.sd, rel=1e-6)
 
 
 # ---------------------------------------------------------------------------- make notebook

@@ -138,27 +138,28 @@ def test_bootstrap_contains_estimate_and_shrinks_with_reps():
     for reps in (4, 64):
         df = syn.synthetic_campaign(grid_n=10, reps=reps, p_hit=p, seed=reps)
         r = eff.collision_efficiency(df, n_boot=400, seed=1)
-        assert r.interval == "bootstrap"
+        assert r.interval == "orientation+discretisation"     # the bootstrap is reported, not primary
         assert r.ci_low <= r.alpha <= r.ci_high
-        assert (r.ci_low, r.ci_high) == (r.bootstrap_low, r.bootstrap_high)
+        assert r.bootstrap_low <= r.alpha <= r.bootstrap_high
         assert r.ci_high > r.ci_low
         widths.append(r.ci_high - r.ci_low)
-    assert widths[1] < 0.5 * widths[0]                       # ~ 1/sqrt(reps): factor 4
+    assert widths[1] < 0.5 * widths[0]                       # the orientation part ~ 1/sqrt(reps)
     a = eff.collision_efficiency(df, n_boot=200, seed=7)
     b = eff.collision_efficiency(df, n_boot=200, seed=7)
-    assert (a.ci_low, a.ci_high) == (b.ci_low, b.ci_high)   # seedable
+    assert (a.bootstrap_low, a.bootstrap_high) == (b.bootstrap_low, b.bootstrap_high)   # seedable
 
 
-def test_monomer_pair_uses_grid_bound():
+def test_monomer_pair_interval_is_the_discretisation():
     n, r0 = 20, 0.8
     df = syn.synthetic_campaign(grid_n=n, reps=1, hit_radius=r0)
     r = eff.collision_efficiency(df, n_boot=500)
-    assert r.interval == "grid" and r.reps_max == 1
+    assert r.interval == "orientation+discretisation" and r.reps_max == 1 and r.sd_orientation == 0
     assert r.bootstrap_low == r.bootstrap_high == r.alpha   # collapses
     assert r.ci_low < r.alpha < r.ci_high
-    assert r.ci_low <= r0 ** 3 <= r.ci_high                 # the continuum answer is bracketed
+    assert r.ci_low <= r0 ** 3 <= r.ci_high                 # the continuum answer is covered
+    assert r.grid_low <= r.ci_low and r.ci_high <= r.grid_high    # inside the worst-case bound
     assert r.n_boundary_cells > 0
-    assert any("grid discretisation" in s for s in r.notes)
+    assert any("discretisation sd" in s for s in r.notes)
     # a uniform map has no boundary cells: the bound collapses
     u = eff.collision_efficiency(syn.synthetic_campaign(grid_n=5, reps=1, hit_radius=5.0))
     assert u.n_boundary_cells == 0 and u.grid_low == u.grid_high == u.alpha
@@ -194,7 +195,8 @@ def test_cli_prints_alpha_line(campaign_file, capsys):
     assert re.fullmatch(r"alpha = \d\.\d{4}", alpha_lines[0])
     k = lines.index(alpha_lines[0])
     assert lines[k - 1] == campaign_file
-    assert lines[k + 1].startswith("  interval = [") and "bootstrap" in lines[k + 1]
+    assert lines[k + 1].startswith("  interval = [") and "orientation sd" in lines[k + 1]
+    assert lines[k + 2].startswith("  bootstrap over repetitions = [")
     assert "outcomes: aggregated=" in out and "undetermined=" in out
     r = eff.collision_efficiency(eff.load_campaign(campaign_file), n_boot=100)
     assert alpha_lines[0] == f"alpha = {r.alpha:.4f}"
