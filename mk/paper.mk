@@ -28,6 +28,8 @@
 
 ADAPTIVE_CMD     = $(call campaign_launch,yade_scripts/adaptive_map.py)
 ALPHA_TABLE     ?= $(OUT)/paper/alpha_table.csv
+# ALPHA_TABLE_ARGS: e.g. --allow-partial, --allow-mixed-versions (postproc/alpha_table.py)
+ALPHA_TABLE_ARGS ?=
 SCALE           ?= quick
 PAPER_OUT       ?= $(OUT)/paper
 PAPER_LIB       ?= data/aggregates
@@ -48,7 +50,7 @@ adaptive-map: setup ## adaptive estimate of one pair's alpha (I=, J=) -> OUT/ada
 	$(ADAPTIVE_CMD) --i '$(I)' --j '$(J)' --out-dir $(OUT)/adaptive $(ARGS)
 
 alpha-table: setup ## the alpha table and correlation of collision maps (CSV=) -> ALPHA_TABLE
-	$(RUN) -m postproc.alpha_table $(CSV) --out $(ALPHA_TABLE)
+	$(RUN) -m postproc.alpha_table $(CSV) --out $(ALPHA_TABLE) $(ALPHA_TABLE_ARGS)
 
 # '+': under make -n the driver runs too, with --dry-run (it prints its commands, runs and records nothing)
 paper: setup ## the paper's results: every section and PAPER_OUT/report.md (SCALE=quick|full)

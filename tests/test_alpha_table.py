@@ -3,6 +3,7 @@ sidecar, model hashes, and the fitted correlation on synthetic tables with a kno
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pandas as pd
@@ -123,3 +124,134 @@ def test_fit_says_where_it_does_not_hold_and_refuses_bad_tables(tmp_path):
     assert "sa_prod" not in c2.terms and any("dropped" in n for n in c2.notes)
     path = c2.write(str(tmp_path / "corr.json"))
     assert json.load(open(path))["terms"] == list(c2.terms)
+
+
+# --------------------------------------------------------------------------- what a population balance user reads
+def _maps_for_fit(tmp_path):
+    return [_map(tmp_path, i, "monomer", n, hit_radius=r) for i, n, r in
+            (("rod:3", "r3", 0.6), ("doublet", "d", 0.65), ("rod:4", "r4", 0.5), ("tetrahedron", "t", 0.55),
+             ("rod:5", "r5", 0.45))]
+
+
+def _undetermined_map(tmp_path, name="und"):
+    p = _map(tmp_path, "rod:6", "monomer", name)
+    df = pd.read_csv(p)
+    df["outcome"] = "undetermined"
+    return syn.write_campaign(p, df, json.load(open(p + ".json")))
+
+
+def _edit_sidecar(path, **kw):
+    side = json.load(open(path + ".json"))
+    for k, v in kw.items():
+        if k == "config":
+            side["config"] = {**side["config"], **v}
+        else:
+            side[k] = v
+    json.dump(side, open(path + ".json", "w"))
+    return path
+
+
+def make_files(d):
+    """The files BAD_INPUTS name, in folder d."""
+    from pathlib import Path
+    d = Path(d)
+    a = _map(d, "rod:3", "monomer", "a")
+    syn.write_campaign(os.path.join(d, "a_again.csv"), pd.read_csv(a), json.load(open(a + ".json")))
+    _edit_sidecar(_map(d, "doublet", "monomer", "v2"), config={"version": "0.2.0"})
+    _edit_sidecar(_map(d, "rod:4", "monomer", "v3"), config={"version": "0.3.0"})
+    _edit_sidecar(_map(d, "rod:4", "monomer", "fast"), config={"shear_rate": 20.0})
+    _edit_sidecar(_map(d, "rod:5", "monomer", "running"), status="running")
+
+
+BAD_INPUTS_PROGRAM = []        # each case names its program (-m postproc.alpha_table, -m postproc.notebook)
+BAD_INPUTS_FILES = make_files
+BAD_INPUTS = [
+    ("alpha table: the same pair twice (same model hash)", ["-m", "postproc.alpha_table", "a.csv", "a_again.csv"],
+     "the same pair with the same model hash appears 2 times"),
+    ("alpha table: maps of two code versions", ["-m", "postproc.alpha_table", "v2.csv", "v3.csv"],
+     "the maps come from code versions 0.2.0 (1 maps), 0.3.0 (1 maps): --allow-mixed-versions"),
+    ("alpha table: maps of different conditions", ["-m", "postproc.alpha_table", "a.csv", "fast.csv"],
+     "the maps ran at different conditions (shear_rate_1_s"),
+    ("alpha table: a partial campaign", ["-m", "postproc.alpha_table", "running.csv"],
+     "status 'running', not 'complete'"),
+    ("notebook: a partial campaign (refused before the notebook starts)",
+     ["-m", "postproc.notebook", "running.csv", "--out", "{tmp}/nb"], "status 'running', not 'complete'"),
+]
+
+
+def test_same_pair_twice_is_refused_unless_asked(tmp_path):
+    make_files(tmp_path)
+    a, again = str(tmp_path / "a.csv"), str(tmp_path / "a_again.csv")
+    for paths in ([a, a], [a, again]):
+        with pytest.raises(ValueError, match="appears 2 times"):
+            at.build_table(paths, n_boot=0)
+    t = at.build_table([a, again], n_boot=0, allow_duplicate_pairs=True)
+    assert len(t) == 2
+    # the same aggregates in the other order are the same pair (alpha_ij = alpha_ji); another pair is not
+    sw = _map(tmp_path, "monomer", "rod:3", "swapped")
+    with pytest.raises(ValueError, match="appears 2 times"):
+        at.build_table([a, sw], n_boot=0)
+    assert len(at.build_table([a, str(tmp_path / "v3.csv")], n_boot=0, allow_mixed_versions=True)) == 2
+
+
+def test_all_undetermined_map_carries_its_bracket_and_the_rest_is_fitted(tmp_path, capsys):
+    maps = _maps_for_fit(tmp_path) + [_undetermined_map(tmp_path)]
+    row = at.table_row(maps[-1], n_boot=0)
+    assert np.isnan(row["alpha"]) and "alpha not determined" in row["notes"]
+    assert row["alpha_bracket_lo"] == 0.0 and row["alpha_bracket_hi"] > 0.2
+    out = tmp_path / "t.csv"
+    assert at.main(maps + ["--out", str(out), "--n-boot", "0"]) == 0
+    text = capsys.readouterr().out
+    assert "left out of the fit: rod:6__monomer" in text
+    corr = json.load(open(str(out.with_suffix("")) + ".correlation.json"))
+    assert corr["n_pairs"] == 5 and corr["excluded"][0]["pair_id"] == "rod:6__monomer"
+    back = at.read_table(str(out))
+    assert np.isnan(back["alpha"].iloc[-1]) and back["notes"].iloc[0] == ""
+
+
+def test_alpha_table_accepts_the_allow_partial_it_recommends(tmp_path, capsys):
+    make_files(tmp_path)
+    running = str(tmp_path / "running.csv")
+    assert at.main([running, "--out", str(tmp_path / "t.csv")]) == 2
+    assert "--allow-partial" in capsys.readouterr().err
+    assert at.main([running, "--out", str(tmp_path / "t.csv"), "--allow-partial", "--n-boot", "0"]) == 0
+    assert at.read_table(str(tmp_path / "t.csv"))["notes"].iloc[0].startswith("PARTIAL: ")
+
+
+def test_notebook_accepts_the_allow_partial_it_recommends(tmp_path):
+    from engines.errors import InputError
+    from postproc import notebook
+    make_files(tmp_path)
+    running = str(tmp_path / "running.csv")
+    with pytest.raises(InputError, match="--allow-partial"):
+        notebook.check_campaigns([running])
+    assert notebook.check_campaigns([running], allow_partial=True) == [running]
+    assert "--allow-partial" in notebook.build_parser().format_help()
+
+
+def test_sidecar_states_the_kernel_conditions_and_versions(tmp_path):
+    make_files(tmp_path)
+    out = str(tmp_path / "t.csv")
+    t = at.build_table([str(tmp_path / f) for f in ("v2.csv", "v3.csv")], n_boot=0, allow_mixed_versions=True)
+    assert list(t["code_version"]) == ["0.2.0", "0.3.0"]
+    at.write_table(out, t)
+    side = json.load(open(out + ".json"))
+    assert side["kernel"]["formula"] == "beta_ij = alpha_ij (4/3) gamma (R_out,i + R_out,j)^3"
+    c = side["conditions"]
+    assert (c["shear_rate_1_s"], c["hamaker_J"], c["radius_m"], c["vdw_cutoff_m"]) == (10.0, 0.97e-20, 500e-9, 20e-9)
+    assert c["retardation"] == "schenkel-kitchener" and c["retardation_wavelength_m"] == 100e-9
+    assert c["double_layer"].startswith("none") and c["start_distance_R"] == 5.0 and c["contact_gap_m"] == 2e-9
+    assert side["code_versions"] == {"0.2.0": ["doublet__monomer"], "0.3.0": ["rod:4__monomer"]}
+    assert "share the model hash" in side["versions_comparable"]
+    one = at.build_table([str(tmp_path / "a.csv")], n_boot=0)
+    at.write_table(out, one)
+    assert "versions_comparable" not in json.load(open(out + ".json"))
+
+
+def test_mass_ratio_is_one_definition(tmp_path):
+    # m_i / m_j in the table; the correlation sees |ln mass_ratio|, so either order predicts the same
+    p = _map(tmp_path, "doublet", "rod:3", "d_r3")
+    assert at.table_row(p, n_boot=0)["mass_ratio"] == pytest.approx(2 / 3)
+    t = synthetic_table()
+    c = at.fit_correlation(t)
+    assert c.predict(2 / 3, 1.5, 2.0) == pytest.approx(c.predict(3 / 2, 2.0, 1.5))

@@ -64,8 +64,11 @@ def covers(r, alpha):
 
 
 def grid_reference(p_hit, reps):
-    """The grid's alpha and interval (20 x 20 x reps, as collision_map.py writes it)."""
-    return eff.collision_efficiency(syn.synthetic_campaign(grid_n=20, reps=reps, p_hit=p_hit, seed=1), n_boot=2000)
+    """The grid's alpha and interval (20 x 20 x reps, as collision_map.py writes it); 1 repetition: two monomers
+    (orientation-free), else an aggregate pair (the interval's orientation part is estimated)."""
+    names = {} if reps == 1 else {"i": "doublet", "j": "rod:3"}
+    return eff.collision_efficiency(syn.synthetic_campaign(grid_n=20, reps=reps, p_hit=p_hit, seed=1, **names),
+                                    n_boot=2000)
 
 
 def test_oriented_map_alpha_is_exact():
@@ -86,7 +89,7 @@ def test_orientation_free_covers_and_costs_a_third_of_the_grid(shape):
     # two monomers: the outcome is a function of the start point; 1 encounter per node on the grid
     run, alpha, p_hit = disk(DISK_RADIUS) if shape == "disk" else ellipse(0.85, 0.55)
     g = grid_reference(p_hit, reps=1)
-    hw = (g.ci_high - g.ci_low) / 2
+    hw = (g.grid_high - g.grid_low) / 2     # the grid's worst-case boundary-cell bound (its honest interval: ~1/6)
     seeds = 200
     cover, n_used = 0, []
     for s in range(seeds):
@@ -284,21 +287,23 @@ def test_sampling_floor_of_a_sharp_boundary_is_zero_and_needs_repetitions():
     assert f.spread_low == 0.0 and f.n_floor_low == 0 and f.n_mixed_nodes == 0
     with pytest.raises(ValueError, match="2 decided runs per node"):
         pest.sampling_floor(syn.synthetic_campaign(grid_n=10, reps=1, seed=0), half_width=0.01)
-    with pytest.raises(ValueError, match="half-width must be > 0"):
-        pest.sampling_floor(df)   # the grid's own interval has width 0 here
+    g = eff.collision_efficiency(df, n_boot=0)   # the grid's own interval: the discretisation only here
+    assert g.ci_high > g.ci_low and pest.sampling_floor(df).half_width == pytest.approx((g.ci_high - g.ci_low) / 2)
 
 
 def test_sampling_floor_of_the_fuzzy_maps_against_a_third_of_the_grid():
-    # docs/paper_results.md: at the grid's own width, eps = 0.3 needs >= ~21 % of the grid's
-    # encounters even with perfect allocation, eps = 0.6 ~40 %: no estimator of this kind reaches
-    # a third of the grid there.  The exact floor: I from omega itself, the grid's width from 4 reps
+    # at the grid's honest width (orientation + discretisation, postproc/efficiency.py) the floor of any
+    # start-point-stratified estimator drawing orientations at random is ~11 % of the grid's encounters for
+    # eps = 0.3 and ~24 % for eps = 0.6 (against the old bootstrap width, which was too narrow: 21 % and 40 %):
+    # a third of the grid is within reach of such an estimator only with near-perfect allocation.
+    # The exact floor: I from omega itself, the grid's width from 4 reps
     frac = {}
     for eps in (0.3, 0.6):
         _, _, p_hit = oriented(0.6, eps)
         g = grid_reference(p_hit, reps=4)
         hw = (g.ci_high - g.ci_low) / 2
         frac[eps] = (1.959964 * _node_spread(p_hit, 20) / hw) ** 2 / 1600
-    assert 0.1 < frac[0.3] < 1 / 3 < frac[0.6]
+    assert 0.08 < frac[0.3] < frac[0.6] < 1 / 3
 
 
 def test_grid_map_without_journal_resumes_from_its_csv(tmp_path):
