@@ -16,7 +16,7 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: help setup test check-long bench bench-hydro bench-encounter bad-inputs-doc clean
+.PHONY: help setup test check-long bench bench-hydro bench-encounter bench-grid-coverage bad-inputs-doc clean
 
 # bare make lists the targets (it installs and runs nothing)
 .DEFAULT_GOAL := help
@@ -43,6 +43,11 @@ bench-hydro: setup ## hydrodynamics benchmark -> OUT/bench/hydro.csv
 bench-encounter: setup ## encounter benchmark (BENCH_ARGS=) -> OUT/bench/encounter.csv
 	@mkdir -p $(OUT)/bench
 	$(RUN) bench/bench_encounter.py --out $(OUT)/bench/encounter.csv $(BENCH_ARGS)
+
+# GRIDCOV_ARGS: e.g. --replicates out/replicates --run 20 --reference results/paper_full/full/campaign/agg_n002_id000208__monomer.csv
+bench-grid-coverage: setup ## coverage of the grid interval: synthetic maps, 200 seeds (GRIDCOV_ARGS=) -> OUT/bench/grid_coverage.csv
+	@mkdir -p $(OUT)/bench
+	$(RUN) bench/bench_grid_coverage.py --out $(OUT)/bench/grid_coverage.csv $(GRIDCOV_ARGS)
 
 # docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
 bad-inputs-doc: setup ## regenerate docs/bad_inputs.md from the tests' BAD_INPUTS cases

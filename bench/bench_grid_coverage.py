@@ -17,13 +17,13 @@ has more than one, else the boundary-cell bound).  Target: coverage >= 0.93 (MET
 
 Real pair (``--replicates DIR``): replicate maps of one pair with fresh orientation seeds (``--run`` makes them
 first: collision_map.py --seed 1..K --jobs 1 under nice, resumable; default the doublet agg_n002_id000208 x
-monomer on a 10 x 10 x 4 grid).  The replicates share the nodes, so they measure the orientation part: coverage
+monomer on a 10 x 10 x 4 grid; ``--split K`` cuts each map's 4 repetitions into K independent maps of 4/K).  The replicates share the nodes, so they measure the orientation part: coverage
 of the pooled node alpha (all replicates as one map: its own sd is sd/sqrt(K)).  The discretisation part is
 checked against ``--reference`` (a finer grid map of the same pair, e.g. the committed 20 x 20 x 4 map): the
 coverage of its alpha (itself uncertain by its own sd, printed: a conservative check) and the difference of
 the pooled alpha from it against the claimed discretisation sd.
 
-Output: a printed table, ``--out`` CSV + JSON sidecar.  Run: make bench-grid-coverage (synthetic, ~5 core-min).
+Output: a printed table, ``--out`` CSV + JSON sidecar.  Run: make bench-grid-coverage (synthetic: ~40 core-s on this machine).
 """
 from __future__ import annotations
 
@@ -95,15 +95,32 @@ def run_replicates(out_dir: str, k: int, grid_n: int, reps: int) -> float:
     return time.time() - t0
 
 
-def replicate_rows(out_dir: str, reference):
-    files = sorted(glob.glob(os.path.join(out_dir, "rep_seed*.csv")))
+def _complete(f: str) -> bool:
+    return os.path.exists(f + ".json") and '"status": "complete"' in open(f + ".json").read()
+
+
+def replicate_rows(out_dir: str, reference, split: int = 1):
+    """The replicate study; ``split`` K > 1 cuts each map's R repetitions into K maps of R/K (the orientations of
+    every (node, repetition) are independent draws, so each part is a replicate map of its own)."""
+    files = sorted((f for f in glob.glob(os.path.join(out_dir, "rep_seed*.csv")) if _complete(f)),
+                   key=lambda f: int(os.path.basename(f)[8:-4]))
     camps = [eff.load_campaign(f) for f in files]
-    res = [eff.collision_efficiency(c, n_boot=0) for c in camps]
+    parts, names = [], []
+    for f, c in zip(files, camps):
+        reps = int(c.df["rep"].max()) + 1
+        if reps % split:
+            raise ValueError(f"{f}: {reps} repetitions do not split into {split}")
+        for k in range(split):
+            sub = c.df[c.df["rep"] // (reps // split) == k]
+            parts.append(sub.assign(rep=sub["rep"] % (reps // split)))
+            names.append(f"{os.path.basename(f)}" + (f"[part {k + 1}/{split}]" if split > 1 else ""))
+    res = [eff.collision_efficiency(d, n_boot=500, seed=k) for k, d in enumerate(parts)]
     pooled_df = pd.concat([c.df.assign(rep=c.df["rep"] + 1000 * k) for k, c in enumerate(camps)])
     pooled = eff.collision_efficiency(pooled_df, n_boot=0)
     ref = eff.collision_efficiency(eff.load_campaign(reference), n_boot=0) if reference else None
     wall = sum(float(c.df["wall_s"].sum()) for c in camps)
-    row = {"map": f"real {os.path.basename(PAIR[0])} x {PAIR[1]}", "replicates": len(res),
+    row = {"map": f"real {os.path.basename(PAIR[0])} x {PAIR[1]}", "replicates": len(res), "maps": len(camps),
+           "split": split,
            "grid_n": res[0].grid_n, "reps": res[0].reps_max, "encounters": sum(r.n_runs for r in res),
            "encounter_wall_s": wall, "pooled_alpha": pooled.alpha, "pooled_sd": pooled.sd,
            "alpha_sd_over_replicates": float(np.std([r.alpha for r in res], ddof=1)),
@@ -111,12 +128,12 @@ def replicate_rows(out_dir: str, reference):
            "claimed_sd_discretisation": float(np.mean([r.sd_discretisation for r in res])),
            "coverage_pooled": float(np.mean([r.ci_low <= pooled.alpha <= r.ci_high for r in res])),
            "coverage_pooled_old": float(np.mean([_old_interval(r)[0] <= pooled.alpha <= _old_interval(r)[1]
-                                                 for r in res])) if res[0].reps_max == 1 else float("nan")}
+                                                 for r in res]))}
     if ref is not None:
         row.update(reference=reference, reference_alpha=ref.alpha, reference_sd=ref.sd,
                    coverage_reference=float(np.mean([r.ci_low <= ref.alpha <= r.ci_high for r in res])),
                    pooled_minus_reference=pooled.alpha - ref.alpha)
-    return row, [(os.path.basename(f), r.alpha, r.ci_low, r.ci_high) for f, r in zip(files, res)]
+    return row, [(name, r.alpha, r.ci_low, r.ci_high) for name, r in zip(names, res)]
 
 
 def main(argv=None) -> int:
@@ -128,6 +145,7 @@ def main(argv=None) -> int:
     p.add_argument("--grid-n", type=int, default=10)
     p.add_argument("--reps", type=int, default=4)
     p.add_argument("--reference", default=None, help="a finer grid map of the same pair")
+    p.add_argument("--split", type=int, default=1, help="cut each replicate map's repetitions into K maps (1)")
     p.add_argument("--out", default=None, help="CSV (+ .json sidecar)")
     a = p.parse_args(argv)
     rows = synthetic_rows(a.seeds, a.n_boot) if a.seeds > 0 else []
@@ -138,7 +156,7 @@ def main(argv=None) -> int:
               f"{r['coverage_old']:.3f}, half-width {r['half_width_old']:.4f}")
     if a.replicates:
         wall = run_replicates(a.replicates, a.run, a.grid_n, a.reps) if a.run else 0.0
-        row, per = replicate_rows(a.replicates, a.reference)
+        row, per = replicate_rows(a.replicates, a.reference, a.split)
         row["run_wall_s"] = wall
         for name, al, lo, hi in per:
             print(f"  {name}: alpha = {al:.4f} [{lo:.4f}, {hi:.4f}]")

@@ -510,9 +510,9 @@ def _main(argv) -> int:
     write_table(args.out, table, {"options": {**kw, **{k: v for k, v in allow.items() if v}},
                                   "correlation": corr_meta})
     print(f"wrote {args.out}: {len(table)} pairs, {len(set(table['model_hash']))} model parameter set(s)")
-    for pid, note in zip(table["pair_id"], table["notes"]):
-        if note:
-            print(f"note: {pid}: {note}")
+    for pid, row_note in zip(table["pair_id"], table["notes"]):
+        if row_note:
+            print(f"note: {pid}: {row_note}")
     if corr is None:
         print(note)
         return 0
