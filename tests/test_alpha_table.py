@@ -255,3 +255,14 @@ def test_mass_ratio_is_one_definition(tmp_path):
     t = synthetic_table()
     c = at.fit_correlation(t)
     assert c.predict(2 / 3, 1.5, 2.0) == pytest.approx(c.predict(3 / 2, 2.0, 1.5))
+
+
+def _cases():
+    import bad_inputs as bi
+    return [(d, c, e) for s, d, c, e in bi.collect() if s == "tests/test_alpha_table.py"]
+
+
+@pytest.mark.parametrize("desc, case, expected", _cases(), ids=[b[0] for b in BAD_INPUTS])
+def test_bad_input_is_one_line(desc, case, expected, tmp_path):
+    import bad_inputs as bi
+    bi.check(bi.run_case(case, tmp_path), expected)

@@ -192,3 +192,39 @@ def test_make_notebook_with_a_relative_csv(tmp_path):
     expected = eff.collision_efficiency(eff.load_campaign(path), n_boot=1000).alpha
     assert f"alpha = {expected:.4f}" in text and "SYNTHETIC demo" not in text
     assert os.path.exists(tmp_path / "out" / "postproc" / "rel_map.png")
+
+
+@pytest.mark.slow
+def test_make_notebook_reads_a_partial_campaign_with_the_flag_it_recommends(tmp_path):
+    pytest.importorskip("nbclient")
+    path = syn.write_campaign(str(tmp_path / "part.csv"), _grid(n=6, reps=2),
+                              {**syn.default_meta(6, 2), "status": "running"})
+    run = lambda *extra: subprocess.run(["make", "-s", "--no-print-directory", "notebook", f"CSV={path}",  # noqa: E731
+                                         f"OUT={tmp_path / 'out'}", *extra], cwd=ROOT, capture_output=True,
+                                        text=True, timeout=600, env=dict(os.environ, MPLBACKEND="Agg"))
+    r = run()
+    assert r.returncode != 0 and "Traceback" not in r.stderr and "--allow-partial" in r.stderr
+    assert len([s for s in r.stderr.splitlines() if "error" in s]) <= 2      # the tool's one line (+ make's own)
+    r = run("POSTPROC_ARGS=--allow-partial")
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    nb = json.load(open(tmp_path / "out" / "postproc" / "collision_efficiency.ipynb"))
+    text = "".join(o.get("text", "") if isinstance(o.get("text", ""), str) else "".join(o["text"])
+                   for c in nb["cells"] if c["cell_type"] == "code" for o in c.get("outputs", []))
+    assert "PARTIAL campaign" in text
+
+
+@pytest.mark.slow
+def test_a_failing_notebook_cell_is_one_line(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("nbclient")
+    import nbformat
+    from postproc import notebook
+    bad = tmp_path / "bad.ipynb"
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("raise ValueError('a broken cell')")]
+    nbformat.write(nb, str(bad))
+    monkeypatch.setattr(notebook, "NOTEBOOK", str(bad))
+    path = syn.write_campaign(str(tmp_path / "c.csv"), _grid())
+    assert notebook.main([path, "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()        # (the kernel may print its own notes before)
+    last = err.splitlines()[-1]
+    assert "Traceback" not in err and "ValueError: a broken cell" in last and "bad.ipynb" in last
