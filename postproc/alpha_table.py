@@ -348,7 +348,8 @@ class Correlation:
     excluded: tuple = ()
 
     def predict(self, mass_ratio, sa_i, sa_j, outside: str = "raise") -> np.ndarray:
-        """alpha at (mass ratio, SA_i, SA_j); outside the fitted box: "raise" (OutsideFitRange), "warn"
+        """alpha at (mass_ratio = m_i/m_j, either order: the fit sees |ln mass_ratio|; SA_i, SA_j); outside the
+        fitted box: "raise" (OutsideFitRange), "warn"
         (a warning, the extrapolated value) or "nan"."""
         if outside not in ("raise", "warn", "nan"):
             raise ValueError(f"outside must be raise, warn or nan, got {outside!r}")
@@ -447,20 +448,12 @@ def correlation_path(table_path: str) -> str:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="The alpha table of collision maps (grid or adaptive) and "
                                 "its fitted correlation alpha(mass ratio, SA_i, SA_j): docs/paper_results.md.")
-    p.add_argument("files", nargs="+", help="collision-map CSVs with their sidecars (globs allowed), one pair each")
+    eff.add_campaign_arguments(p, n_boot=2000)     # the maps (one pair each), --undetermined, --n-boot, --seed,
+    #                                               --allow-partial (row notes: PARTIAL), --allow-duplicates
     p.add_argument("--out", default="alpha_table.csv",
                    help="the table (+ .json sidecar); the correlation goes to <stem>.correlation.json (+ .json) "
                         "(default: alpha_table.csv)")
-    p.add_argument("--undetermined", choices=eff.UNDETERMINED_POLICIES, default="exclude",
-                   help="treatment of undetermined (and error) runs (default: exclude)")
-    p.add_argument("--n-boot", type=int, default=2000, help="bootstrap resamples of a grid map (default 2000)")
-    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--level", type=float, default=0.95, help="interval level (default 0.95)")
-    p.add_argument("--allow-partial", action="store_true",
-                   help="read a grid map that is not complete or does not match its sidecar on purpose (its row's "
-                        "notes say PARTIAL)")
-    p.add_argument("--allow-duplicates", action="store_true",
-                   help="read a grid map's duplicated (ix, iy, rep) rows as extra repetitions (row labelled)")
     p.add_argument("--allow-duplicate-pairs", action="store_true",
                    help="keep the same pair given twice with the same model hash (it weighs twice in the fit)")
     p.add_argument("--allow-mixed-versions", action="store_true",
