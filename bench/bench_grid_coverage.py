@@ -17,9 +17,10 @@ has more than one, else the boundary-cell bound).  Target: coverage >= 0.93 (MET
 
 Real pair (``--replicates DIR``): replicate maps of one pair with fresh orientation seeds (``--run`` makes them
 first: collision_map.py --seed 1..K --jobs 1 under nice, resumable; default the doublet agg_n002_id000208 x
-monomer on a 10 x 10 x 4 grid; ``--split K`` cuts each map's 4 repetitions into K independent maps of 4/K).  The replicates share the nodes, so they measure the orientation part: coverage
-of the pooled node alpha (all replicates as one map: its own sd is sd/sqrt(K)).  The discretisation part is
-checked against ``--reference`` (a finer grid map of the same pair, e.g. the committed 20 x 20 x 4 map): the
+monomer on a 10 x 10 x 4 grid; ``--split K`` cuts each map's 4 repetitions into K independent maps of 4/K).
+The replicates share the nodes, so they measure the orientation part: coverage of the pooled node alpha (all replicates as one map: its own sd is sd/sqrt(K)).  The discretisation part is
+checked against ``--reference`` (finer grid maps of the same pair, pooled: e.g. the committed 20 x 20 x 4 maps of
+agg_n002_id000208 and agg_n002_id000159, two doublets, which are the same body up to orientation): the
 coverage of its alpha (itself uncertain by its own sd, printed: a conservative check) and the difference of
 the pooled alpha from it against the claimed discretisation sd.
 
@@ -117,7 +118,11 @@ def replicate_rows(out_dir: str, reference, split: int = 1):
     res = [eff.collision_efficiency(d, n_boot=500, seed=k) for k, d in enumerate(parts)]
     pooled_df = pd.concat([c.df.assign(rep=c.df["rep"] + 1000 * k) for k, c in enumerate(camps)])
     pooled = eff.collision_efficiency(pooled_df, n_boot=0)
-    ref = eff.collision_efficiency(eff.load_campaign(reference), n_boot=0) if reference else None
+    ref = None
+    if reference:                 # one finer map, or several of the same pair pooled as one
+        refs = [eff.load_campaign(f).df for f in reference]
+        ref = eff.collision_efficiency(pd.concat([d.assign(rep=d["rep"] + 1000 * k) for k, d in enumerate(refs)]),
+                                       n_boot=0)
     wall = sum(float(c.df["wall_s"].sum()) for c in camps)
     row = {"map": f"real {os.path.basename(PAIR[0])} x {PAIR[1]}", "replicates": len(res), "maps": len(camps),
            "split": split,
@@ -130,9 +135,10 @@ def replicate_rows(out_dir: str, reference, split: int = 1):
            "coverage_pooled_old": float(np.mean([_old_interval(r)[0] <= pooled.alpha <= _old_interval(r)[1]
                                                  for r in res]))}
     if ref is not None:
-        row.update(reference=reference, reference_alpha=ref.alpha, reference_sd=ref.sd,
+        row.update(reference=" ".join(reference), reference_alpha=ref.alpha, reference_sd=ref.sd,
                    coverage_reference=float(np.mean([r.ci_low <= ref.alpha <= r.ci_high for r in res])),
-                   pooled_minus_reference=pooled.alpha - ref.alpha)
+                   pooled_minus_reference=pooled.alpha - ref.alpha,
+                   z_pooled_vs_reference=(pooled.alpha - ref.alpha) / float(np.hypot(pooled.sd, ref.sd)))
     return row, [(name, r.alpha, r.ci_low, r.ci_high) for name, r in zip(names, res)]
 
 
@@ -144,7 +150,8 @@ def main(argv=None) -> int:
     p.add_argument("--run", type=int, default=0, help="make K replicate maps first (seeds 1..K)")
     p.add_argument("--grid-n", type=int, default=10)
     p.add_argument("--reps", type=int, default=4)
-    p.add_argument("--reference", default=None, help="a finer grid map of the same pair")
+    p.add_argument("--reference", nargs="+", default=None,
+                   help="a finer grid map of the same pair (several: pooled, e.g. two maps of identical doublets)")
     p.add_argument("--split", type=int, default=1, help="cut each replicate map's repetitions into K maps (1)")
     p.add_argument("--out", default=None, help="CSV (+ .json sidecar)")
     a = p.parse_args(argv)
