@@ -16,7 +16,7 @@ JOBS    ?= $(shell nproc)
 EXECUTOR ?= local
 OUT     ?= out
 
-.PHONY: help setup test check-long bench bench-hydro bench-encounter bench-alpha bad-inputs-doc clean
+.PHONY: help setup test check-long bench bench-hydro bench-encounter bench-alpha bench-grid-coverage bad-inputs-doc clean
 
 # bare make lists the targets (it installs and runs nothing)
 .DEFAULT_GOAL := help
@@ -48,6 +48,11 @@ bench-encounter: setup ## encounter benchmark (BENCH_ARGS=) -> OUT/bench/encount
 bench-alpha: setup ## grid, adaptive and qmc designs against each other (BENCH_ARGS=) -> OUT/bench/alpha.csv
 	@mkdir -p $(OUT)/bench
 	$(RUN) bench/bench_alpha.py --out $(OUT)/bench/alpha.csv $(BENCH_ARGS)
+
+# GRIDCOV_ARGS: e.g. --replicates out/replicates --run 20 --reference results/paper_full/full/campaign/agg_n002_id000208__monomer.csv
+bench-grid-coverage: setup ## coverage of the grid interval: synthetic maps, 200 seeds (GRIDCOV_ARGS=) -> OUT/bench/grid_coverage.csv
+	@mkdir -p $(OUT)/bench
+	$(RUN) bench/bench_grid_coverage.py --out $(OUT)/bench/grid_coverage.csv $(GRIDCOV_ARGS)
 
 # docs/bad_inputs.md: every BAD_INPUTS case of tests/*.py and the message it gives (tests check it is current)
 bad-inputs-doc: setup ## regenerate docs/bad_inputs.md from the tests' BAD_INPUTS cases
