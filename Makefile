@@ -10,7 +10,9 @@ YADEPY  := /usr/lib/x86_64-linux-gnu/yade-double/py
 # AMD: OpenBLAS Haswell, numpy without AVX-512 (tools/numeric_env.py prints the variables; a variable
 # you set yourself wins; engines/blas.py, docs/reproducibility.md).  make aggregates asks for the
 # family the library records instead, where this CPU can run it.
-BLAS_ENV := $(shell $(PY) tools/numeric_env.py)
+# (asked of the system's python3, not of PY: it runs at parse time and needs only the standard library)
+HOST_PY  := $(firstword $(wildcard /usr/bin/python3) python3)
+BLAS_ENV := $(shell $(HOST_PY) tools/numeric_env.py 2>/dev/null)
 RUN     := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY) $(PY)
 JOBS    ?= $(shell nproc)
 EXECUTOR ?= local

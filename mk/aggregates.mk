@@ -28,7 +28,7 @@ AGG_REALISATION ?= dem
 AGG_ENV         := env $(BLAS_ENV) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY)
 AGG_CMD         := $(AGG_ENV) $(PY) yade_scripts/generate_aggregates.py
 # a regeneration asks for the kernel family its record names, where this CPU runs it (else the portable one)
-AGG_REGEN_CMD    = env $(shell $(PY) tools/numeric_env.py --record $(AGG_LIBRARY)/summary.csv.json) \
+AGG_REGEN_CMD    = env $(shell $(HOST_PY) tools/numeric_env.py --record $(AGG_LIBRARY)/summary.csv.json) \
                    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} PYTHONPATH=$(CURDIR):$(YADEPY) \
                    $(PY) yade_scripts/generate_aggregates.py
 

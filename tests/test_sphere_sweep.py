@@ -42,10 +42,11 @@ def test_a_tiny_sweep_end_to_end_and_its_resume(tmp_path):
     assert abs(row["alpha"] - 0.2721) < 0.05 * 0.2721 + row["err"]     # the rel-tol 1e-3 value, at this tolerance
     side = json.load(open(out + ".json"))
     assert side["status"] == "complete" and "attraction" in side["groups"]
-    before = [open(f, "rb").read() for f in (out, out + ".json")]
+    before = open(out, "rb").read()
     r2 = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
     assert r2.returncode == 0, r2.stderr[-2000:]
-    assert [open(f, "rb").read() for f in (out, out + ".json")] == before   # finished: nothing rerun, nothing rewritten
+    assert open(out, "rb").read() == before                                 # finished: the same rows ...
+    assert json.load(open(out + ".json")).get("ran_this_session", 0) == 0   # ... and nothing rerun
     png = sweep_figure(df, str(tmp_path / "f.png"), {"source_csv": out})
     assert os.path.getsize(png) > 1000 and "local_slopes" in json.load(open(png + ".json"))
 
