@@ -191,7 +191,10 @@ def _policy_counts(weights: pd.DataFrame, undetermined: str):
 
 
 def orientation_free(df: pd.DataFrame) -> bool:
-    """Whether the map's outcome cannot depend on orientation: both bodies single spheres ("monomer")."""
+    """Whether the map's outcome cannot depend on orientation: both bodies single spheres ("monomer").  A
+    table without the i and j columns (synthetic maps) names no bodies: not known to be orientation-free."""
+    if not {"i", "j"} <= set(df.columns):
+        return False
     return all(str(v).strip().lower() == "monomer" for c in ("i", "j") for v in pd.unique(df[c]))
 
 
