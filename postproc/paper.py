@@ -75,6 +75,7 @@ class PaperInputs:
     alpha_table: Optional[str] = None
     started: Optional[float] = None
     pbe_max_size: float = 1e5
+    allow_partial: bool = False
 
     def path(self, name: str, default: str, top: bool = False) -> str:
         """An input's path: as given, else ``default`` below the work folder (``top``: below out)."""
@@ -102,7 +103,7 @@ def _demo(inp: PaperInputs, c: Collected) -> None:
     if not os.path.exists(csv):
         c.section("1 demo (Figs 3-4)", False, f"no {csv}")
         return
-    r = eff.collision_efficiency(eff.load_campaign(csv))
+    r = eff.collision_efficiency(eff.load_campaign(csv, inp.allow_partial))
     c.numbers["mono"] = {"alpha": r.alpha, "low": r.ci_low, "high": r.ci_high, "grid_n": r.grid_n,
                          "interval": r.interval, "encounters": r.n_runs}
     for suffix, cap in text.DEMO_CAPTIONS:
@@ -267,7 +268,8 @@ def adaptive_vs_grid(table: pd.DataFrame, inp: PaperInputs) -> pd.DataFrame:
     grids = table[table["estimator"] == "grid"]
     demo = os.path.join(inp.path("demo_dir", "demo"), "monomer__monomer.csv")
     if os.path.exists(demo) and os.path.exists(demo + ".json"):
-        grids = pd.concat([grids, pd.DataFrame([at.table_row(demo)]).assign(pair_id="demo: monomer__monomer")],
+        grids = pd.concat([grids, pd.DataFrame([at.table_row(demo, allow_partial=inp.allow_partial)]).assign(
+            pair_id="demo: monomer__monomer")],
                           ignore_index=True)
     checks = sorted(glob.glob(os.path.join(inp.work or inp.out, "adaptive_check", "*.csv")))
     adaptive = pd.concat([table[table["estimator"] != "grid"]] + [pd.DataFrame([at.table_row(p)]) for p in checks],
@@ -502,6 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name in ("demo_dir", "rotation", "setup_dir", "plan", "alpha_table"):
         p.add_argument("--" + name.replace("_", "-"), default=None, help=f"default: below --work ({name})")
     p.add_argument("--started", type=float, default=None, help="epoch seconds make paper started (wall time)")
+    p.add_argument("--allow-partial", action="store_true",
+                   help="read a demo or Fig 3 map that is not complete (labelled partial in its caveats)")
     return p
 
 
@@ -514,8 +518,13 @@ def _main(argv) -> int:
         raise InputError(f"--supplement {a.supplement!r}: no aggregate library there (no summary.csv)")
     inp = PaperInputs(out=a.out, work=a.work, scale=a.scale, library=a.library, supplement=a.supplement,
                       demo_dir=a.demo_dir, rotation=a.rotation,
-                      setup_dir=a.setup_dir, plan=a.plan, alpha_table=a.alpha_table, started=a.started)
-    path = write_report(inp)
+                      setup_dir=a.setup_dir, plan=a.plan, alpha_table=a.alpha_table, started=a.started,
+                      allow_partial=a.allow_partial)
+    from .campaign_file import CampaignFileError
+    try:
+        path = write_report(inp)
+    except CampaignFileError as exc:        # a map that is not a complete campaign: one line (the hint names the flag)
+        raise InputError(str(exc)) from None
     print(f"wrote {path}")
     return 0
 

@@ -163,7 +163,7 @@ def fig3_paper_pair(inp, c, table: Optional[pd.DataFrame], plan: Optional[pd.Dat
         return
     r = hit.iloc[0]
     png = os.path.join(inp.out, "figures", "fig3_paper_pair_map.png")
-    collision_map_figure(eff.load_campaign(str(r["source_csv"])), png)
+    collision_map_figure(eff.load_campaign(str(r["source_csv"]), inp.allow_partial), png)
     c.figures.append(Figure(png, FIG3_CAPTION.format(n_i=int(r["n_i"]), r_i=r["r_out_i_m"] * 1e6, n_j=int(r["n_j"]),
                                                      r_j=r["r_out_j_m"] * 1e6)))
     c.section(name, True, f"{png}: {pid}, R_out {r['r_out_i_m'] * 1e6:.3g} / {r['r_out_j_m'] * 1e6:.3g} um "

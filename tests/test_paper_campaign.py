@@ -540,3 +540,17 @@ def test_same_size_j_and_further_centrals(tmp_path):
     assert set(more["j"]) == js and not set(more["i"]) & (js | set(cen["i"]))
     assert not plan["pair_id"].duplicated().any()
     assert any("further centrals" in t for t in notes)
+
+
+def test_report_accepts_the_allow_partial_it_recommends(tmp_path, capsys):
+    """A demo map that is not complete is refused by the report builder with the --allow-partial hint, and
+    the report builder accepts that flag (the map then labelled partial)."""
+    inp = _paper_folder(tmp_path, rotation=True)
+    demo = os.path.join(inp.work, "demo", "monomer__monomer.csv")
+    df = pd.read_csv(demo)
+    df.iloc[: len(df) // 2].to_csv(demo, index=False)                       # half the map: not what its sidecar says
+    argv = ["--out", inp.out, "--work", inp.work, "--scale", "quick", "--library", inp.library]
+    assert paper.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--allow-partial" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert paper.main(argv + ["--allow-partial"]) == 0
