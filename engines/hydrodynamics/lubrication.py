@@ -220,14 +220,19 @@ def _save_quietly(path: str, c: np.ndarray) -> None:
     """Save atomically; a checkout that cannot be written computes the table in every process instead."""
     import os
     import tempfile
+    tmp = None
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".npy")
         with os.fdopen(fd, "wb") as fh:
             np.save(fh, c, allow_pickle=False)
         os.replace(tmp, path)
+        tmp = None
     except OSError:
         pass
+    finally:
+        if tmp is not None and os.path.exists(tmp):     # a failed write leaves no partial file behind
+            os.unlink(tmp)
 
 
 _TABLES: dict = {}

@@ -24,7 +24,6 @@ field a later version added, absent from an older record, is read with the value
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from typing import Optional
@@ -33,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from ..aggregates.geometry import load_aggregate
-from ..outputs import sidecar_path
+from ..campaign.study import read_sidecar
 from .aggregate_library import library_parameters, spec_from_record
 
 __all__ = ["LibraryComparison", "classify_libraries", "compare_libraries", "ROUNDOFF_THRESHOLDS"]
@@ -110,11 +109,6 @@ def _kernel_text(k: dict) -> str:
     avx = k.get("numpy_avx512")
     numpy = "" if avx is None else (" + numpy AVX-512" if avx else ", numpy without AVX-512")
     return f"OpenBLAS {k.get('blas_core') or '?'}{numpy}"
-
-
-def _read_json(path: str) -> dict:
-    with open(path) as fh:
-        return json.load(fh)
 
 
 def _effective_parameters(side: dict, folder: str):
@@ -199,7 +193,7 @@ def classify_libraries(a: str, b: str) -> LibraryComparison:
     """Compare the libraries in folders ``a`` and ``b`` (each with summary.csv + .json, events.csv and
     its aggregate files): identical, round-off divergence of the same process, or different (module doc)."""
     differences, numeric = [], []
-    sa, sb = (_read_json(sidecar_path(os.path.join(d, "summary.csv"))) for d in (a, b))
+    sa, sb = (read_sidecar(os.path.join(d, "summary.csv")) or {} for d in (a, b))
     (pa, la), (pb, lb) = _effective_parameters(sa, a), _effective_parameters(sb, b)
     if pa != pb:
         from ..campaign.journal import first_difference
